@@ -1,0 +1,35 @@
+# Two commands do all the set-up (see README.md):
+#   make reproduce   create .venv, install lqverify, run the paper's experiments
+#   make test        create .venv, install lqverify with test extras, run the tests
+PYTHON ?= $(shell command -v python3.11 2>/dev/null || command -v python3)
+VENV   := .venv
+BIN    := $(VENV)/bin
+OUT    ?= reproduce-out
+
+.PHONY: reproduce test install install-test clean
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+
+# Stamps re-run the install when pyproject.toml changes.
+$(VENV)/.installed: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e .
+	touch $@
+
+$(VENV)/.installed-test: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $@ $(VENV)/.installed
+
+install: $(VENV)/.installed
+install-test: $(VENV)/.installed-test
+
+reproduce: $(VENV)/.installed
+	$(BIN)/lqverify solve case1
+	$(BIN)/lqverify solve case2
+
+test: $(VENV)/.installed-test
+	$(BIN)/python -m pytest -q tests property_tests
+
+clean:
+	rm -rf $(VENV) $(OUT) .pytest_cache .hypothesis

@@ -1,0 +1,54 @@
+"""lqverify: solve, run policy optimization on, and verify zero-sum LQ games.
+
+Implements Zhang, Yang & Başar, *Policy Optimization Provably Converges to
+Nash Equilibria in Zero-Sum Linear Quadratic Games* (NeurIPS 2019).
+"""
+
+from .errors import (
+    AssumptionError,
+    GameFileError,
+    InnerProblemError,
+    InvalidGameError,
+    InvalidOptionError,
+    InvalidPolicyError,
+    LQVerifyError,
+    NoStabilizingSolutionError,
+    NotStabilizingError,
+)
+from .game import ZeroSumLQGame, load_game, paper_case, save_game
+from .policy import (
+    PolicyEvaluation,
+    closed_loop,
+    cost,
+    evaluate,
+    is_stabilizing,
+)
+from .riccati import GameSolution, InnerSolution, solve_gare, solve_inner
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "__version__",
+    "ZeroSumLQGame",
+    "load_game",
+    "save_game",
+    "paper_case",
+    "PolicyEvaluation",
+    "closed_loop",
+    "cost",
+    "evaluate",
+    "is_stabilizing",
+    "GameSolution",
+    "InnerSolution",
+    "solve_gare",
+    "solve_inner",
+    "LQVerifyError",
+    "InvalidGameError",
+    "GameFileError",
+    "InvalidPolicyError",
+    "InvalidOptionError",
+    "NotStabilizingError",
+    "NoStabilizingSolutionError",
+    "InnerProblemError",
+    "AssumptionError",
+]

@@ -1,0 +1,69 @@
+"""The exceptions lqverify raises.
+
+Every exception derives from :class:`LQVerifyError`, and each specific one
+also derives from the builtin a caller would naturally catch (``ValueError``
+for bad input, ``ArithmeticError`` for a mathematical condition that fails),
+as ``hypothesis.errors.InvalidArgument`` does.  The CLI turns each into one
+line and an exit code (see :mod:`lqverify.cli`).
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "LQVerifyError",
+    "InvalidGameError",
+    "GameFileError",
+    "InvalidPolicyError",
+    "InvalidOptionError",
+    "NotStabilizingError",
+    "NoStabilizingSolutionError",
+    "InnerProblemError",
+    "AssumptionError",
+]
+
+
+class LQVerifyError(Exception):
+    """Base class of every error raised by lqverify."""
+
+
+class InvalidGameError(LQVerifyError, ValueError):
+    """The game data are malformed: a shape, a non-finite entry, a matrix
+    that is not symmetric or not positive definite."""
+
+
+class GameFileError(InvalidGameError):
+    """A game file cannot be read: missing, empty, not JSON, missing keys,
+    non-numeric entries, or an unknown built-in name."""
+
+
+class InvalidPolicyError(LQVerifyError, ValueError):
+    """A policy pair ``(K, L)`` has the wrong shape or non-finite entries."""
+
+
+class InvalidOptionError(LQVerifyError, ValueError):
+    """A keyword option is outside its documented range or set of values."""
+
+
+class NotStabilizingError(LQVerifyError, ArithmeticError):
+    """The closed loop ``A - B K - C L`` has spectral radius ``>= 1``, so the
+    cost ``C(K, L)`` is infinite and ``P_{K,L}``, ``Sigma_{K,L}`` do not
+    exist."""
+
+    def __init__(self, message: str, *, spectral_radius: float | None = None):
+        super().__init__(message)
+        self.spectral_radius = spectral_radius
+
+
+class NoStabilizingSolutionError(LQVerifyError, ArithmeticError):
+    """A Riccati equation has no stabilizing solution (or none could be
+    computed to the required accuracy)."""
+
+
+class InnerProblemError(NoStabilizingSolutionError):
+    """The inner LQR problem for a given ``L`` (``equ:Inner_Riccati``) has
+    no stabilizing solution with ``Ru + B^T P B > 0``."""
+
+
+class AssumptionError(LQVerifyError, ArithmeticError):
+    """The game fails a part of Assumption 1 (``assum:invertibility``) that
+    the requested operation needs."""

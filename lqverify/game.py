@@ -1,0 +1,460 @@
+r"""The zero-sum LQ game, its validation, JSON file I/O and the paper's cases.
+
+The game (paper, Section 2, ``equ:minimax_def``) is
+
+.. math::
+
+    x_{t+1} = A x_t + B u_t + C v_t, \qquad
+    \inf_{u}\sup_{v}\; \mathbb{E}_{x_0}\sum_{t\ge 0}
+        x_t^T Q x_t + u_t^T R^u u_t - v_t^T R^v v_t,
+
+with ``x in R^d``, ``u in R^{m1}`` (player 1, the minimizer) and
+``v in R^{m2}`` (player 2, the maximizer).  ``Sigma0 = E[x0 x0^T]`` enters
+only through the cost ``C(K, L) = tr(P_{K,L} Sigma0)``.
+
+Every game goes through one validator, :func:`validate_game`, called by the
+constructor, so a :class:`ZeroSumLQGame` that exists is well formed.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from ._linalg import symmetry_defect
+from .errors import GameFileError, InvalidGameError
+
+__all__ = [
+    "ZeroSumLQGame",
+    "validate_game",
+    "paper_case",
+    "BUILTIN_GAMES",
+    "builtin_game",
+    "load_game",
+    "save_game",
+    "game_from_dict",
+    "game_to_dict",
+]
+
+MATRIX_KEYS = ("A", "B", "C", "Q", "Ru", "Rv", "Sigma0")
+REQUIRED_KEYS = ("A", "B", "C", "Q", "Ru", "Rv")
+#: Keys a game file may carry besides the matrices.
+METADATA_KEYS = ("name", "description")
+
+#: A symmetric matrix counts as positive definite when its smallest
+#: eigenvalue exceeds this many multiples of ``spacing(||M||_2)`` times its
+#: order: below that, rounding alone could flip the sign.
+PD_ULPS = 10.0
+
+
+def _as_matrix(name: str, value: Any) -> np.ndarray:
+    """Convert ``value`` to a read-only 2-D float array or raise naming ``name``."""
+    if isinstance(value, np.ndarray) and value.dtype.kind in "biuf":
+        arr = np.array(value, dtype=float)
+    else:
+        try:
+            arr = np.array(value, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise InvalidGameError(
+                f"{name} has non-numeric or ragged entries ({exc})"
+            ) from None
+    if arr.ndim != 2:
+        raise InvalidGameError(
+            f"{name} must be a 2-D matrix; found an array of shape {arr.shape}"
+        )
+    arr.setflags(write=False)
+    return arr
+
+
+def _check_finite(name: str, M: np.ndarray) -> None:
+    bad = np.argwhere(~np.isfinite(M))
+    if bad.size:
+        i, j = (int(k) for k in bad[0])
+        raise InvalidGameError(
+            f"{name} has a non-finite entry: {name}[{i}, {j}] = {M[i, j]!r} "
+            f"({len(bad)} non-finite entr{'y' if len(bad) == 1 else 'ies'} in all)"
+        )
+
+
+def _check_shape(name: str, M: np.ndarray, expected: tuple[int, int]) -> None:
+    if M.shape != expected:
+        raise InvalidGameError(
+            f"Incompatible dimensions of {name} matrix; expected {expected} "
+            f"but found {M.shape}"
+        )
+
+
+def _check_spd(name: str, M: np.ndarray) -> None:
+    defect, allowed = symmetry_defect(M)
+    if defect > allowed:
+        raise InvalidGameError(
+            f"{name} is not symmetric: ||{name} - {name}^T||_1 = {defect:.3g} "
+            f"exceeds the relative tolerance {allowed:.3g}"
+        )
+    lam = float(np.linalg.eigvalsh((M + M.T) / 2.0)[0])
+    floor = PD_ULPS * M.shape[0] * float(np.spacing(np.linalg.norm(M, 2)))
+    if not lam > floor:
+        raise InvalidGameError(
+            f"{name} must be positive definite; its smallest eigenvalue is {lam:.6g}"
+        )
+
+
+def validate_game(
+    A: Any, B: Any, C: Any, Q: Any, Ru: Any, Rv: Any, Sigma0: Any = None
+) -> tuple[np.ndarray, ...]:
+    """Validate game data and return the matrices as read-only float arrays.
+
+    This is the single validator of the game family: the constructor of
+    :class:`ZeroSumLQGame` and every file loader go through it.
+
+    Parameters
+    ----------
+    A : array_like, shape (d, d)
+    B : array_like, shape (d, m1)
+    C : array_like, shape (d, m2)
+    Q : array_like, shape (d, d)
+        Symmetric positive definite (the paper assumes ``Q > 0``).
+    Ru : array_like, shape (m1, m1)
+        Symmetric positive definite.
+    Rv : array_like, shape (m2, m2)
+        Symmetric positive definite.
+    Sigma0 : array_like, shape (d, d), optional
+        ``E[x0 x0^T]``, symmetric positive definite; default the identity.
+
+    Returns
+    -------
+    tuple of ndarray
+        ``(A, B, C, Q, Ru, Rv, Sigma0)``.
+
+    Raises
+    ------
+    InvalidGameError
+        Naming the offending matrix and what was expected vs found.
+    """
+    mats = {
+        "A": _as_matrix("A", A),
+        "B": _as_matrix("B", B),
+        "C": _as_matrix("C", C),
+        "Q": _as_matrix("Q", Q),
+        "Ru": _as_matrix("Ru", Ru),
+        "Rv": _as_matrix("Rv", Rv),
+    }
+    d = mats["A"].shape[0]
+    if d == 0:
+        raise InvalidGameError("A must have at least one row (state dimension d >= 1)")
+    if mats["A"].shape != (d, d):
+        raise InvalidGameError(
+            f"Incompatible dimensions of A matrix; expected a square matrix but "
+            f"found {mats['A'].shape}"
+        )
+    m1 = mats["B"].shape[1]
+    m2 = mats["C"].shape[1]
+    for key, (rows, cols) in {"B": (d, m1), "C": (d, m2)}.items():
+        if cols == 0:
+            raise InvalidGameError(f"{key} must have at least one column")
+        _check_shape(key, mats[key], (rows, cols))
+    mats["Sigma0"] = (
+        _as_matrix("Sigma0", np.eye(d)) if Sigma0 is None else _as_matrix("Sigma0", Sigma0)
+    )
+    expected = {"Q": (d, d), "Ru": (m1, m1), "Rv": (m2, m2), "Sigma0": (d, d)}
+    for key, shape in expected.items():
+        _check_shape(key, mats[key], shape)
+    for key in MATRIX_KEYS:
+        _check_finite(key, mats[key])
+    for key in ("Q", "Ru", "Rv", "Sigma0"):
+        _check_spd(key, mats[key])
+    return tuple(mats[k] for k in MATRIX_KEYS)
+
+
+@dataclass(frozen=True, eq=False)
+class ZeroSumLQGame:
+    r"""An immutable, validated zero-sum LQ game.
+
+    Parameters
+    ----------
+    A : array_like, shape (d, d)
+        State matrix.
+    B : array_like, shape (d, m1)
+        Input matrix of player 1 (the minimizer, ``u = -K x``).
+    C : array_like, shape (d, m2)
+        Input matrix of player 2 (the maximizer, ``v = -L x``).
+    Q : array_like, shape (d, d)
+        State cost, symmetric positive definite.
+    Ru : array_like, shape (m1, m1)
+        Cost of player 1's input, symmetric positive definite.
+    Rv : array_like, shape (m2, m2)
+        Reward of player 2's input (it enters the cost with a minus sign),
+        symmetric positive definite.
+    Sigma0 : array_like, shape (d, d), optional
+        Initial-state correlation ``E[x0 x0^T]``; default the identity.
+    name : str, optional
+        A label used in reports.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> g = ZeroSumLQGame(A=np.eye(2) * 0.9, B=np.eye(2), C=0.1 * np.ones((2, 1)),
+    ...                   Q=np.eye(2), Ru=np.eye(2), Rv=np.eye(1))
+    >>> (g.d, g.m1, g.m2)
+    (2, 2, 1)
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    Q: np.ndarray
+    Ru: np.ndarray
+    Rv: np.ndarray
+    Sigma0: np.ndarray | None = None
+    name: str = field(default="", compare=False)
+
+    def __post_init__(self) -> None:
+        values = validate_game(self.A, self.B, self.C, self.Q, self.Ru, self.Rv, self.Sigma0)
+        for key, value in zip(MATRIX_KEYS, values):
+            object.__setattr__(self, key, value)
+
+    @property
+    def d(self) -> int:
+        """State dimension."""
+        return int(self.A.shape[0])
+
+    @property
+    def m1(self) -> int:
+        """Input dimension of player 1 (the minimizer)."""
+        return int(self.B.shape[1])
+
+    @property
+    def m2(self) -> int:
+        """Input dimension of player 2 (the maximizer)."""
+        return int(self.C.shape[1])
+
+    def matrices(self) -> dict[str, np.ndarray]:
+        """The seven matrices by name."""
+        return {k: getattr(self, k) for k in MATRIX_KEYS}
+
+    def replace(self, **changes: Any) -> "ZeroSumLQGame":
+        """A copy with some matrices (or the name) replaced, validated again."""
+        data: dict[str, Any] = {**self.matrices(), "name": self.name}
+        data.update(changes)
+        return ZeroSumLQGame(**data)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, ZeroSumLQGame):
+            return NotImplemented
+        return all(
+            np.array_equal(getattr(self, k), getattr(other, k)) for k in MATRIX_KEYS
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        label = f" {self.name!r}" if self.name else ""
+        return f"<ZeroSumLQGame{label} d={self.d} m1={self.m1} m2={self.m2}>"
+
+
+# ---------------------------------------------------------------------------
+# The paper's Section 6 games
+# ---------------------------------------------------------------------------
+
+# Section 6 (``sec:simulations``), after Al-Tamimi et al. (2007).
+_PAPER_A = [
+    [0.956488, 0.0816012, -0.0005],
+    [0.0741349, 0.94121, -0.000708383],
+    [0.0, 0.0, 0.132655],
+]
+_PAPER_B = [[-0.00550808], [-0.096], [0.867345]]
+_PAPER_C = {
+    1: [[0.00951892], [0.0038373], [0.001]],
+    2: [[0.00951892], [0.0038373], [0.2]],
+}
+_PAPER_Q_SCALE = {1: 1.0, 2: 0.01}
+
+
+def paper_case(n: int) -> ZeroSumLQGame:
+    """The game of Case ``n`` (1 or 2) of the paper's Section 6.
+
+    Both have the ``A``, ``B`` of Al-Tamimi et al. (2007), ``Ru = Rv = I``
+    and ``Sigma0 = 0.03 I``; Case 1 has ``Q = I`` and Assumption 1 holds,
+    Case 2 has ``Q = 0.01 I``, a larger third entry of ``C``, and
+    Assumption 1 (ii) fails (``lambda_min(Q - L*^T Rv L*) = -0.0011``).
+
+    Raises
+    ------
+    InvalidGameError
+        If ``n`` is not 1 or 2.
+    """
+    if n not in _PAPER_C:
+        raise InvalidGameError(f"the paper has Case 1 and Case 2; got case {n!r}")
+    return ZeroSumLQGame(
+        A=_PAPER_A,
+        B=_PAPER_B,
+        C=_PAPER_C[n],
+        Q=_PAPER_Q_SCALE[n] * np.eye(3),
+        Ru=np.eye(1),
+        Rv=np.eye(1),
+        Sigma0=0.03 * np.eye(3),
+        name=f"case{n}",
+    )
+
+
+#: Built-in games by name: a factory and a one-line description.
+BUILTIN_GAMES: dict[str, tuple[Callable[[], ZeroSumLQGame], str]] = {
+    "case1": (
+        lambda: paper_case(1),
+        "Paper Section 6, Case 1: Q = I; Assumption 1 (i) and (ii) hold",
+    ),
+    "case2": (
+        lambda: paper_case(2),
+        "Paper Section 6, Case 2: Q = 0.01 I; Assumption 1 (i) holds, (ii) fails",
+    ),
+}
+
+
+def builtin_game(name: str) -> ZeroSumLQGame:
+    """The built-in game called ``name`` (see :data:`BUILTIN_GAMES`)."""
+    try:
+        factory, _ = BUILTIN_GAMES[name]
+    except KeyError:
+        raise GameFileError(
+            f"unknown built-in game {name!r}; the built-ins are "
+            f"{', '.join(sorted(BUILTIN_GAMES))}"
+        ) from None
+    return factory()
+
+
+# ---------------------------------------------------------------------------
+# JSON I/O
+# ---------------------------------------------------------------------------
+
+
+def _matrix_from_json(key: str, value: Any) -> list[list[float]]:
+    """Check that a JSON value is a rectangular list of lists of numbers."""
+    if not isinstance(value, list) or not value:
+        raise GameFileError(f"{key} must be a non-empty list of rows; found {type(value).__name__}")
+    rows: list[list[float]] = []
+    width = None
+    for i, row in enumerate(value):
+        if not isinstance(row, list):
+            raise GameFileError(
+                f"{key} must be a list of rows; row {i} is a {type(row).__name__}"
+            )
+        if width is None:
+            width = len(row)
+        elif len(row) != width:
+            raise GameFileError(
+                f"{key} is ragged: row {i} has {len(row)} entries, expected {width}"
+            )
+        for j, x in enumerate(row):
+            if isinstance(x, bool) or not isinstance(x, (int, float)):
+                raise GameFileError(
+                    f"{key}[{i}][{j}] is not a number: {json.dumps(x)[:40]}"
+                )
+        rows.append([float(x) for x in row])
+    return rows
+
+
+def game_from_dict(data: Mapping[str, Any], *, name: str = "") -> ZeroSumLQGame:
+    """Build a game from a mapping with keys ``A, B, C, Q, Ru, Rv`` (and
+    optionally ``Sigma0``, ``name``, ``description``) holding lists of rows.
+
+    Raises
+    ------
+    GameFileError
+        Missing or unknown keys, non-numeric or ragged entries.
+    InvalidGameError
+        The matrices fail :func:`validate_game`.
+    """
+    if not isinstance(data, Mapping):
+        raise GameFileError(
+            f"a game must be a JSON object with keys {', '.join(REQUIRED_KEYS)}; "
+            f"found {type(data).__name__}"
+        )
+    missing = [k for k in REQUIRED_KEYS if k not in data]
+    if missing:
+        raise GameFileError(f"the game is missing the key(s) {', '.join(missing)}")
+    unknown = sorted(set(data) - set(MATRIX_KEYS) - set(METADATA_KEYS))
+    if unknown:
+        raise GameFileError(
+            f"unknown key(s) {', '.join(map(repr, unknown))}; a game has "
+            f"{', '.join(MATRIX_KEYS)} (Sigma0 optional) and optionally "
+            f"{', '.join(METADATA_KEYS)}"
+        )
+    mats = {k: _matrix_from_json(k, data[k]) for k in MATRIX_KEYS if k in data}
+    label = data.get("name", name)
+    if not isinstance(label, str):
+        raise GameFileError("name must be a string")
+    return ZeroSumLQGame(**mats, name=label)
+
+
+def game_to_dict(game: ZeroSumLQGame) -> dict[str, Any]:
+    """The JSON-ready mapping of ``game``; floats are written by ``repr``,
+    so :func:`game_from_dict` recovers them bit for bit."""
+    out: dict[str, Any] = {k: v.tolist() for k, v in game.matrices().items()}
+    if game.name:
+        out["name"] = game.name
+    return out
+
+
+def load_game(spec: str | os.PathLike[str]) -> ZeroSumLQGame:
+    """Load a game from a JSON file, or by built-in name (``case1``, ``case2``).
+
+    A string that names a built-in game is taken as that game even if a
+    file of the same name exists: write ``./case1`` for the file.
+
+    Raises
+    ------
+    GameFileError
+        The file is missing, empty, not JSON, or malformed.
+    InvalidGameError
+        The matrices fail validation.
+    """
+    if isinstance(spec, str) and spec in BUILTIN_GAMES:
+        return builtin_game(spec)
+    path = Path(spec)
+    if not path.exists():
+        raise GameFileError(
+            f"no game file {str(path)!r} and no built-in game of that name "
+            f"(built-ins: {', '.join(sorted(BUILTIN_GAMES))})"
+        )
+    if path.is_dir():
+        raise GameFileError(f"{str(path)!r} is a directory, not a game file")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise GameFileError(f"cannot read game file {str(path)!r}: {exc}") from None
+    if not text.strip():
+        raise GameFileError(f"game file {str(path)!r} is empty")
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise GameFileError(
+            f"game file {str(path)!r} is not valid JSON: {exc.msg} at line "
+            f"{exc.lineno} column {exc.colno}"
+        ) from None
+    return game_from_dict(data, name=path.stem)
+
+
+def save_game(
+    game: ZeroSumLQGame, path: str | os.PathLike[str], *, overwrite: bool = False
+) -> Path:
+    """Write ``game`` as JSON to ``path``.
+
+    Refuses to replace an existing file unless ``overwrite=True``.
+
+    Raises
+    ------
+    FileExistsError
+        If ``path`` exists and ``overwrite`` is false.
+    """
+    path = Path(path)
+    if path.exists() and not overwrite:
+        raise FileExistsError(f"{str(path)!r} exists; pass overwrite=True to replace it")
+    text = json.dumps(game_to_dict(game), indent=1, allow_nan=False)
+    path.write_text(text + "\n", encoding="utf-8")
+    return path
+

@@ -1,0 +1,116 @@
+"""Seeded random games and policies, built so that they satisfy what they
+promise (no rejection sampling).
+
+These are plain-numpy generators for benchmarks, examples and tests; the
+hypothesis strategies of :mod:`lqverify.strategies` (a later module) draw
+their parameters and call these.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import InvalidOptionError, NoStabilizingSolutionError
+from .game import ZeroSumLQGame
+from .riccati import GameSolution, solve_gare
+
+__all__ = ["as_generator", "random_spd", "random_game"]
+
+
+def as_generator(seed: int | np.random.Generator | None) -> np.random.Generator:
+    """A ``numpy.random.Generator`` from a seed or a generator (passed through)."""
+    if isinstance(seed, np.random.Generator):
+        return seed
+    if seed is None or (isinstance(seed, (int, np.integer)) and not isinstance(seed, bool)):
+        return np.random.default_rng(seed)
+    raise InvalidOptionError(f"seed must be an int, a numpy Generator or None; got {seed!r}")
+
+
+def random_spd(rng: np.random.Generator, n: int, *, cond: float = 10.0, scale: float = 1.0) -> np.ndarray:
+    """A random symmetric positive definite ``(n, n)`` matrix with eigenvalues
+    spread geometrically in ``[scale / cond, scale]`` (so its condition
+    number is at most ``cond``) and a Haar-random eigenbasis."""
+    if not cond >= 1.0:
+        raise InvalidOptionError(f"cond must be >= 1; got {cond!r}")
+    if not scale > 0:
+        raise InvalidOptionError(f"scale must be > 0; got {scale!r}")
+    Qm, R = np.linalg.qr(rng.standard_normal((n, n)))
+    Qm = Qm * np.sign(np.diag(R))
+    eig = scale * cond ** (-rng.uniform(0.0, 1.0, n))
+    eig[0] = scale  # pin both ends so the bound is attained
+    if n > 1:
+        eig[-1] = scale / cond
+    M = (Qm * eig) @ Qm.T
+    return (M + M.T) / 2.0
+
+
+def random_game(
+    seed: int | np.random.Generator | None = None,
+    *,
+    d: int = 3,
+    m1: int = 1,
+    m2: int = 1,
+    open_loop_radius: float = 1.05,
+    margin_i: float = 0.1,
+    margin_ii: float = 0.1,
+    cond: float = 10.0,
+    max_halvings: int = 60,
+) -> tuple[ZeroSumLQGame, GameSolution]:
+    """A random game satisfying Assumption 1 with the given relative margins.
+
+    Construction: ``A`` is Gaussian scaled to spectral radius
+    ``open_loop_radius``; ``B``, ``C`` Gaussian; ``Q``, ``Ru``, ``Rv``,
+    ``Sigma0`` from :func:`random_spd` with condition number ``<= cond``.
+    Then ``C`` is halved until the GARE has a stabilizing solution with
+    ``lambda_min(Rv - C^T P* C) >= margin_i * lambda_min(Rv)`` and
+    ``lambda_min(Q - L*^T Rv L*) >= margin_ii * lambda_min(Q)`` (and
+    ``P* > 0``).  As ``C -> 0`` the game tends to the LQR problem of
+    ``(A, B, Q, Ru)``, whose ``P`` is positive definite and whose ``L* = 0``,
+    so the loop ends (a Gaussian ``(A, B)`` is stabilizable with
+    probability one).
+
+    Returns
+    -------
+    game : ZeroSumLQGame
+    solution : GameSolution
+        Its exact solution, computed on the way.
+    """
+    for key, val in (("d", d), ("m1", m1), ("m2", m2)):
+        if not (isinstance(val, int) and val >= 1):
+            raise InvalidOptionError(f"{key} must be a positive integer; got {val!r}")
+    if not (0.0 <= margin_i < 1.0 and 0.0 <= margin_ii < 1.0):
+        raise InvalidOptionError(
+            f"margin_i and margin_ii must lie in [0, 1); got {margin_i!r}, {margin_ii!r}"
+        )
+    if not open_loop_radius > 0:
+        raise InvalidOptionError(f"open_loop_radius must be > 0; got {open_loop_radius!r}")
+    rng = as_generator(seed)
+    A = rng.standard_normal((d, d))
+    A *= open_loop_radius / max(np.max(np.abs(np.linalg.eigvals(A))), 1e-300)
+    B = rng.standard_normal((d, m1)) / np.sqrt(d)
+    C = rng.standard_normal((d, m2)) / np.sqrt(d)
+    Q = random_spd(rng, d, cond=cond)
+    Ru = random_spd(rng, m1, cond=cond)
+    Rv = random_spd(rng, m2, cond=cond)
+    Sigma0 = random_spd(rng, d, cond=cond)
+    lam_Q, lam_Rv = np.linalg.eigvalsh(Q)[0], np.linalg.eigvalsh(Rv)[0]
+    for _ in range(max_halvings):
+        game = ZeroSumLQGame(A=A, B=B, C=C, Q=Q, Ru=Ru, Rv=Rv, Sigma0=Sigma0, name="random")
+        try:
+            sol = solve_gare(game)
+        except NoStabilizingSolutionError:
+            C = C / 2.0
+            continue
+        rep = sol.assumption
+        if (
+            sol.status == "solved"
+            and rep.P_min_eig > 0
+            and rep.Rv_minus_CtPC_min_eig >= margin_i * lam_Rv
+            and rep.Q_minus_LtRvL_min_eig >= margin_ii * lam_Q
+        ):
+            return game, sol
+        C = C / 2.0
+    raise NoStabilizingSolutionError(  # pragma: no cover - (A, B) not stabilizable
+        f"no game with the requested margins after {max_halvings} halvings of C; "
+        "(A, B) is probably not stabilizable"
+    )

@@ -1,0 +1,314 @@
+r"""Policy evaluation for a pair of linear state-feedback policies.
+
+Player 1 plays ``u = -K x`` and player 2 plays ``v = -L x``; the closed
+loop is ``A_cl = A - B K - C L``.  For a *stabilizing* pair
+(``rho(A_cl) < 1``) this module computes
+
+* ``P_{K,L}``: the solution of the Lyapunov equation (``equ:P_KL_Sol``)
+
+  .. math:: P_{K,L} = Q + K^T R^u K - L^T R^v L + A_{cl}^T P_{K,L} A_{cl},
+
+* ``Sigma_{K,L} = E sum_t x_t x_t^T``, the solution of
+  ``Sigma = Sigma0 + A_cl Sigma A_cl^T``,
+* the cost ``C(K, L) = tr(P_{K,L} Sigma0)``,
+* ``E_{K,L}``, ``F_{K,L}`` (``equ:def_E_F_mu_1``, ``equ:def_E_F_mu_2``) and
+  the policy gradients of Lemma 3 (``lemma:policy_grad``)
+
+  .. math::
+
+      \nabla_K C = 2 E_{K,L} \Sigma_{K,L},\quad
+      \nabla_L C = 2 F_{K,L} \Sigma_{K,L},
+
+* ``W_L`` of ``eq:define_wll`` from a given ``P``.
+
+A pair that is not stabilizing raises :class:`NotStabilizingError`
+(:func:`cost` can return ``+inf`` instead), never a meaningless number.
+Every public function validates ``(K, L)`` through :func:`validate_policy`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from ._linalg import relative_residual, solve_stein, spectral_radius, symmetrize
+from .errors import InvalidOptionError, InvalidPolicyError, NotStabilizingError
+from .game import ZeroSumLQGame
+
+__all__ = [
+    "validate_policy",
+    "closed_loop",
+    "closed_loop_spectral_radius",
+    "is_stabilizing",
+    "PolicyEvaluation",
+    "evaluate",
+    "P_KL",
+    "Sigma_KL",
+    "cost",
+    "E_KL",
+    "F_KL",
+    "grad_K",
+    "grad_L",
+    "W_matrix",
+]
+
+
+def _as_gain(name: str, value: Any, shape: tuple[int, int]) -> np.ndarray:
+    try:
+        M = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidPolicyError(f"{name} has non-numeric or ragged entries ({exc})") from None
+    if M.ndim == 1 and shape[0] == 1 and M.shape[0] == shape[1]:
+        M = M.reshape(shape)  # a single row given flat, as for m = 1
+    if M.shape != shape:
+        raise InvalidPolicyError(
+            f"Incompatible dimensions of {name} matrix; expected {shape} but found {M.shape}"
+        )
+    if not np.all(np.isfinite(M)):
+        i, j = (int(k) for k in np.argwhere(~np.isfinite(M))[0])
+        raise InvalidPolicyError(f"{name} has a non-finite entry: {name}[{i}, {j}] = {M[i, j]!r}")
+    return M
+
+
+def validate_policy(game: ZeroSumLQGame, K: Any, L: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Check a policy pair against ``game`` and return it as float arrays.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+    K : array_like, shape (m1, d)
+        Player 1's gain (``u = -K x``).  A flat length-``d`` vector is
+        accepted when ``m1 = 1``.
+    L : array_like, shape (m2, d)
+        Player 2's gain (``v = -L x``); likewise.
+
+    Raises
+    ------
+    InvalidPolicyError
+        Wrong shape (expected vs found) or a non-finite entry.
+    """
+    return (
+        _as_gain("K", K, (game.m1, game.d)),
+        _as_gain("L", L, (game.m2, game.d)),
+    )
+
+
+def closed_loop(game: ZeroSumLQGame, K: Any, L: Any) -> np.ndarray:
+    """``A - B K - C L``, shape (d, d)."""
+    K, L = validate_policy(game, K, L)
+    return game.A - game.B @ K - game.C @ L
+
+
+def closed_loop_spectral_radius(game: ZeroSumLQGame, K: Any, L: Any) -> float:
+    """``rho(A - B K - C L)``."""
+    return spectral_radius(closed_loop(game, K, L))
+
+
+def is_stabilizing(game: ZeroSumLQGame, K: Any, L: Any) -> bool:
+    """Whether ``rho(A - B K - C L) < 1``."""
+    return closed_loop_spectral_radius(game, K, L) < 1.0
+
+
+def _require_stable(A_cl: np.ndarray) -> float:
+    rho = spectral_radius(A_cl)
+    if not rho < 1.0:
+        raise NotStabilizingError(
+            f"the pair (K, L) is not stabilizing: rho(A - B K - C L) = {rho:.6g} >= 1",
+            spectral_radius=rho,
+        )
+    return rho
+
+
+def _P_from_closed_loop(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray, A_cl: np.ndarray):
+    Q_KL = symmetrize(game.Q + K.T @ game.Ru @ K - L.T @ game.Rv @ L)
+    P = solve_stein(A_cl.T, Q_KL)
+    res = relative_residual(A_cl.T @ P @ A_cl + Q_KL - P, A_cl.T @ P @ A_cl, Q_KL, P)
+    return P, res
+
+
+def _Sigma_from_closed_loop(game: ZeroSumLQGame, A_cl: np.ndarray):
+    Sigma = solve_stein(A_cl, game.Sigma0)
+    res = relative_residual(
+        A_cl @ Sigma @ A_cl.T + game.Sigma0 - Sigma, A_cl @ Sigma @ A_cl.T, game.Sigma0, Sigma
+    )
+    return Sigma, res
+
+
+def _E(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray, P: np.ndarray) -> np.ndarray:
+    B = game.B
+    return (game.Ru + B.T @ P @ B) @ K - B.T @ P @ (game.A - game.C @ L)
+
+
+def _F(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray, P: np.ndarray) -> np.ndarray:
+    C = game.C
+    return (-game.Rv + C.T @ P @ C) @ L - C.T @ P @ (game.A - game.B @ K)
+
+
+@dataclass(frozen=True, eq=False)
+class PolicyEvaluation:
+    """Everything policy evaluation gives for one stabilizing pair.
+
+    Attributes
+    ----------
+    K, L : ndarray, shapes (m1, d), (m2, d)
+    A_cl : ndarray, shape (d, d)
+        ``A - B K - C L``.
+    spectral_radius : float
+        ``rho(A_cl) < 1``.
+    P : ndarray, shape (d, d)
+        ``P_{K,L}`` (``equ:P_KL_Sol``).
+    Sigma : ndarray, shape (d, d)
+        ``Sigma_{K,L}``.
+    cost : float
+        ``C(K, L) = tr(P_{K,L} Sigma0)``.
+    E, F : ndarray, shapes (m1, d), (m2, d)
+        ``E_{K,L}``, ``F_{K,L}`` (``equ:def_E_F_mu_1``, ``_2``).
+    grad_K, grad_L : ndarray
+        ``2 E Sigma`` and ``2 F Sigma`` (Lemma 3, ``lemma:policy_grad``).
+    residual : float
+        The larger relative residual of the two Lyapunov equations.
+    """
+
+    K: np.ndarray
+    L: np.ndarray
+    A_cl: np.ndarray
+    spectral_radius: float
+    P: np.ndarray
+    Sigma: np.ndarray
+    cost: float
+    E: np.ndarray
+    F: np.ndarray
+    grad_K: np.ndarray
+    grad_L: np.ndarray
+    residual: float
+
+
+def evaluate(game: ZeroSumLQGame, K: Any, L: Any) -> PolicyEvaluation:
+    """Evaluate the pair ``(K, L)``: ``P``, ``Sigma``, cost and gradients.
+
+    Two Stein equations are solved once each; everything else follows.
+
+    Raises
+    ------
+    InvalidPolicyError
+        Bad shapes or entries.
+    NotStabilizingError
+        ``rho(A - B K - C L) >= 1``.
+
+    Examples
+    --------
+    >>> from lqverify import paper_case, solve_gare
+    >>> g = paper_case(1)
+    >>> sol = solve_gare(g)
+    >>> ev = evaluate(g, sol.K, sol.L)
+    >>> bool(abs(ev.cost - sol.value) <= 1e-10 * sol.value)
+    True
+    """
+    K, L = validate_policy(game, K, L)
+    A_cl = game.A - game.B @ K - game.C @ L
+    rho = _require_stable(A_cl)
+    P, res_P = _P_from_closed_loop(game, K, L, A_cl)
+    Sigma, res_S = _Sigma_from_closed_loop(game, A_cl)
+    E = _E(game, K, L, P)
+    F = _F(game, K, L, P)
+    return PolicyEvaluation(
+        K=K,
+        L=L,
+        A_cl=A_cl,
+        spectral_radius=rho,
+        P=P,
+        Sigma=Sigma,
+        cost=float(np.trace(P @ game.Sigma0)),
+        E=E,
+        F=F,
+        grad_K=2.0 * E @ Sigma,
+        grad_L=2.0 * F @ Sigma,
+        residual=max(res_P, res_S),
+    )
+
+
+def P_KL(game: ZeroSumLQGame, K: Any, L: Any) -> np.ndarray:
+    """``P_{K,L}`` from the Lyapunov equation ``equ:P_KL_Sol``, shape (d, d).
+
+    Raises
+    ------
+    NotStabilizingError
+        If the pair is not stabilizing.
+    """
+    K, L = validate_policy(game, K, L)
+    A_cl = game.A - game.B @ K - game.C @ L
+    _require_stable(A_cl)
+    return _P_from_closed_loop(game, K, L, A_cl)[0]
+
+
+def Sigma_KL(game: ZeroSumLQGame, K: Any, L: Any) -> np.ndarray:
+    """``Sigma_{K,L} = sum_t A_cl^t Sigma0 (A_cl^t)^T``, shape (d, d).
+
+    Raises
+    ------
+    NotStabilizingError
+        If the pair is not stabilizing.
+    """
+    K, L = validate_policy(game, K, L)
+    A_cl = game.A - game.B @ K - game.C @ L
+    _require_stable(A_cl)
+    return _Sigma_from_closed_loop(game, A_cl)[0]
+
+
+def cost(
+    game: ZeroSumLQGame, K: Any, L: Any, *, unstable: Literal["raise", "inf"] = "raise"
+) -> float:
+    """``C(K, L) = tr(P_{K,L} Sigma0)``.
+
+    Parameters
+    ----------
+    unstable : {"raise", "inf"}, default "raise"
+        For a non-stabilizing pair, raise :class:`NotStabilizingError`
+        or return ``+inf``.  (``+inf`` is the natural value for player 1's
+        view; for player 2 the sum may also diverge to ``-inf``, so callers
+        that maximize should keep the default.)
+    """
+    if unstable not in ("raise", "inf"):
+        raise InvalidOptionError(f"unstable must be 'raise' or 'inf'; got {unstable!r}")
+    try:
+        P = P_KL(game, K, L)
+    except NotStabilizingError:
+        if unstable == "inf":
+            return float("inf")
+        raise
+    return float(np.trace(P @ game.Sigma0))
+
+
+def E_KL(game: ZeroSumLQGame, K: Any, L: Any) -> np.ndarray:
+    """``E_{K,L} = (Ru + B^T P B) K - B^T P (A - C L)`` (``equ:def_E_F_mu_1``)."""
+    return evaluate(game, K, L).E
+
+
+def F_KL(game: ZeroSumLQGame, K: Any, L: Any) -> np.ndarray:
+    """``F_{K,L} = (-Rv + C^T P C) L - C^T P (A - B K)`` (``equ:def_E_F_mu_2``)."""
+    return evaluate(game, K, L).F
+
+
+def grad_K(game: ZeroSumLQGame, K: Any, L: Any) -> np.ndarray:
+    """``nabla_K C(K, L)`` (``equ:policy_grad_K_form``), shape (m1, d)."""
+    return evaluate(game, K, L).grad_K
+
+
+def grad_L(game: ZeroSumLQGame, K: Any, L: Any) -> np.ndarray:
+    """``nabla_L C(K, L)`` (``equ:policy_grad_L_form``), shape (m2, d)."""
+    return evaluate(game, K, L).grad_L
+
+
+def W_matrix(game: ZeroSumLQGame, P: np.ndarray) -> np.ndarray:
+    r"""``W = Rv - C^T [P - P B (Ru + B^T P B)^{-1} B^T P] C`` (``eq:define_wll``).
+
+    With ``P = P_{K(L),L}`` this is the paper's ``W_L``, the Gauss-Newton
+    preconditioner of the outer loop; see :func:`lqverify.riccati.solve_inner`,
+    which returns it for a given ``L``.
+    """
+    B, C = game.B, game.C
+    PB = P @ B
+    inner = P - PB @ np.linalg.solve(game.Ru + B.T @ PB, PB.T)
+    return symmetrize(game.Rv - C.T @ inner @ C)
