@@ -29,7 +29,7 @@ reproduce: $(VENV)/.installed
 	$(BIN)/lqverify solve case2
 
 test: $(VENV)/.installed-test
-	$(BIN)/python -m pytest -q tests property_tests
+	$(BIN)/python -m pytest -q --doctest-modules lqverify tests property_tests
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache .hypothesis

@@ -76,7 +76,7 @@ def _check_finite(name: str, M: np.ndarray) -> None:
     if bad.size:
         i, j = (int(k) for k in bad[0])
         raise InvalidGameError(
-            f"{name} has a non-finite entry: {name}[{i}, {j}] = {M[i, j]!r} "
+            f"{name} has a non-finite entry: {name}[{i}, {j}] = {float(M[i, j])!r} "
             f"({len(bad)} non-finite entr{'y' if len(bad) == 1 else 'ies'} in all)"
         )
 

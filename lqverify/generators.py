@@ -14,7 +14,7 @@ from .errors import InvalidOptionError, NoStabilizingSolutionError
 from .game import ZeroSumLQGame
 from .riccati import GameSolution, solve_gare
 
-__all__ = ["as_generator", "random_spd", "random_game"]
+__all__ = ["as_generator", "random_spd", "random_game", "random_stabilizing_pair"]
 
 
 def as_generator(seed: int | np.random.Generator | None) -> np.random.Generator:
@@ -114,3 +114,41 @@ def random_game(
         f"no game with the requested margins after {max_halvings} halvings of C; "
         "(A, B) is probably not stabilizable"
     )
+
+
+def random_stabilizing_pair(
+    game: ZeroSumLQGame,
+    seed: int | np.random.Generator | None = None,
+    *,
+    center: tuple[np.ndarray, np.ndarray] | None = None,
+    radius: float = 0.5,
+    max_rho: float = 0.999,
+    max_halvings: int = 60,
+) -> tuple[np.ndarray, np.ndarray]:
+    """A random stabilizing pair ``(K, L)`` near a stabilizing ``center``.
+
+    ``center`` defaults to ``(K*, L*)`` of the game.  A Gaussian direction is
+    scaled to relative size ``radius`` (Frobenius norm relative to
+    ``max(1, ||center||)``) and halved until ``rho(A - B K - C L) <=
+    max_rho``; since the center is stabilizing, this ends.
+    """
+    from .policy import closed_loop_spectral_radius
+
+    rng = as_generator(seed)
+    if center is None:
+        sol = solve_gare(game)
+        center = (sol.K, sol.L)
+    K0, L0 = (np.asarray(M, dtype=float) for M in center)
+    if not closed_loop_spectral_radius(game, K0, L0) <= max_rho:
+        raise InvalidOptionError("center must be a stabilizing pair with rho <= max_rho")
+    DK = rng.standard_normal(K0.shape)
+    DL = rng.standard_normal(L0.shape)
+    scale = radius * max(1.0, float(np.sqrt(np.sum(K0**2) + np.sum(L0**2))))
+    norm = float(np.sqrt(np.sum(DK**2) + np.sum(DL**2)))
+    t = scale / norm
+    for _ in range(max_halvings):
+        K, L = K0 + t * DK, L0 + t * DL
+        if closed_loop_spectral_radius(game, K, L) <= max_rho:
+            return K, L
+        t /= 2.0
+    return K0, L0  # pragma: no cover - unreachable for a stabilizing center

@@ -68,7 +68,7 @@ def _as_gain(name: str, value: Any, shape: tuple[int, int]) -> np.ndarray:
         )
     if not np.all(np.isfinite(M)):
         i, j = (int(k) for k in np.argwhere(~np.isfinite(M))[0])
-        raise InvalidPolicyError(f"{name} has a non-finite entry: {name}[{i}, {j}] = {M[i, j]!r}")
+        raise InvalidPolicyError(f"{name} has a non-finite entry: {name}[{i}, {j}] = {float(M[i, j])!r}")
     return M
 
 

@@ -1,0 +1,57 @@
+r"""Lemma 3 (``lemma:policy_grad``): the policy gradients of ``C(K, L)`` are
+
+.. math::
+
+    \nabla_K C = 2[(R^u + B^T P_{K,L} B) K - B^T P_{K,L}(A - C L)]\Sigma_{K,L},\\
+    \nabla_L C = 2[(-R^v + C^T P_{K,L} C) L - C^T P_{K,L}(A - B K)]\Sigma_{K,L}.
+
+Checked against central finite differences of ``C(K, L)`` at random
+stabilizing pairs of random games satisfying Assumption 1 (relative error
+``<= 1e-6``; a central difference with step ``eps^(1/3)`` is accurate to
+about ``1e-10`` relative on these well-conditioned instances).  The broken
+variant (the sign of ``nabla_L`` flipped, as a descent-for-both bug would
+have it) must fail the same check.
+"""
+
+import numpy as np
+from hypothesis import assume, given
+from hypothesis import strategies as st
+
+from lqverify import cost, evaluate
+from lqverify.generators import random_game, random_stabilizing_pair
+from lqverify.gradcheck import check_gradient
+
+RTOL = 1e-6
+
+instances = st.builds(
+    lambda seed, d, m1, m2, radius: (seed, d, m1, m2, radius),
+    st.integers(0, 2**32 - 1),
+    st.integers(1, 6),
+    st.integers(1, 3),
+    st.integers(1, 3),
+    st.floats(0.01, 0.5),
+)
+
+
+def _instance(args):
+    seed, d, m1, m2, radius = args
+    game, _ = random_game(seed, d=d, m1=m1, m2=m2)
+    K, L = random_stabilizing_pair(game, seed + 1, radius=radius)
+    return game, K, L, evaluate(game, K, L)
+
+
+@given(instances)
+def test_lemma3_gradients_match_finite_differences(args):
+    game, K, L, ev = _instance(args)
+    ck = check_gradient(lambda X: cost(game, X, L), K, ev.grad_K, rtol=RTOL)
+    cl = check_gradient(lambda X: cost(game, K, X), L, ev.grad_L, rtol=RTOL)
+    assert ck.passed, ck.relative_error
+    assert cl.passed, cl.relative_error
+
+
+@given(instances)
+def test_broken_variant_is_rejected(args):
+    game, K, L, ev = _instance(args)
+    assume(np.linalg.norm(ev.grad_L) > 0)  # a random pair is not stationary a.s.
+    bad = check_gradient(lambda X: cost(game, K, X), L, -ev.grad_L, rtol=RTOL)
+    assert not bad.passed

@@ -1,0 +1,43 @@
+"""The README's Python example runs, and public functions document their parameters."""
+
+import inspect
+import re
+from pathlib import Path
+
+import pytest
+
+import lqverify
+from lqverify import game, generators, gradcheck, policy, riccati
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_readme_python_example_runs(capsys):
+    text = (ROOT / "README.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    assert blocks, "README has no Python example"
+    exec(compile(blocks[0], "README.md", "exec"), {})
+    out = capsys.readouterr().out.split("\n")
+    assert out[0].startswith("solved") and out[-2] == "True"
+
+
+PUBLIC_MODULES = [game, policy, riccati, generators, gradcheck]
+
+
+def _public_functions():
+    for mod in PUBLIC_MODULES:
+        for name in mod.__all__:
+            obj = getattr(mod, name)
+            if inspect.isfunction(obj):
+                yield f"{mod.__name__}.{name}", obj
+
+
+@pytest.mark.parametrize("qualname, func", list(_public_functions()),
+                         ids=[q for q, _ in _public_functions()])
+def test_public_functions_have_docstrings(qualname, func):
+    doc = inspect.getdoc(func)
+    assert doc and len(doc) > 20, f"{qualname} has no docstring"
+
+
+def test_version_is_exposed():
+    assert re.fullmatch(r"\d+\.\d+\.\d+", lqverify.__version__)

@@ -1,0 +1,125 @@
+"""Policy evaluation: Lyapunov solutions, cost, Lemma 3 gradients."""
+
+import numpy as np
+import pytest
+
+from lqverify import InvalidPolicyError, NotStabilizingError, cost, evaluate, is_stabilizing
+from lqverify.generators import random_game, random_stabilizing_pair
+from lqverify.gradcheck import check_gradient
+from lqverify.policy import P_KL, Sigma_KL, W_matrix, closed_loop
+
+# Lemma 3 (lemma:policy_grad) is checked against central differences of C(K, L).
+# With step eps^(1/3) the difference error is ~eps^(2/3) ~ 4e-11 relative to the
+# cost's curvature scale; 1e-6 (the issue's bound) leaves wide room for
+# conditioning while a wrong formula misses it by orders of magnitude.
+GRAD_RTOL = 1e-6
+
+
+def _lemma3_errors(game, K, L):
+    ev = evaluate(game, K, L)
+    ck = check_gradient(lambda X: cost(game, X, L), K, ev.grad_K, rtol=GRAD_RTOL)
+    cl = check_gradient(lambda X: cost(game, K, X), L, ev.grad_L, rtol=GRAD_RTOL)
+    return ck, cl
+
+
+def _pairs_for(game, seed, n=3):
+    rng = np.random.default_rng(seed)
+    return [random_stabilizing_pair(game, rng, radius=0.3) for _ in range(n)]
+
+
+@pytest.mark.parametrize("which", ["case1", "case2"])
+def test_lemma3_gradients_on_paper_cases(request, which):
+    game = request.getfixturevalue(which)
+    for K, L in _pairs_for(game, seed=7):
+        ck, cl = _lemma3_errors(game, K, L)
+        assert ck.passed and cl.passed, (ck.relative_error, cl.relative_error)
+
+
+@pytest.mark.parametrize("seed, d, m1, m2", [(0, 2, 1, 1), (1, 4, 2, 1), (2, 5, 2, 3), (3, 8, 3, 2)])
+def test_lemma3_gradients_on_random_games(seed, d, m1, m2):
+    game, _ = random_game(seed, d=d, m1=m1, m2=m2)
+    for K, L in _pairs_for(game, seed=seed + 100, n=2):
+        ck, cl = _lemma3_errors(game, K, L)
+        assert ck.passed and cl.passed, (ck.relative_error, cl.relative_error)
+
+
+def test_wrong_gradients_are_rejected(case1):
+    """The same helper must reject a gradient with a wrong sign, a missing
+    Sigma factor, or player 1's formula with A in place of A - C L."""
+    K, L = _pairs_for(case1, seed=3, n=1)[0]
+    ev = evaluate(case1, K, L)
+    f_K = lambda X: cost(case1, X, L)  # noqa: E731
+    f_L = lambda X: cost(case1, K, X)  # noqa: E731
+    wrong = {
+        "sign of grad_L": (f_L, L, -ev.grad_L),
+        "no Sigma factor": (f_K, K, 2 * ev.E),
+        "factor 1 not 2": (f_K, K, ev.E @ ev.Sigma),
+        "A instead of A - CL": (
+            f_K, K,
+            2 * ((case1.Ru + case1.B.T @ ev.P @ case1.B) @ K - case1.B.T @ ev.P @ case1.A) @ ev.Sigma,
+        ),
+    }
+    for name, (f, X, G) in wrong.items():
+        res = check_gradient(f, X, G, rtol=GRAD_RTOL)
+        assert not res.passed, name
+        assert res.relative_error > 1e3 * GRAD_RTOL, name
+
+
+def test_lyapunov_solutions_and_cost(case1, sol1):
+    K, L = _pairs_for(case1, seed=5, n=1)[0]
+    ev = evaluate(case1, K, L)
+    A_cl = closed_loop(case1, K, L)
+    Q_KL = case1.Q + K.T @ case1.Ru @ K - L.T @ case1.Rv @ L
+    np.testing.assert_allclose(ev.P, Q_KL + A_cl.T @ ev.P @ A_cl, rtol=0, atol=1e-13 * np.linalg.norm(ev.P))
+    np.testing.assert_allclose(ev.Sigma, case1.Sigma0 + A_cl @ ev.Sigma @ A_cl.T, rtol=0,
+                               atol=1e-13 * np.linalg.norm(ev.Sigma))
+    # tr(P Sigma0) = tr(Q_KL Sigma): the two Lyapunov solutions are dual.
+    assert ev.cost == pytest.approx(np.trace(Q_KL @ ev.Sigma), rel=1e-12)
+    # The truncated series sum_t x_t^T Q_KL x_t converges to C(K, L).
+    S, M = np.zeros((3, 3)), case1.Sigma0.copy()
+    for _ in range(4000):
+        S += M
+        M = A_cl @ M @ A_cl.T
+    assert np.trace(Q_KL @ S) == pytest.approx(ev.cost, rel=1e-9)
+    assert np.array_equal(P_KL(case1, K, L), ev.P) and np.array_equal(Sigma_KL(case1, K, L), ev.Sigma)
+    assert ev.residual < 1e-14
+    # At the NE: P_{K*,L*} = P*, C(K*, L*) = value, gradients vanish.
+    ev_star = evaluate(case1, sol1.K, sol1.L)
+    np.testing.assert_allclose(ev_star.P, sol1.P, rtol=1e-12)
+    assert np.linalg.norm(ev_star.grad_K) < 1e-12 and np.linalg.norm(ev_star.grad_L) < 1e-12
+
+
+def test_large_game_lyapunov_residual():
+    game, sol = random_game(11, d=30, m1=3, m2=2)
+    K, L = random_stabilizing_pair(game, 12, radius=0.05)
+    assert evaluate(game, K, L).residual < 1e-13
+
+
+def test_not_stabilizing_is_an_error(case1):
+    K = np.zeros((1, 3))
+    L = np.array([[-40.0, 0.0, 0.0]])
+    assert not is_stabilizing(case1, K, L)
+    with pytest.raises(NotStabilizingError, match=r"not stabilizing: rho\(A - B K - C L\) = ") as info:
+        evaluate(case1, K, L)
+    assert info.value.spectral_radius >= 1
+    with pytest.raises(ArithmeticError):
+        cost(case1, K, L)
+    assert cost(case1, K, L, unstable="inf") == float("inf")
+
+
+def test_policy_validation(case1, sol1):
+    with pytest.raises(InvalidPolicyError, match=r"Incompatible dimensions of K matrix; expected \(1, 3\) but found \(3, 1\)"):
+        evaluate(case1, np.zeros((3, 1)), np.zeros((1, 3)))
+    with pytest.raises(InvalidPolicyError, match=r"L has a non-finite entry: L\[0, 2\] = nan"):
+        evaluate(case1, np.zeros((1, 3)), [[0.0, 0.0, np.nan]])
+    with pytest.raises(ValueError, match="non-numeric"):
+        evaluate(case1, [["a", 0, 0]], np.zeros((1, 3)))
+    # A flat vector is accepted when m = 1.
+    assert evaluate(case1, sol1.K.ravel(), sol1.L.ravel()).K.shape == (1, 3)
+
+
+def test_W_matrix_matches_definition(case1, sol1):
+    W = W_matrix(case1, sol1.P)
+    P, B, C = sol1.P, case1.B, case1.C
+    expected = case1.Rv - C.T @ (P - P @ B @ np.linalg.inv(case1.Ru + B.T @ P @ B) @ B.T @ P) @ C
+    np.testing.assert_allclose(W, expected, rtol=1e-14)

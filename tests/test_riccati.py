@@ -1,0 +1,155 @@
+"""The exact solution: GARE (equ:P_GARE, equ:K_GARE, equ:L_GARE), Assumption 1,
+and the inner problem (equ:Inner_Riccati, equ:KL_def)."""
+
+import numpy as np
+import pytest
+
+from lqverify import (
+    InnerProblemError,
+    NoStabilizingSolutionError,
+    ZeroSumLQGame,
+    evaluate,
+    solve_gare,
+    solve_inner,
+)
+from lqverify.errors import AssumptionError
+from lqverify.generators import random_game, random_stabilizing_pair
+from lqverify.gradcheck import check_gradient
+from lqverify.riccati import gare_gains, gare_residual
+
+# Section 6 of the paper prints P* to 4 decimals ("By direct calculation").
+PAPER_P = {
+    1: [[23.7658, 16.8959, 0.0937], [16.8959, 18.4645, 0.1014], [0.0937, 0.1014, 1.0107]],
+    2: [[6.0173, 5.6702, -0.0071], [5.6702, 5.4213, -0.0067], [-0.0071, -0.0067, 0.0102]],
+}
+PAPER_LAMBDA_II = {1: 0.8739, 2: -0.0011}
+
+#: The issue's bound for the relative GARE residual.
+RESIDUAL_BOUND = 1e-12
+
+
+@pytest.mark.parametrize("n", [1, 2])
+def test_paper_P_star_and_assumption(n, request):
+    sol = request.getfixturevalue(f"sol{n}")
+    np.testing.assert_array_equal(np.round(sol.P, 4), PAPER_P[n])
+    assert round(sol.assumption.Q_minus_LtRvL_min_eig, 4) == PAPER_LAMBDA_II[n]
+    # "one can easily check that Rv - C^T P* C > 0 is satisfied for both".
+    assert sol.assumption.i and sol.status == "solved"
+    assert sol.assumption.ii is (n == 1)
+    assert sol.riccati_residual <= RESIDUAL_BOUND and sol.converged
+    assert sol.cross_check.converged and sol.cross_check.relative_difference < 1e-12
+
+
+def test_case2_message_names_failed_ii(sol2):
+    assert "Assumption 1 (ii) fails" in sol2.message and "-0.0011" in sol2.message
+    sol2.require_assumption()  # (i) holds: no error
+    with pytest.raises(AssumptionError, match=r"\(ii\) fails"):
+        sol2.require_assumption(ii=True)
+
+
+@pytest.mark.parametrize("seed, d, m1, m2", [(0, 2, 1, 1), (1, 5, 2, 2), (2, 10, 3, 2),
+                                             (3, 20, 4, 3), (4, 30, 5, 5), (5, 30, 1, 1)])
+def test_residual_and_cross_check_on_random_games(seed, d, m1, m2):
+    game, sol = random_game(seed, d=d, m1=m1, m2=m2)
+    assert sol.status == "solved" and sol.assumption.i and sol.assumption.ii
+    assert sol.riccati_residual <= RESIDUAL_BOUND
+    # An independent Newton run from the LQR start lands on the same P*; both
+    # are at rounding level, so they can differ by about cond * eps.
+    assert sol.cross_check.converged
+    assert sol.cross_check.relative_difference <= 1e-10
+    assert sol.cross_check.residual <= RESIDUAL_BOUND
+    # P* = P_{K*,L*}: the NE pair evaluates back to the Riccati solution.
+    np.testing.assert_allclose(evaluate(game, sol.K, sol.L).P, sol.P, rtol=1e-10, atol=0)
+
+
+def test_residual_detects_a_wrong_P(case1, sol1):
+    wrong = sol1.P * (1 + 1e-6)
+    assert gare_residual(case1, wrong) > 1e3 * RESIDUAL_BOUND
+
+
+def test_paper_gain_formulas_match_stacked_solve(case1, case2, sol1, sol2):
+    for game, sol in ((case1, sol1), (case2, sol2)):
+        K, L = gare_gains(game, sol.P)
+        np.testing.assert_allclose(K, sol.K, rtol=1e-12)
+        np.testing.assert_allclose(L, sol.L, rtol=1e-12)
+
+
+def test_value_is_trace(case1, sol1):
+    assert sol1.value == pytest.approx(np.trace(sol1.P @ case1.Sigma0), rel=1e-15)
+
+
+def test_small_Rv_is_assumption_i_failure_not_solved(case1):
+    # scipy's DARE returns a stabilizing, positive definite P here, with no
+    # error, yet Rv - C^T P C < 0: the game has no value in the paper's sense.
+    game = case1.replace(Rv=[[1e-5]])
+    sol = solve_gare(game)
+    assert sol.assumption.stabilizing and sol.assumption.P_min_eig > 0
+    assert sol.assumption.Rv_minus_CtPC_min_eig < 0
+    assert sol.status == "assumption_i_fails" and not sol.assumption.i
+    assert "Rv - C^T P* C is not positive definite" in sol.message
+    with pytest.raises(AssumptionError, match="Rv - C"):
+        sol.require_assumption()
+
+
+def test_indefinite_P_is_assumption_i_failure():
+    game = ZeroSumLQGame(A=[[1.0]], B=[[1.0]], C=[[1.0]], Q=[[1.0]], Ru=[[1.0]], Rv=[[0.5]])
+    sol = solve_gare(game)
+    assert sol.status == "assumption_i_fails" and "P* is not positive definite" in sol.message
+
+
+def test_non_stabilizable_game_raises():
+    game = ZeroSumLQGame(A=np.diag([2.0, 0.5]), B=[[0.0], [1.0]], C=[[0.0], [1.0]],
+                         Q=np.eye(2), Ru=[[1.0]], Rv=[[1.0]])
+    with pytest.raises(NoStabilizingSolutionError, match="no stabilizing solution"):
+        solve_gare(game)
+
+
+# --- inner problem -------------------------------------------------------------
+
+
+def test_inner_at_L_star_is_the_NE(case1, sol1):
+    inner = solve_inner(case1, sol1.L)
+    np.testing.assert_allclose(inner.P, sol1.P, rtol=1e-11)
+    np.testing.assert_allclose(inner.K, sol1.K, rtol=1e-10)
+    assert np.linalg.norm(inner.grad) < 1e-12 * np.linalg.norm(sol1.L)
+
+
+@pytest.mark.parametrize("which", ["case1", "case2"])
+def test_inner_solution_properties(request, which):
+    game = request.getfixturevalue(which)
+    sol = solve_gare(game)
+    rng = np.random.default_rng(4)
+    for _ in range(3):
+        _, L = random_stabilizing_pair(game, rng, radius=0.2)
+        inner = solve_inner(game, L)
+        ev = evaluate(game, inner.K, L)
+        assert inner.residual < 1e-14
+        # Stationarity of K(L) (equ:KL_def): E_{K(L),L} = (Ru + B^T P B) K - B^T P A_L
+        # vanishes, relative to the size of either of its two terms.
+        term = np.linalg.norm((game.Ru + game.B.T @ ev.P @ game.B) @ inner.K)
+        assert np.linalg.norm(ev.E) <= 1e-12 * term
+        # P_L* = P_{K(L),L} and the paper's closed form of the nested gradient
+        # equals Lemma 3's grad_L at (K(L), L).
+        np.testing.assert_allclose(inner.P, ev.P, rtol=1e-11)
+        np.testing.assert_allclose(inner.grad, ev.grad_L, rtol=1e-9, atol=1e-13)
+        # Envelope theorem: the nested gradient is the gradient of C~(L).
+        chk = check_gradient(lambda X: solve_inner(game, X).cost, L, inner.grad, rtol=1e-6)
+        assert chk.passed, chk.relative_error
+        # K(L) minimizes C(., L): any stabilizing perturbation costs more.
+        K2, _ = random_stabilizing_pair(game, rng, center=(inner.K, L), radius=0.05)
+        assert evaluate(game, K2, L).cost >= inner.cost
+    assert sol.status == "solved"
+
+
+def test_inner_wrong_nested_gradient_rejected(case1):
+    _, L = random_stabilizing_pair(case1, 9, radius=0.2)
+    inner = solve_inner(case1, L)
+    bad = check_gradient(lambda X: solve_inner(case1, X).cost, L, inner.grad @ np.linalg.inv(inner.Sigma))
+    assert not bad.passed
+
+
+def test_inner_problem_without_stabilizing_solution(case1):
+    with pytest.raises(InnerProblemError, match="no stabilizing solution"):
+        solve_inner(case1, [[3.0, 0.0, 0.0]])
+    with pytest.raises(InnerProblemError, match="Ru \\+ B\\^T P_L B is not positive definite"):
+        solve_inner(case1, [[10.0, 10.0, 10.0]])
