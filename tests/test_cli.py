@@ -10,7 +10,7 @@ import pytest
 from lqverify.cli import main
 from lqverify.game import game_to_dict, paper_case
 
-from bad_games import BAD_GAME_FILES, case1_dict
+from tests.bad_games import BAD_GAME_FILES, case1_dict
 
 
 def run(capsys, *argv):

@@ -10,7 +10,7 @@ from lqverify import InvalidGameError, ZeroSumLQGame, load_game, paper_case, sav
 from lqverify.errors import GameFileError, LQVerifyError
 from lqverify.game import game_from_dict, game_to_dict
 
-from bad_games import BAD_GAME_FILES, case1_dict
+from tests.bad_games import BAD_GAME_FILES, case1_dict
 
 
 def test_dimensions_and_defaults():
