@@ -14,6 +14,8 @@ from .errors import (
     LQVerifyError,
     NoStabilizingSolutionError,
     NotStabilizingError,
+    ProjectionError,
+    AlgorithmError,
 )
 from .game import ZeroSumLQGame, load_game, paper_case, save_game
 from .policy import (
@@ -51,4 +53,6 @@ __all__ = [
     "NoStabilizingSolutionError",
     "InnerProblemError",
     "AssumptionError",
+    "ProjectionError",
+    "AlgorithmError",
 ]

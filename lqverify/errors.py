@@ -19,6 +19,8 @@ __all__ = [
     "NoStabilizingSolutionError",
     "InnerProblemError",
     "AssumptionError",
+    "ProjectionError",
+    "AlgorithmError",
 ]
 
 
@@ -67,3 +69,14 @@ class InnerProblemError(NoStabilizingSolutionError):
 class AssumptionError(LQVerifyError, ArithmeticError):
     """The game fails a part of Assumption 1 (``assum:invertibility``) that
     the requested operation needs."""
+
+
+class ProjectionError(LQVerifyError, ArithmeticError):
+    """A projection onto ``Omega`` (``equ:def_proj_GD``, ``_NG``, ``_GN``)
+    could not be computed reliably: the SDP solver did not report an
+    optimal status, or the result fails its optimality check."""
+
+
+class AlgorithmError(LQVerifyError, ArithmeticError):
+    """A policy-optimization run cannot start (e.g. its initial pair is not
+    stabilizing or its initial ``L`` is not in ``Omega``)."""
