@@ -14,7 +14,7 @@ from .errors import InvalidOptionError, NoStabilizingSolutionError
 from .game import ZeroSumLQGame
 from .riccati import GameSolution, solve_gare
 
-__all__ = ["as_generator", "random_spd", "random_game", "random_stabilizing_pair"]
+__all__ = ["as_generator", "random_spd", "random_game", "random_stabilizing_pair", "random_initial_pair"]
 
 
 def as_generator(seed: int | np.random.Generator | None) -> np.random.Generator:
@@ -152,3 +152,47 @@ def random_stabilizing_pair(
             return K, L
         t /= 2.0
     return K0, L0  # pragma: no cover - unreachable for a stabilizing center
+
+
+def random_initial_pair(
+    game: ZeroSumLQGame,
+    seed: int | np.random.Generator | None = None,
+    *,
+    L_scale: float = 0.5,
+    K_radius: float = 0.3,
+    max_rho: float = 0.999,
+) -> tuple[np.ndarray, np.ndarray]:
+    """A random stabilizing initialization ``(K0, L0)`` for the algorithms.
+
+    ``L0 = s G`` with ``G`` Gaussian and ``s`` chosen so that
+    ``||Rv^{1/2} L0 Q^{-1/2}||_2 = L_scale``; hence
+    ``Q - L0^T Rv L0 >= (1 - L_scale^2) Q``: ``L0`` lies in ``Omega`` for every
+    ``zeta <= (1 - L_scale^2) lambda_min(Q)``.  ``K0`` is ``K(L0)`` (the
+    exact inner solution) plus a Gaussian perturbation of relative size
+    ``K_radius``, halved until ``rho(A - B K0 - C L0) <= max_rho``.
+
+    Raises
+    ------
+    InnerProblemError
+        If the inner problem at ``L0`` has no stabilizing solution.
+    """
+    from .policy import closed_loop_spectral_radius
+    from .riccati import solve_inner
+
+    if not 0.0 <= L_scale < 1.0:
+        raise InvalidOptionError(f"L_scale must lie in [0, 1); got {L_scale!r}")
+    rng = as_generator(seed)
+    G = rng.standard_normal((game.m2, game.d))
+    Rv_half = np.linalg.cholesky(game.Rv).T
+    Q_inv_half = np.linalg.inv(np.linalg.cholesky(game.Q).T)
+    norm = np.linalg.norm(Rv_half @ G @ Q_inv_half, 2)
+    L0 = (L_scale / norm) * G if norm > 0 else G * 0.0
+    K_L0 = solve_inner(game, L0).K
+    D = rng.standard_normal(K_L0.shape)
+    t = K_radius * max(1.0, float(np.linalg.norm(K_L0))) / float(np.linalg.norm(D))
+    for _ in range(60):
+        K0 = K_L0 + t * D
+        if closed_loop_spectral_radius(game, K0, L0) <= max_rho:
+            return K0, L0
+        t /= 2.0
+    return K_L0, L0  # pragma: no cover - K(L0) itself is stabilizing

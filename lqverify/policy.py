@@ -52,6 +52,7 @@ __all__ = [
     "grad_K",
     "grad_L",
     "W_matrix",
+    "evaluation_from_solutions",
 ]
 
 
@@ -312,3 +313,26 @@ def W_matrix(game: ZeroSumLQGame, P: np.ndarray) -> np.ndarray:
     PB = P @ B
     inner = P - PB @ np.linalg.solve(game.Ru + B.T @ PB, PB.T)
     return symmetrize(game.Rv - C.T @ inner @ C)
+
+
+def evaluation_from_solutions(
+    game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray, P: np.ndarray, Sigma: np.ndarray
+) -> PolicyEvaluation:
+    """A :class:`PolicyEvaluation` from ``P_{K,L}`` and ``Sigma_{K,L}`` that
+    the caller already solved for (e.g. :func:`lqverify.riccati.solve_inner`),
+    so the two Lyapunov equations are not solved twice.  The residuals are
+    recomputed, so a wrong ``P`` or ``Sigma`` shows up in ``residual``."""
+    K, L = validate_policy(game, K, L)
+    A_cl = game.A - game.B @ K - game.C @ L
+    rho = _require_stable(A_cl)
+    Q_KL = symmetrize(game.Q + K.T @ game.Ru @ K - L.T @ game.Rv @ L)
+    res_P = relative_residual(A_cl.T @ P @ A_cl + Q_KL - P, A_cl.T @ P @ A_cl, Q_KL, P)
+    res_S = relative_residual(A_cl @ Sigma @ A_cl.T + game.Sigma0 - Sigma,
+                              A_cl @ Sigma @ A_cl.T, game.Sigma0, Sigma)
+    E = _E(game, K, L, P)
+    F = _F(game, K, L, P)
+    return PolicyEvaluation(
+        K=K, L=L, A_cl=A_cl, spectral_radius=rho, P=P, Sigma=Sigma,
+        cost=float(np.trace(P @ game.Sigma0)), E=E, F=F,
+        grad_K=2.0 * E @ Sigma, grad_L=2.0 * F @ Sigma, residual=max(res_P, res_S),
+    )

@@ -1,0 +1,54 @@
+"""The paper's policy-optimization algorithms.
+
+* :func:`run_inner` -- the inner loop for a fixed ``L`` (``equ:inner_gd``,
+  ``equ:inner_natural_gd``, ``equ:inner_gauss_newton``);
+* :func:`nested_gradient` -- projected nested-gradient methods
+  (``equ:algorithm_nested_L``, ``equ:algorithm_natural_nested_L``,
+  ``equ:algorithm_nested_precond_L``);
+* :func:`alternating_gradient`, :func:`gradient_descent_ascent` -- the
+  Appendix C variants (``alg:AG``, ``alg:GDA``);
+* :func:`run` -- any of the three outer methods by name.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ..game import ZeroSumLQGame
+from ._steps import UPDATES, check_choice
+from .inner import InnerRun, run_inner
+from .nested import nested_gradient
+from .records import History, RunResult
+from .simultaneous import alternating_gradient, gradient_descent_ascent
+
+__all__ = [
+    "METHODS",
+    "UPDATES",
+    "run",
+    "run_inner",
+    "InnerRun",
+    "nested_gradient",
+    "alternating_gradient",
+    "gradient_descent_ascent",
+    "History",
+    "RunResult",
+]
+
+METHODS = ("nested", "alternating", "gda")
+
+_RUNNERS = {
+    "nested": nested_gradient,
+    "alternating": alternating_gradient,
+    "gda": gradient_descent_ascent,
+}
+
+
+def run(game: ZeroSumLQGame, *, method: str = "nested", update: str = "gn",
+        **options: Any) -> RunResult:
+    """Run ``method`` (``"nested"``, ``"alternating"`` or ``"gda"``) with
+    ``update`` (``"pg"``, ``"npg"``, ``"gn"``); ``options`` go to
+    :func:`nested_gradient`, :func:`alternating_gradient` or
+    :func:`gradient_descent_ascent`."""
+    check_choice("method", method, METHODS)
+    check_choice("update", update, UPDATES)
+    return _RUNNERS[method](game, update=update, **options)

@@ -1,0 +1,268 @@
+r"""Projected nested-gradient methods (the paper's Section 4).
+
+For the current ``L_t`` the inner problem is solved (``K(L_t)``, by the
+exact Riccati solve or by an inner policy-optimization loop), then
+player 2 takes a projected ascent step on ``C~(L) = C(K(L), L)``:
+
+.. math::
+
+    L_{t+1} = P^{GD}_\Omega[L_t + \eta \nabla_L \tilde C(L_t)]                          \quad (pg,\ equ:algorithm\_nested\_L)\\
+    L_{t+1} = P^{NG}_\Omega[L_t + \eta \nabla_L \tilde C(L_t) \Sigma^{-1}]              \quad (npg,\ equ:algorithm\_natural\_nested\_L)\\
+    L_{t+1} = P^{GN}_\Omega[L_t + \eta W_L^{-1} \nabla_L \tilde C(L_t) \Sigma^{-1}]     \quad (gn,\ equ:algorithm\_nested\_precond\_L)
+
+with ``Sigma = Sigma_{K(L_t),L_t}`` and ``W_L`` of ``eq:define_wll``.  The
+projection (onto ``Omega = {L : Q - L^T Rv L >= zeta I}``) can be switched
+off, as in the paper's experiments.  The recorded gradient mapping is
+``(L_{t+1} - L_t) / (2 eta)`` (``equ:def_check_G``): with the projection
+off it is half the update direction.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..errors import AlgorithmError, InnerProblemError, NotStabilizingError
+from ..game import ZeroSumLQGame
+from ..policy import PolicyEvaluation, W_matrix, evaluate, evaluation_from_solutions
+from ..riccati import GameSolution, solve_inner
+from ._runner import Callback, Recorder, exact_solution, initial_pair
+from ._steps import (
+    UPDATES,
+    L_direction,
+    check_choice,
+    check_count,
+    check_positive,
+    lambda_min_QL,
+    stationarity_L,
+)
+from .inner import run_inner
+from .records import RunResult
+
+__all__ = ["nested_gradient", "default_eta_nested", "default_zeta", "INNER_SOLVERS"]
+
+INNER_SOLVERS = ("exact", "pg", "npg", "gn")
+_PROJECTION_KIND = {"pg": "gd", "npg": "ng", "gn": "gn"}
+#: Backtracking halves eta at most this many times per step.
+MAX_HALVINGS = 30
+
+
+def default_eta_nested(update: str, ev0: PolicyEvaluation, W0: np.ndarray) -> float:
+    """Default outer step size, from the initial point.
+
+    ``gn``: ``1/2`` -- then ``L_{t+1} = -W^{-1} C^T P (A - B (Ru + B^T P B)^{-1} B^T P A)``,
+    player 2's policy-iteration step.  ``npg``: ``1 / (4 ||W_{L_0}||)``, half of
+    the natural step that would equal the Gauss-Newton one were ``W`` a
+    multiple of the identity.  ``pg``: ``1 / (4 ||W_{L_0}|| ||Sigma_0||)``
+    with ``Sigma_0 = Sigma_{K(L_0),L_0}``.  These make the natural and plain
+    steps conservative relative to Gauss-Newton (as the paper's step-size
+    conditions ``equ:stepsz_cond_*`` are), so the ordering of speed
+    GN < NPG < PG is a property of the methods, not of tuning.
+    """
+    if update == "gn":
+        return 0.5
+    w = float(np.linalg.norm(W0, 2))
+    eta = 1.0 / (4.0 * w)
+    return eta if update == "npg" else eta / float(np.linalg.norm(ev0.Sigma, 2))
+
+
+def default_zeta(game: ZeroSumLQGame, solution: GameSolution | None) -> float:
+    """Default ``zeta`` of ``Omega``: ``lambda_min(Q - L*^T Rv L*) / 2``.
+
+    Under Assumption 1 (ii) this lies strictly inside ``(0, lambda_min(Q~_{L*}))``,
+    so ``L* in Omega`` (``equ:def_Omega``).  Without (ii) no ``Omega`` of this
+    form contains ``L*`` and there is no default.
+    """
+    if solution is None or not solution.assumption.ii:
+        raise AlgorithmError(
+            "no default zeta: Assumption 1 (ii) does not hold (or the game has no solution), "
+            "so no Omega contains L*; pass zeta explicitly"
+        )
+    return 0.5 * solution.assumption.Q_minus_LtRvL_min_eig
+
+
+class _Inner:
+    """Solves the inner problem at a given L, warm-started, and returns the
+    policy evaluation at (K(L), L) plus W_L."""
+
+    def __init__(self, game: ZeroSumLQGame, method: str, alpha: float | None, tol: float,
+                 max_iter: int):
+        self.game, self.method, self.alpha, self.tol, self.max_iter = game, method, alpha, tol, max_iter
+
+    def __call__(self, L: np.ndarray, K_warm: np.ndarray | None):
+        game = self.game
+        if self.method == "exact":
+            inn = solve_inner(game, L)
+            ev = evaluation_from_solutions(game, inn.K, L, inn.P, inn.Sigma)
+            return ev, inn.W, 0
+        ev0 = None
+        if K_warm is not None:
+            try:
+                ev0 = evaluate(game, K_warm, L)
+            except NotStabilizingError:
+                ev0 = None
+        if ev0 is None:
+            # The previous K does not stabilize the new L (or there is none):
+            # start the inner loop from the Riccati K(L), a stabilizing start.
+            ev0 = evaluate(game, solve_inner(game, L).K, L)
+        run = run_inner(game, L, ev0.K, update=self.method, alpha=self.alpha, tol=self.tol,
+                        max_iter=self.max_iter, evaluation=ev0)
+        if run.status == "left_stabilizing_set":
+            raise InnerProblemError(run.message)
+        return run.evaluation, W_matrix(game, run.evaluation.P), run.iterations
+
+
+def nested_gradient(
+    game: ZeroSumLQGame,
+    *,
+    update: str = "gn",
+    eta: float | None = None,
+    inner: str = "exact",
+    inner_alpha: float | None = None,
+    inner_tol: float = 1e-13,
+    inner_max_iter: int = 100_000,
+    projection: bool = False,
+    zeta: float | None = None,
+    K0: Any = None,
+    L0: Any = None,
+    seed: int | None = 0,
+    tol: float = 1e-11,
+    max_iter: int = 5000,
+    backtracking: bool = False,
+    solution: GameSolution | None = None,
+    callback: Callback | None = None,
+) -> RunResult:
+    """Run a (projected) nested-gradient method.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+    update : {"pg", "npg", "gn"}, default "gn"
+        Outer update: nested gradient, natural nested gradient, Gauss-Newton.
+    eta : float, optional
+        Outer step size; default :func:`default_eta_nested`.
+    inner : {"exact", "pg", "npg", "gn"}, default "exact"
+        How ``K(L_t)`` is found: the inner Riccati equation, or the inner
+        policy-optimization loop (:func:`lqverify.algorithms.inner.run_inner`)
+        warm-started from the previous ``K``.
+    inner_alpha, inner_tol, inner_max_iter
+        Options of the inner loop.
+    projection : bool, default False
+        Project onto ``Omega`` with the projection matching ``update``
+        (``P^GD``, ``P^NG``, ``P^GN``).  The paper's experiments ran without.
+    zeta : float, optional
+        ``Omega``'s margin; default :func:`default_zeta`.  ``L0`` must lie in
+        ``Omega`` when the projection is on.
+    K0, L0 : array_like, optional
+        The initial pair (``K0`` starts an iterative inner loop); default
+        :func:`lqverify.generators.random_initial_pair` from ``seed``.
+    seed : int, default 0
+    tol : float, default 1e-11
+        Stop when the relative stationarity of ``L_t``,
+        ``||F|| / (||(-Rv + C^T P C) L|| + ||C^T P (A - B K)||)``, is ``<= tol``.
+    max_iter : int, default 5000
+    backtracking : bool, default False
+        Halve ``eta`` (up to 30 times per step) until the inner problem at
+        the next iterate is solvable and ``C~`` does not decrease.  Beyond
+        the paper; the fixed-step update is the default.
+    solution : GameSolution, optional
+        The exact solution for distances; computed if not given.
+    callback : callable, optional
+        ``callback(t, row)`` after each iteration.
+
+    Returns
+    -------
+    RunResult
+    """
+    check_choice("update", update, UPDATES)
+    check_choice("inner", inner, INNER_SOLVERS)
+    for name, val in (("eta", eta), ("inner_alpha", inner_alpha), ("zeta", zeta)):
+        check_positive(name, val)
+    check_positive("tol", tol, allow_none=False)
+    check_positive("inner_tol", inner_tol, allow_none=False)
+    check_count("max_iter", max_iter)
+    check_count("inner_max_iter", inner_max_iter)
+    sol = exact_solution(game, solution)
+    K0, L0, _ = initial_pair(game, K0, L0, seed)
+    proj = None
+    if projection:
+        from ..projections import omega_margin, project
+
+        zeta = default_zeta(game, sol) if zeta is None else float(zeta)
+        margin = omega_margin(game, L0, zeta)
+        if margin < 0:
+            raise AlgorithmError(
+                f"L0 is not in Omega for zeta = {zeta:.6g}: lambda_min(Q - L0^T Rv L0) - zeta "
+                f"= {margin:.6g} < 0; choose a smaller zeta or another L0"
+            )
+        proj = project
+    solve = _Inner(game, inner, inner_alpha, inner_tol, inner_max_iter)
+    rec = Recorder(game, "nested", update, sol, callback)
+    try:
+        ev, W, n_inner = solve(L0, K0)
+    except (InnerProblemError, NotStabilizingError) as exc:
+        raise AlgorithmError(f"the inner problem at L0 cannot be solved: {exc}") from None
+    eta0 = default_eta_nested(update, ev, W) if eta is None else float(eta)
+    options = dict(update=update, eta=eta0, inner=inner, inner_alpha=inner_alpha,
+                   inner_tol=inner_tol, inner_max_iter=inner_max_iter, projection=projection,
+                   zeta=zeta, seed=seed, tol=tol, max_iter=max_iter, backtracking=backtracking,
+                   K0=K0.tolist(), L0=L0.tolist())
+    kind = _PROJECTION_KIND[update]
+    L = ev.L
+    for t in range(max_iter + 1):
+        res = stationarity_L(game, ev)
+        if not np.isfinite(ev.cost) or not np.all(np.isfinite(ev.grad_L)):
+            return rec.finish(status="diverged", message=f"non-finite values at iteration {t}",
+                              iterations=t, ev=ev, options=options)
+        direction = L_direction(game, ev, update, W=W if update == "gn" else None)
+        step = eta0
+        for halving in range(MAX_HALVINGS + 1):
+            L_tilde = L + step * direction
+            active = False
+            if proj is not None:
+                pr = proj(game, L_tilde, zeta=zeta, kind=kind, Sigma=ev.Sigma,
+                          W=W if kind == "gn" else None)
+                L_next, active = pr.L, pr.active
+            else:
+                L_next = L_tilde
+            if res <= tol or t == max_iter:
+                next_state = None
+                break
+            try:
+                next_state = solve(L_next, ev.K)
+                failure = None
+            except (InnerProblemError, NotStabilizingError) as exc:
+                next_state, failure = None, exc
+            if not backtracking:
+                break
+            if next_state is not None and next_state[0].cost >= ev.cost - 1e-14 * abs(ev.cost):
+                break
+            step /= 2.0
+        G = (L_next - L) / (2.0 * step)
+        rec.record(cost=ev.cost, grad_mapping_sq=float(np.sum(G**2)),
+                   nested_grad_sq=float(np.sum(ev.grad_L**2)),
+                   grad_K_sq=float(np.sum(ev.grad_K**2)), lambda_min_QL=lambda_min_QL(game, L),
+                   projection_active=bool(active), inner_iterations=int(n_inner), eta=step)
+        if res <= tol:
+            return rec.finish(status="converged",
+                              message=f"converged in {t} iterations (relative stationarity "
+                                      f"{res:.2e} <= tol = {tol:g})",
+                              iterations=t, ev=ev, options=options)
+        if t == max_iter:
+            break
+        if next_state is None:
+            return rec.finish(
+                status="inner_problem_failed",
+                message=f"iteration {t + 1}: the inner problem at the new L has no stabilizing "
+                        f"solution ({failure}); the iterate left the region where K(L) exists "
+                        "(use the projection, a smaller eta, or backtracking)",
+                iterations=t, ev=ev, options=options,
+                failed_at={"L": L_next, "K": ev.K})
+        ev, W, n_inner = next_state
+        L = ev.L
+    return rec.finish(status="max_iterations",
+                      message=f"stopped after max_iter = {max_iter} iterations (relative "
+                              f"stationarity {res:.2e} > tol = {tol:g})",
+                      iterations=max_iter, ev=ev, options=options)
+

@@ -1,0 +1,194 @@
+r"""The Appendix C variants: alternating-gradient (``alg:AG``) and
+gradient-descent-ascent (``alg:GDA``).
+
+Both keep an explicit pair ``(K_t, L_t)``; the cost recorded is
+``C(K_t, L_t)``.
+
+* **AG** (after Nouiehed et al. 2019): at each outer step, a finite number
+  ``inner_steps`` of player-1 updates ``K <- K - alpha d_K(K, L_t)``, then one
+  player-2 update ``L_{t+1} = L_t + eta d_L(K, L_t)``.
+* **GDA**: both players step simultaneously from ``(K_t, L_t)``.
+
+Directions ``d_K``, ``d_L`` as in :mod:`lqverify.algorithms._steps`: plain
+gradient (``pg``), natural gradient (``npg``: times ``Sigma^{-1}``), or
+Gauss-Newton (``gn``: also preconditioned by ``(Ru + B^T P B)^{-1}`` and
+``(Rv - C^T P C)^{-1}``).  No projection is applied (the paper defines
+none for these variants).  A step that leaves the stabilizing set stops the
+run with status ``"left_stabilizing_set"`` and the offending pair in
+``failed_at``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..errors import NotStabilizingError
+from ..game import ZeroSumLQGame
+from ..policy import PolicyEvaluation, evaluate
+from ..riccati import GameSolution
+from ._runner import Callback, Recorder, exact_solution, initial_pair
+from ._steps import (
+    UPDATES,
+    K_direction,
+    L_direction,
+    check_choice,
+    check_count,
+    check_positive,
+    lambda_min_QL,
+    stationarity_K,
+    stationarity_L,
+)
+from .inner import default_alpha
+from .records import RunResult
+
+__all__ = ["alternating_gradient", "gradient_descent_ascent", "default_eta_game"]
+
+
+def default_eta_game(game: ZeroSumLQGame, ev0: PolicyEvaluation, update: str) -> float:
+    """Default player-2 step size for AG and GDA, from the initial pair.
+
+    ``gn``: ``1/2`` (player 2's policy-iteration step).  ``npg``:
+    ``1 / (4 ||Rv - C^T P_0 C||)``; ``pg``: that divided by ``||Sigma_0||``.
+    """
+    if update == "gn":
+        return 0.5
+    w = float(np.linalg.norm(game.Rv - game.C.T @ ev0.P @ game.C, 2))
+    eta = 1.0 / (4.0 * w)
+    return eta if update == "npg" else eta / float(np.linalg.norm(ev0.Sigma, 2))
+
+
+def _checks(update, alpha, eta, tol, max_iter):
+    check_choice("update", update, UPDATES)
+    check_positive("alpha", alpha)
+    check_positive("eta", eta)
+    check_positive("tol", tol, allow_none=False)
+    check_count("max_iter", max_iter)
+
+
+def _run(game, *, method, update, alpha, eta, inner_steps, K0, L0, seed, tol, max_iter,
+         solution, callback) -> RunResult:
+    sol = exact_solution(game, solution)
+    K, L, ev = initial_pair(game, K0, L0, seed)
+    a = default_alpha(game, ev, update) if alpha is None else float(alpha)
+    e = default_eta_game(game, ev, update) if eta is None else float(eta)
+    options = dict(update=update, alpha=a, eta=e, seed=seed, tol=tol, max_iter=max_iter,
+                   K0=K.tolist(), L0=L.tolist())
+    if method == "alternating":
+        options["inner_steps"] = inner_steps
+    rec = Recorder(game, method, update, sol, callback)
+    for t in range(max_iter + 1):
+        res = max(stationarity_K(game, ev), stationarity_L(game, ev))
+        if not np.isfinite(ev.cost):
+            return rec.finish(status="diverged", message=f"non-finite cost at iteration {t}",
+                              iterations=t, ev=ev, options=options)
+        row = dict(cost=ev.cost, nested_grad_sq=float(np.sum(ev.grad_L**2)),
+                   grad_K_sq=float(np.sum(ev.grad_K**2)), lambda_min_QL=lambda_min_QL(game, L),
+                   projection_active=False, eta=e)
+        if res <= tol or t == max_iter:
+            dL = L_direction(game, ev, update)
+            rec.record(grad_mapping_sq=float(np.sum(dL**2)) / 4.0, inner_iterations=0, **row)
+            break
+        try:
+            if method == "gda":
+                dL = L_direction(game, ev, update)
+                K_next = K - a * K_direction(game, ev, update)
+                L_next = L + e * dL
+                n_inner = 1
+            else:
+                ev_K = ev
+                for _ in range(inner_steps):
+                    ev_K = evaluate(game, ev_K.K - a * K_direction(game, ev_K, update), L)
+                dL = L_direction(game, ev_K, update)
+                K_next, L_next = ev_K.K, L + e * dL
+                n_inner = inner_steps
+            ev_next = evaluate(game, K_next, L_next)
+        except NotStabilizingError as exc:
+            rec.record(grad_mapping_sq=float("nan"), inner_iterations=0, **row)
+            return rec.finish(
+                status="left_stabilizing_set",
+                message=f"iteration {t + 1}: the step left the stabilizing set ({exc}); "
+                        "use smaller step sizes",
+                iterations=t, ev=ev, options=options,
+                failed_at={"K": K_next if method == "gda" else K, "L": L})
+        # The gradient mapping of an unprojected step is half its direction.
+        rec.record(grad_mapping_sq=float(np.sum(dL**2)) / 4.0, inner_iterations=n_inner, **row)
+        K, L, ev = K_next, L_next, ev_next
+    if res <= tol:
+        return rec.finish(status="converged",
+                          message=f"converged in {t} iterations (relative stationarity "
+                                  f"{res:.2e} <= tol = {tol:g})",
+                          iterations=t, ev=ev, options=options)
+    return rec.finish(status="max_iterations",
+                      message=f"stopped after max_iter = {max_iter} iterations (relative "
+                              f"stationarity {res:.2e} > tol = {tol:g})",
+                      iterations=max_iter, ev=ev, options=options)
+
+
+def alternating_gradient(
+    game: ZeroSumLQGame,
+    *,
+    update: str = "gn",
+    alpha: float | None = None,
+    eta: float | None = None,
+    inner_steps: int = 5,
+    K0: Any = None,
+    L0: Any = None,
+    seed: int | None = 0,
+    tol: float = 1e-11,
+    max_iter: int = 20_000,
+    solution: GameSolution | None = None,
+    callback: Callback | None = None,
+) -> RunResult:
+    """Alternating-gradient method (``alg:AG``).
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+    update : {"pg", "npg", "gn"}, default "gn"
+    alpha : float, optional
+        Player 1's step size; default
+        :func:`lqverify.algorithms.inner.default_alpha` at ``(K0, L0)``.
+    eta : float, optional
+        Player 2's step size; default :func:`default_eta_game`.
+    inner_steps : int, default 5
+        Player-1 updates per outer step (the paper's ``T``-calligraphic).
+    K0, L0 : array_like, optional
+        Stabilizing initial pair; default random from ``seed``.
+    seed : int, default 0
+    tol : float, default 1e-11
+        Stop when both players' relative stationarity is ``<= tol``.
+    max_iter : int, default 20000
+    solution : GameSolution, optional
+    callback : callable, optional
+    """
+    _checks(update, alpha, eta, tol, max_iter)
+    check_count("inner_steps", inner_steps)
+    return _run(game, method="alternating", update=update, alpha=alpha, eta=eta,
+                inner_steps=inner_steps, K0=K0, L0=L0, seed=seed, tol=tol, max_iter=max_iter,
+                solution=solution, callback=callback)
+
+
+def gradient_descent_ascent(
+    game: ZeroSumLQGame,
+    *,
+    update: str = "gn",
+    alpha: float | None = None,
+    eta: float | None = None,
+    K0: Any = None,
+    L0: Any = None,
+    seed: int | None = 0,
+    tol: float = 1e-11,
+    max_iter: int = 20_000,
+    solution: GameSolution | None = None,
+    callback: Callback | None = None,
+) -> RunResult:
+    """Gradient-descent-ascent with simultaneous updates (``alg:GDA``).
+
+    Parameters as for :func:`alternating_gradient` (without ``inner_steps``).
+    """
+    _checks(update, alpha, eta, tol, max_iter)
+    return _run(game, method="gda", update=update, alpha=alpha, eta=eta, inner_steps=1,
+                K0=K0, L0=L0, seed=seed, tol=tol, max_iter=max_iter, solution=solution,
+                callback=callback)
