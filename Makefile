@@ -24,9 +24,11 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 install: $(VENV)/.installed
 install-test: $(VENV)/.installed-test
 
+# Replaces the previous output in $(OUT): running it is the request.
 reproduce: $(VENV)/.installed
 	$(BIN)/lqverify solve case1
 	$(BIN)/lqverify solve case2
+	$(BIN)/lqverify reproduce --out $(OUT) --force
 
 test: $(VENV)/.installed-test
 	$(BIN)/python -m pytest -q --doctest-modules lqverify tests property_tests

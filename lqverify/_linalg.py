@@ -20,6 +20,8 @@ __all__ = [
 
 #: Multiples of machine spacing allowed in the symmetry test (scipy uses 100).
 SYMMETRY_ULPS = 100.0
+#: Relative Stein residual above which :func:`solve_stein` refines once.
+STEIN_REFINE = 10.0 * float(np.finfo(float).eps)
 
 
 def symmetrize(M: np.ndarray) -> np.ndarray:
@@ -55,14 +57,16 @@ def solve_stein(F: np.ndarray, W: np.ndarray) -> np.ndarray:
     r"""Solve the Stein (discrete Lyapunov) equation :math:`X = F X F^T + W`.
 
     ``F`` must be Schur stable; ``W`` symmetric.  The solution is
-    symmetrized and improved by one step of iterative refinement
-    (``X += solve(F dX F^T - dX + R)`` with the residual ``R``), which costs
-    one more solve and brings the relative residual to rounding level even
-    when the bilinear transformation scipy uses for ``n >= 10`` loses digits.
+    symmetrized; when its relative residual is above :data:`STEIN_REFINE`
+    (as happens with the bilinear transformation scipy uses for ``n >= 10``)
+    one step of iterative refinement, ``X += solve(F dX F^T - dX + R)`` with
+    the residual ``R``, brings it back to rounding level.
     """
     X = symmetrize(scipy.linalg.solve_discrete_lyapunov(F, W))
-    R = F @ X @ F.T + W - X
-    X = X + symmetrize(scipy.linalg.solve_discrete_lyapunov(F, symmetrize(R)))
+    FXF = F @ X @ F.T
+    R = FXF + W - X
+    if relative_residual(R, FXF, W, X) > STEIN_REFINE:
+        X = X + symmetrize(scipy.linalg.solve_discrete_lyapunov(F, symmetrize(R)))
     return symmetrize(X)
 
 

@@ -27,6 +27,9 @@ from .errors import LQVerifyError
 from .game import BUILTIN_GAMES, ZeroSumLQGame, builtin_game, load_game, save_game
 from .riccati import GameSolution, solve_gare
 
+_ALGO_OPTIONS = ("eta", "alpha", "zeta", "tol", "max_iter", "inner", "inner_steps",
+                 "inner_tol", "inner_max_iter")
+
 __all__ = ["main", "EXIT_OK", "EXIT_FAILS", "EXIT_USAGE", "EXIT_INTERNAL"]
 
 EXIT_OK, EXIT_FAILS, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 3
@@ -144,6 +147,114 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _refuse_overwrite(path: str | None, force: bool, flag: str) -> None:
+    if path is not None and Path(path).exists() and not force:
+        raise UsageError(f"{flag}: refusing to overwrite {path!r} (use --force)")
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from .algorithms import run
+    from .plots import plot_runs
+    from .progress import Progress
+
+    _refuse_overwrite(args.json, args.force, "--json")
+    _refuse_overwrite(args.plot, args.force, "--plot")
+    game = load_game(args.game)
+    options: dict[str, Any] = {}
+    for key in _ALGO_OPTIONS:
+        value = getattr(args, key, None)
+        if value is not None:
+            options[key] = value
+    if args.method == "nested":
+        options["projection"] = args.projection
+        options["backtracking"] = args.backtracking
+    else:
+        for key, flag in (("projection", "--projection"), ("backtracking", "--backtracking"),
+                          ("inner", "--inner"), ("zeta", "--zeta")):
+            if getattr(args, key, None) not in (None, False):
+                raise UsageError(f"{flag} applies to --method nested only")
+        if args.method == "gda" and args.inner_steps is not None:
+            raise UsageError("--inner-steps applies to --method alternating only")
+    if args.method != "nested":
+        options.pop("inner_tol", None)
+        options.pop("inner_max_iter", None)
+    elif args.inner_steps is not None:
+        raise UsageError("--inner-steps applies to --method alternating only")
+    max_iter = options.get("max_iter", 5000 if args.method == "nested" else 20000)
+    bar = Progress(f"{args.method}/{args.update}", max_iter,
+                   enabled=None if args.progress is None else args.progress)
+    result = run(game, method=args.method, update=args.update, seed=args.seed,
+                 callback=bar, **options)
+    bar.close()
+    if args.json:
+        Path(args.json).write_text(json.dumps(result.to_dict()) + "\n")
+    if args.plot:
+        sol = None
+        try:
+            sol = solve_gare(game)
+        except LQVerifyError:
+            pass
+        plot_runs([result], args.plot, value=None if sol is None else sol.value,
+                  title=f"{game.name or 'game'}: {args.method} / {args.update}",
+                  cost_label=r"$\mathcal{C}(K(L_t),L_t)$" if args.method == "nested"
+                  else r"$\mathcal{C}(K_t,L_t)$")
+    print(f"{args.method}/{args.update} on {game.name or args.game}: {result.status} "
+          f"after {result.iterations} iterations ({result.elapsed:.2f} s)")
+    print(f"cost C(K, L)       = {result.cost:.12g}")
+    if result.relative_cost_error is not None:
+        print(f"rel. cost error    = {result.relative_cost_error:.2e}")
+        print(f"||K - K*||_F       = {result.distance_K:.2e}")
+        print(f"||L - L*||_F       = {result.distance_L:.2e}")
+    print(f"stationarity       = {result.residual:.2e}")
+    print("K =")
+    print(_fmt_matrix(result.K))
+    print("L =")
+    print(_fmt_matrix(result.L))
+    if not result.converged:
+        print(f"lqverify run: {_one_line(result.message)}", file=sys.stderr)
+        return EXIT_FAILS
+    return EXIT_OK
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from .progress import Progress
+    from .reproduce import reproduce
+
+    def progress(label: str):
+        return Progress(label, 5000, enabled=args.progress)
+
+    rep = reproduce(args.out, seed=args.seed, overwrite=args.force, progress=progress)
+    print(rep.summary_md.read_text(), end="")
+    for fig in rep.figures:
+        print(f"wrote {fig}")
+    print(f"wrote {rep.summary_md}, {rep.summary_json} and {rep.out / 'runs'}/*.json")
+    if not rep.all_reached_ne:
+        print("lqverify reproduce: some runs did not reach the NE (see the summary)",
+              file=sys.stderr)
+        return EXIT_FAILS
+    return EXIT_OK
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (value > 0 and np.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``lqverify`` command."""
     parser = _Parser(
@@ -162,6 +273,47 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("game", metavar="GAME", help="a game JSON file or a built-in name (case1, case2)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_solve)
+
+    p = sub.add_parser("run", help="run a policy-optimization method on a game")
+    p.add_argument("game", metavar="GAME", help="a game JSON file or a built-in name")
+    p.add_argument("--method", choices=("nested", "alternating", "gda"), default="nested",
+                   help="nested gradients (Section 4), alternating gradient or "
+                        "gradient-descent-ascent (Appendix C); default nested")
+    p.add_argument("--update", choices=("pg", "npg", "gn"), default="gn",
+                   help="policy gradient, natural PG or Gauss-Newton; default gn")
+    p.add_argument("--projection", action=argparse.BooleanOptionalAction, default=False,
+                   help="project L onto Omega (nested only; default off, as in the paper)")
+    p.add_argument("--zeta", type=_positive_float,
+                   help="Omega's margin; default lambda_min(Q - L*^T Rv L*) / 2")
+    p.add_argument("--eta", type=_positive_float, help="player 2's (outer) step size")
+    p.add_argument("--alpha", type=_positive_float,
+                   help="player 1's step size (alternating, gda)")
+    p.add_argument("--inner", choices=("exact", "pg", "npg", "gn"),
+                   help="inner solver of the nested method (default exact)")
+    p.add_argument("--inner-steps", dest="inner_steps", type=_positive_int,
+                   help="player-1 steps per outer step (alternating; default 5)")
+    p.add_argument("--inner-tol", dest="inner_tol", type=_positive_float)
+    p.add_argument("--inner-max-iter", dest="inner_max_iter", type=_positive_int)
+    p.add_argument("--max-iter", dest="max_iter", type=_positive_int, help="iteration cap")
+    p.add_argument("--tol", type=_positive_float, help="relative stationarity tolerance")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random initial pair")
+    p.add_argument("--backtracking", action="store_true",
+                   help="halve eta until the step keeps K(L) defined and the cost rising "
+                        "(nested only)")
+    p.add_argument("--json", metavar="FILE", help="write the result and history as JSON")
+    p.add_argument("--plot", metavar="FILE", help="write the three panels as PNG")
+    p.add_argument("--force", action="store_true", help="overwrite --json / --plot files")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="progress line on stderr (default: when stderr is a terminal)")
+    p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("reproduce", help="run the paper's Section 6 / Appendix C experiments")
+    p.add_argument("--out", default="reproduce-out", metavar="DIR",
+                   help="output directory (default reproduce-out)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--force", action="store_true", help="overwrite earlier output in DIR")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None)
+    p.set_defaults(func=_cmd_reproduce)
     return parser
 
 
@@ -171,7 +323,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = parser.parse_args(argv)
         if args.command is None:
-            raise UsageError("lqverify: a command is required (cases, solve); see --help")
+            raise UsageError("lqverify: a command is required (cases, solve, run, reproduce); see --help")
         return int(args.func(args))
     except UsageError as exc:
         print(_one_line(exc), file=sys.stderr)
@@ -179,7 +331,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except LQVerifyError as exc:
         print(f"lqverify: {_one_line(exc)}", file=sys.stderr)
         return _exit_code(exc)
-    except (OSError, FileExistsError) as exc:
+    except OSError as exc:
         print(f"lqverify: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:

@@ -46,6 +46,10 @@ INNER_SOLVERS = ("exact", "pg", "npg", "gn")
 _PROJECTION_KIND = {"pg": "gd", "npg": "ng", "gn": "gn"}
 #: Backtracking halves eta at most this many times per step.
 MAX_HALVINGS = 30
+#: Sufficient-increase constant of the backtracking (Armijo) test.
+ARMIJO = 1e-4
+#: Relative rounding level of a computed cost tr(P Sigma0).
+COST_ROUNDING = 100 * float(np.finfo(float).eps)
 
 
 def default_eta_nested(update: str, ev0: PolicyEvaluation, W0: np.ndarray) -> float:
@@ -163,8 +167,10 @@ def nested_gradient(
         ``||F|| / (||(-Rv + C^T P C) L|| + ||C^T P (A - B K)||)``, is ``<= tol``.
     max_iter : int, default 5000
     backtracking : bool, default False
-        Halve ``eta`` (up to 30 times per step) until the inner problem at
-        the next iterate is solvable and ``C~`` does not decrease.  Beyond
+        Halve the step (up to 30 times per iteration, starting from the
+        last accepted step) until the inner problem at
+        the next iterate is solvable and ``C~`` rises by at least ``1e-4``
+        times the first-order prediction (Armijo).  Beyond
         the paper; the fixed-step update is the default.
     solution : GameSolution, optional
         The exact solution for distances; computed if not given.
@@ -210,13 +216,17 @@ def nested_gradient(
                    K0=K0.tolist(), L0=L0.tolist())
     kind = _PROJECTION_KIND[update]
     L = ev.L
+    last_step = eta0
     for t in range(max_iter + 1):
         res = stationarity_L(game, ev)
         if not np.isfinite(ev.cost) or not np.all(np.isfinite(ev.grad_L)):
             return rec.finish(status="diverged", message=f"non-finite values at iteration {t}",
                               iterations=t, ev=ev, options=options)
         direction = L_direction(game, ev, update, W=W if update == "gn" else None)
-        step = eta0
+        # Backtracking starts from the last accepted step, so a step that had
+        # to shrink is not re-shrunk from eta0 at every iteration (and never
+        # creeps back up to where it oscillates).
+        step = last_step if backtracking else eta0
         for halving in range(MAX_HALVINGS + 1):
             L_tilde = L + step * direction
             active = False
@@ -236,9 +246,14 @@ def nested_gradient(
                 next_state, failure = None, exc
             if not backtracking:
                 break
-            if next_state is not None and next_state[0].cost >= ev.cost - 1e-14 * abs(ev.cost):
+            # Armijo condition for ascent along the step actually taken, up to
+            # the rounding level of the cost (below it a rise cannot be seen).
+            rise = ARMIJO * float(np.sum(ev.grad_L * (L_next - L)))
+            noise = COST_ROUNDING * abs(ev.cost)
+            if next_state is not None and next_state[0].cost >= ev.cost + rise - noise:
                 break
             step /= 2.0
+        last_step = step
         G = (L_next - L) / (2.0 * step)
         rec.record(cost=ev.cost, grad_mapping_sq=float(np.sum(G**2)),
                    nested_grad_sq=float(np.sum(ev.grad_L**2)),
