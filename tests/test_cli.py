@@ -126,3 +126,44 @@ def test_console_script_runs():
     proc = subprocess.run([sys.executable, "-m", "lqverify", "solve", "/nonexistent.json"],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
+
+
+def test_run_writes_json_and_plot(tmp_path, capsys):
+    js, png = tmp_path / "run.json", tmp_path / "run.png"
+    code, out, err = run(capsys, "run", "case1", "--method", "gda", "--update", "npg",
+                         "--seed", "3", "--json", str(js), "--plot", str(png))
+    assert code == 0, err
+    assert "converged" in out
+    data = json.loads(js.read_text())
+    for key in ("converged", "iterations", "K", "L", "history"):
+        assert key in data
+    assert isinstance(data["history"]["cost"], list) and len(data["history"]["cost"]) > 1
+    assert data["options"]["seed"] == 3
+    assert png.read_bytes().startswith(b"\x89PNG")
+    # Never overwrite without being asked.
+    code, _, err = run(capsys, "run", "case1", "--json", str(js))
+    assert code == 2 and "refusing to overwrite" in err
+    assert json.loads(js.read_text())["method"] == "gda"
+
+
+def test_run_failure_exits_1(capsys):
+    code, out, err = run(capsys, "run", "case1", "--method", "gda", "--update", "pg",
+                         "--eta", "5", "--alpha", "5")
+    assert code == 1 and "left_stabilizing_set" in out
+    assert_one_line_error(err)
+    assert "left the stabilizing set" in err
+
+
+@pytest.mark.parametrize("argv, message, expected", [
+    (["run", "case1", "--method", "gda", "--inner", "exact"], "--inner applies to --method nested", 2),
+    (["run", "case1", "--method", "gda", "--inner-steps", "3"], "--inner-steps applies to --method alternating", 2),
+    (["run", "case1", "--eta", "-1"], "expected a positive number", 2),
+    (["run", "case1", "--update", "adam"], "invalid choice: 'adam'", 2),
+    (["run", "case1", "--max-iter", "0"], "expected a positive integer", 2),
+    # Case 2 fails Assumption 1 (ii): a requirement of the projection (exit 1).
+    (["run", "case2", "--projection"], "no default zeta", 1),
+])
+def test_run_usage_errors(capsys, argv, message, expected):
+    code, _, err = run(capsys, *argv)
+    assert code == expected and message in err
+    assert_one_line_error(err)
