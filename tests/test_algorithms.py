@@ -147,3 +147,25 @@ def test_option_errors(case1):
         gradient_descent_ascent(case1, K0=np.zeros((1, 3)), L0=np.zeros((1, 3)))
     with pytest.raises(AlgorithmError, match="no default zeta"):
         nested_gradient(__import__("lqverify").paper_case(2), projection=True)
+
+
+@pytest.mark.parametrize("update", ["pg", "npg", "gn"])
+def test_projection_keeps_aggressive_steps_in_omega(case1, sol1, update):
+    """Theorem 1 (ii): with the projection on, iterates stay in Omega and
+    (K(L_t), L_t) stabilizing for any eta -- here one that, unprojected,
+    leaves the region where K(L) exists at the first step."""
+    from lqverify.projections import omega_margin
+
+    eta = {"pg": 500.0, "npg": 50.0, "gn": 50.0}[update]
+    off = nested_gradient(case1, update=update, eta=eta, solution=sol1, max_iter=40)
+    assert off.status == "inner_problem_failed", off.message
+    zeta = 0.5 * sol1.assumption.Q_minus_LtRvL_min_eig
+    on = nested_gradient(case1, update=update, eta=eta, projection=True, solution=sol1,
+                         max_iter=40)
+    assert on.status in ("converged", "max_iterations"), on.message
+    assert any(on.history.projection_active)
+    # Every iterate in Omega (up to the projection's rounding) and stabilizing:
+    # the inner problem was solvable at each, else the run would have stopped.
+    assert min(on.history.lambda_min_QL) >= zeta * (1 - 1e-9)
+    assert omega_margin(case1, on.L, zeta) >= -1e-9 * zeta
+    assert len(on.history) == on.iterations + 1
