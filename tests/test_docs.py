@@ -7,7 +7,8 @@ from pathlib import Path
 import pytest
 
 import lqverify
-from lqverify import game, generators, gradcheck, policy, riccati
+from lqverify import algorithms, game, generators, gradcheck, plots, policy, projections, reproduce, riccati
+from lqverify.algorithms import inner, nested, simultaneous
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -21,7 +22,8 @@ def test_readme_python_example_runs(capsys):
     assert out[0].startswith("solved") and out[-2] == "True"
 
 
-PUBLIC_MODULES = [game, policy, riccati, generators, gradcheck]
+PUBLIC_MODULES = [game, policy, riccati, generators, gradcheck, projections, algorithms,
+                  inner, nested, simultaneous, plots, reproduce]
 
 
 def _public_functions():

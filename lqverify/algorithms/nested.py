@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import AlgorithmError, InnerProblemError, NotStabilizingError
+from ..errors import AlgorithmError, AssumptionError, InnerProblemError, NotStabilizingError
 from ..game import ZeroSumLQGame
 from ..policy import PolicyEvaluation, W_matrix, evaluate, evaluation_from_solutions
 from ..riccati import GameSolution, solve_inner
@@ -40,7 +40,7 @@ from ._steps import (
 from .inner import run_inner
 from .records import RunResult
 
-__all__ = ["nested_gradient", "default_eta_nested", "default_zeta", "INNER_SOLVERS"]
+__all__ = ["nested_gradient", "default_eta_nested", "INNER_SOLVERS"]
 
 INNER_SOLVERS = ("exact", "pg", "npg", "gn")
 _PROJECTION_KIND = {"pg": "gd", "npg": "ng", "gn": "gn"}
@@ -69,21 +69,6 @@ def default_eta_nested(update: str, ev0: PolicyEvaluation, W0: np.ndarray) -> fl
     w = float(np.linalg.norm(W0, 2))
     eta = 1.0 / (4.0 * w)
     return eta if update == "npg" else eta / float(np.linalg.norm(ev0.Sigma, 2))
-
-
-def default_zeta(game: ZeroSumLQGame, solution: GameSolution | None) -> float:
-    """Default ``zeta`` of ``Omega``: ``lambda_min(Q - L*^T Rv L*) / 2``.
-
-    Under Assumption 1 (ii) this lies strictly inside ``(0, lambda_min(Q~_{L*}))``,
-    so ``L* in Omega`` (``equ:def_Omega``).  Without (ii) no ``Omega`` of this
-    form contains ``L*`` and there is no default.
-    """
-    if solution is None or not solution.assumption.ii:
-        raise AlgorithmError(
-            "no default zeta: Assumption 1 (ii) does not hold (or the game has no solution), "
-            "so no Omega contains L*; pass zeta explicitly"
-        )
-    return 0.5 * solution.assumption.Q_minus_LtRvL_min_eig
 
 
 class _Inner:
@@ -156,7 +141,9 @@ def nested_gradient(
         Project onto ``Omega`` with the projection matching ``update``
         (``P^GD``, ``P^NG``, ``P^GN``).  The paper's experiments ran without.
     zeta : float, optional
-        ``Omega``'s margin; default :func:`default_zeta`.  ``L0`` must lie in
+        ``Omega``'s margin; default
+        :func:`lqverify.projections.default_zeta`, ``lambda_min(Q - L*^T Rv L*) / 2``
+        (none when Assumption 1 (ii) fails).  ``L0`` must lie in
         ``Omega`` when the projection is on.
     K0, L0 : array_like, optional
         The initial pair (``K0`` starts an iterative inner loop); default
@@ -193,9 +180,17 @@ def nested_gradient(
     K0, L0, _ = initial_pair(game, K0, L0, seed)
     proj = None
     if projection:
-        from ..projections import omega_margin, project
+        from ..projections import default_zeta, omega_margin, project
 
-        zeta = default_zeta(game, sol) if zeta is None else float(zeta)
+        if zeta is None:
+            if sol is None:
+                raise AlgorithmError("no default zeta: the game has no GARE solution; "
+                                     "pass zeta explicitly")
+            try:
+                zeta = default_zeta(game, solution=sol)
+            except AssumptionError as exc:
+                raise AlgorithmError(f"no default zeta: {exc}; pass zeta explicitly") from None
+        zeta = float(zeta)
         margin = omega_margin(game, L0, zeta)
         if margin < 0:
             raise AlgorithmError(

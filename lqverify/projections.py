@@ -1,0 +1,1115 @@
+r"""The projections onto ``Omega`` of the projected nested-gradient methods.
+
+The set (``equ:def_Omega``, convex and compact by ``lemma:convex_Omega``) is
+
+.. math::
+
+    \Omega = \{L \in \mathbb{R}^{m_2\times d} :
+               Q - L^T R^v L \succeq \zeta I\}, \qquad \zeta > 0,
+
+non-empty exactly when ``zeta <= lambda_min(Q)`` (``L = 0`` is in it).  Under
+Assumption 1 (ii) any ``0 < zeta < lambda_min(Q - L*^T Rv L*)`` keeps the
+Nash gain ``L*`` inside (see :func:`default_zeta`).  The three projections
+(``equ:def_proj_GD``, ``equ:def_proj_NG``, ``equ:def_proj_GN``) are
+
+.. math::
+
+    P(\tilde L) = \arg\min_{L\in\Omega} f(L), \qquad
+    f(L) = \operatorname{tr}\big(M (L-\tilde L) S (L-\tilde L)^T\big),
+
+with ``(M, S) = (I, I)`` for ``kind="gd"``, ``(I, Sigma)`` for ``"ng"`` and
+``(W, Sigma)`` for ``"gn"`` (``Sigma = Sigma_{K(L),L}``, ``W = W_L`` given by
+the caller).  ``f`` is the squared norm of ``L - L~`` in the metric
+``<X, Y> = tr(M X S Y^T)``.
+
+How it is computed.
+
+1. *SDP* (:mod:`lqverify._projection_sdp`): the Schur-complement LMI
+   ``[[Q - zeta I, L^T], [L, Rv^{-1}]] >= 0`` and the quadratic objective,
+   solved by Clarabel.  A status other than optimal raises
+   :class:`ProjectionError`.
+2. *Polish*: an interior-point solution is accurate to about 1e-6 in ``L``
+   even when its objective is right to 1e-10.  In the variable
+   ``N = Rv^{1/2} L (Q - zeta I)^{-1/2}`` the set ``Omega`` is the unit ball
+   of the spectral norm, whose Euclidean projection is exact (clip the
+   singular values at 1).  Warm-started at the SDP solution, semismooth
+   Newton on the fixed-point equation of projected gradient converges in
+   a few steps (accelerated projected gradient, FISTA, is the fallback);
+   the last iterate is a projected-gradient point, inside the ball.  Mapped
+   back to ``L`` and, if rounding put it a hair outside ``Omega``, scaled
+   towards 0 until the computed margin is non-negative, it replaces the
+   SDP point unless its objective is worse.
+3. *Certificate* (:func:`certify`), recomputed from the data and ``L`` only:
+   a multiplier ``Lam`` fitted by least squares to the stationarity
+   condition on the kernel of ``Q - zeta I - L^T Rv L``, the dual matrix
+   ``Z`` it defines, the dual bound ``g(Z) <= f(P(L~))`` and the gap.
+
+The SDP casting lives in :mod:`lqverify._projection_sdp`; this module holds
+the meaning: the set, the metrics, the optimality check and the polish.
+See ``docs/projections.md``.
+"""
+
+from __future__ import annotations
+
+import numbers
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from ._linalg import min_eig, relative_residual, symmetrize, symmetry_defect
+from .errors import AssumptionError, InvalidOptionError, ProjectionError
+from .game import PD_ULPS, ZeroSumLQGame
+from .policy import validate_policy
+
+__all__ = [
+    "KINDS",
+    "GAP_RTOL",
+    "REJECT_RTOL",
+    "omega_margin",
+    "in_omega",
+    "default_zeta",
+    "projection_objective",
+    "dual_objective",
+    "kkt_residual",
+    "ProjectionCertificate",
+    "certify",
+    "ProjectionResult",
+    "project",
+]
+
+#: The projections: ``equ:def_proj_GD``, ``equ:def_proj_NG``, ``equ:def_proj_GN``.
+KINDS = ("gd", "ng", "gn")
+
+#: ``converged`` requires ``relative_gap <= GAP_RTOL``, which certifies that
+#: the metric distance of the result to the exact projection is at most
+#: ``sqrt(GAP_RTOL) = 1e-5`` times ``||L~||`` in the metric.  A polished
+#: projection reaches about 1e-15.
+GAP_RTOL = 1e-10
+
+#: Above this relative gap the result fails its optimality check and
+#: :func:`project` raises :class:`ProjectionError` rather than return it
+#: (the certified distance would exceed 1e-3 of ``||L~||``).
+REJECT_RTOL = 1e-6
+
+#: Eigenvalues of ``Q - zeta I`` up to this many ulps of ``||Q||_2`` (times
+#: ``d``) are treated as zero: they are rounding of ``zeta = lambda_min(Q)``.
+KERNEL_ULPS = 16.0
+
+#: The polish stops when a step changes ``N`` by at most this many ulps of
+#: its scale (the size of the point the proximal step is taken from).
+POLISH_STOP_ULPS = 64.0
+
+#: Cap on the Newton iterations of the polish (it converges quadratically
+#: from the SDP solution, typically in 2 to 5 steps).
+NEWTON_MAX_ITER = 50
+
+#: Newton treats singular values of ``N`` within ``ACTIVE_FACTOR`` times
+#: the current residual of 1 (at most ``ACTIVE_TAU_MAX``) as active.
+ACTIVE_FACTOR = 100.0
+ACTIVE_TAU_MAX = 1e-2
+
+#: Smallest step of the Newton line search before falling back to FISTA.
+NEWTON_MIN_STEP = 2.0**-10
+
+#: Cap on the iterations of the fallback (:func:`_fista`), which runs only
+#: when Newton stalls (seen only for ``kappa`` beyond 1e9).  Its linear
+#: rate is about ``1 - 1/sqrt(kappa)`` (``kappa`` the condition number of
+#: ``f`` in ``N``), so from the SDP's 1e-6 this allows ``kappa`` up to
+#: about 1e5.
+POLISH_MAX_ITER = 10000
+
+#: The polished point is kept when its objective exceeds the SDP point's
+#: by at most this many ulps per entry of ``L`` (the rounding of ``f``).
+OBJECTIVE_ULPS = 16.0
+
+_EPS = float(np.finfo(float).eps)
+
+
+# ---------------------------------------------------------------------------
+# Validation and the data of one projection problem
+# ---------------------------------------------------------------------------
+
+
+def _check_zeta(game: ZeroSumLQGame, zeta: Any) -> float:
+    if isinstance(zeta, bool) or not isinstance(zeta, numbers.Real):
+        raise InvalidOptionError(f"zeta must be a real number; got {zeta!r}")
+    zeta = float(zeta)
+    if not np.isfinite(zeta) or not zeta > 0:
+        raise InvalidOptionError(f"zeta must be positive (equ:def_Omega needs zeta > 0); got {zeta!r}")
+    lam_q = min_eig(game.Q)
+    if zeta > lam_q:
+        raise InvalidOptionError(
+            f"zeta = {zeta!r} exceeds lambda_min(Q) = {lam_q!r}: Omega would be empty "
+            "(zeta must satisfy 0 < zeta <= lambda_min(Q))"
+        )
+    return zeta
+
+
+def _check_kind(kind: Any) -> str:
+    if kind not in KINDS:
+        raise InvalidOptionError(
+            f"kind must be one of {', '.join(map(repr, KINDS))}; got {kind!r}"
+        )
+    return kind
+
+
+def _check_spd_option(name: str, value: Any, n: int, kind: str) -> np.ndarray:
+    if value is None:
+        raise InvalidOptionError(f"kind={kind!r} requires {name}, a symmetric positive "
+                                 f"definite ({n}, {n}) matrix; got None")
+    try:
+        X = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidOptionError(f"{name} has non-numeric or ragged entries ({exc})") from None
+    if X.shape != (n, n):
+        raise InvalidOptionError(
+            f"Incompatible dimensions of {name} matrix; expected {(n, n)} but found {X.shape}"
+        )
+    if not np.all(np.isfinite(X)):
+        raise InvalidOptionError(f"{name} has a non-finite entry")
+    defect, allowed = symmetry_defect(X)
+    if defect > allowed:
+        raise InvalidOptionError(
+            f"{name} is not symmetric: ||{name} - {name}^T||_1 = {defect:.3g} exceeds "
+            f"the relative tolerance {allowed:.3g}"
+        )
+    X = symmetrize(X)
+    lam = float(np.linalg.eigvalsh(X)[0])
+    if not lam > PD_ULPS * n * float(np.spacing(np.linalg.norm(X, 2))):
+        raise InvalidOptionError(f"{name} must be positive definite; its smallest eigenvalue is {lam:.6g}")
+    return X
+
+
+def _weights(game: ZeroSumLQGame, kind: Any, Sigma: Any, W: Any) -> tuple[np.ndarray, np.ndarray]:
+    """``(M, S)`` of the metric of ``kind``; ``Sigma``/``W`` are checked
+    (and required) only where the kind uses them."""
+    kind = _check_kind(kind)
+    M, S = np.eye(game.m2), np.eye(game.d)
+    if kind in ("ng", "gn"):
+        S = _check_spd_option("Sigma", Sigma, game.d, kind)
+    if kind == "gn":
+        M = _check_spd_option("W", W, game.m2, kind)
+    return M, S
+
+
+def _spd_powers(X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``X^{1/2}``, ``X^{-1/2}``, ``X^{-1}`` of a symmetric positive definite ``X``."""
+    w, U = np.linalg.eigh(X)
+    half = symmetrize((U * np.sqrt(w)) @ U.T)
+    ihalf = symmetrize((U / np.sqrt(w)) @ U.T)
+    inv = symmetrize((U / w) @ U.T)
+    return half, ihalf, inv
+
+
+@dataclass(frozen=True, eq=False)
+class _Problem:
+    """Everything about one projection that does not depend on the answer."""
+
+    Q: np.ndarray
+    Rv: np.ndarray
+    zeta: float
+    L_tilde: np.ndarray
+    M: np.ndarray
+    S: np.ndarray
+    M_half: np.ndarray
+    S_half: np.ndarray
+    M_inv: np.ndarray
+    S_inv: np.ndarray
+    Qz: np.ndarray  # Q - zeta I
+    q1: np.ndarray  # positive eigenvalues of Qz
+    V1: np.ndarray  # their eigenvectors, (d, r)
+    V0: np.ndarray  # the rest (rounding-level eigenvalues), (d, d - r)
+    Rv_half: np.ndarray
+    Rv_ihalf: np.ndarray
+    Rv_inv: np.ndarray
+    f0: float  # f(0) = ||L~||^2 in the metric
+
+    @property
+    def d(self) -> int:
+        return int(self.Q.shape[0])
+
+    @property
+    def m2(self) -> int:
+        return int(self.Rv.shape[0])
+
+    @property
+    def nullity(self) -> int:
+        return int(self.V0.shape[1])
+
+
+def _problem(game: ZeroSumLQGame, L_tilde: np.ndarray, zeta: float,
+             M: np.ndarray, S: np.ndarray) -> _Problem:
+    d = game.d
+    Qz = symmetrize(game.Q - zeta * np.eye(d))
+    q, V = np.linalg.eigh(Qz)
+    floor = KERNEL_ULPS * d * float(np.spacing(np.linalg.norm(game.Q, 2)))
+    keep = q > floor
+    M_half, _, M_inv = _spd_powers(M)
+    S_half, _, S_inv = _spd_powers(S)
+    Rv = symmetrize(game.Rv)
+    Rv_half, Rv_ihalf, Rv_inv = _spd_powers(Rv)
+    return _Problem(
+        Q=game.Q, Rv=game.Rv, zeta=zeta, L_tilde=L_tilde, M=M, S=S,
+        M_half=M_half, S_half=S_half, M_inv=M_inv, S_inv=S_inv,
+        Qz=Qz, q1=q[keep], V1=V[:, keep], V0=V[:, ~keep],
+        Rv_half=Rv_half, Rv_ihalf=Rv_ihalf, Rv_inv=Rv_inv,
+        f0=_f(M, S, L_tilde),
+    )
+
+
+def _setup(game: ZeroSumLQGame, L_tilde: Any, zeta: Any, kind: Any, Sigma: Any, W: Any,
+           L: Any = None):
+    """Validate the common arguments; return the problem (and ``L`` if given)."""
+    zeros = np.zeros((game.m1, game.d))
+    L_tilde = validate_policy(game, zeros, L_tilde)[1]
+    zeta = _check_zeta(game, zeta)
+    M, S = _weights(game, kind, Sigma, W)
+    prob = _problem(game, L_tilde, zeta, M, S)
+    if L is None:
+        return prob
+    return prob, validate_policy(game, zeros, L)[1]
+
+
+# ---------------------------------------------------------------------------
+# The set Omega and the metrics
+# ---------------------------------------------------------------------------
+
+
+def omega_margin(game: ZeroSumLQGame, L: Any, zeta: float) -> float:
+    r"""``lambda_min(Q - L^T Rv L) - zeta``: ``L`` is in ``Omega`` iff it is ``>= 0``.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+    L : array_like, shape (m2, d)
+    zeta : float
+        The ``zeta`` of ``equ:def_Omega``.
+
+    Examples
+    --------
+    >>> from lqverify import paper_case
+    >>> g = paper_case(1)                   # Q = I, Rv = 1
+    >>> round(omega_margin(g, [[0.6, 0.0, 0.0]], 0.5), 12)
+    0.14
+    """
+    L = validate_policy(game, np.zeros((game.m1, game.d)), L)[1]
+    return _margin(game.Q, game.Rv, L, float(zeta))
+
+
+def _margin(Q: np.ndarray, Rv: np.ndarray, L: np.ndarray, zeta: float) -> float:
+    # Q - 0 is Q bit for bit, so L = 0 has margin exactly lambda_min(Q) - zeta,
+    # the same number _check_zeta compares with: 0 is always in Omega.
+    return min_eig(Q - L.T @ (Rv @ L)) - zeta
+
+
+def in_omega(game: ZeroSumLQGame, L: Any, zeta: float) -> bool:
+    """Whether ``Q - L^T Rv L >= zeta I`` (``equ:def_Omega``), i.e.
+    :func:`omega_margin` ``>= 0``."""
+    return bool(omega_margin(game, L, zeta) >= 0.0)
+
+
+def default_zeta(game: ZeroSumLQGame, *, solution: Any = None, fraction: float = 0.5) -> float:
+    r"""A ``zeta`` that keeps the Nash gain ``L*`` well inside ``Omega``.
+
+    Returns ``fraction * lambda_min(Q - L*^T Rv L*)``, the margin of
+    Assumption 1 (ii) scaled down.  The paper needs
+    ``0 < zeta < lambda_min(Q - L*^T Rv L*)`` (``equ:def_Omega``) so that
+    the projection does not exclude the Nash equilibrium; the midpoint
+    (default) leaves ``L*`` with margin ``zeta`` both to the boundary of
+    ``Omega`` and to the loss of (ii).  Since ``Q - L*^T Rv L* <= Q`` the
+    result is also below ``lambda_min(Q)``.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+    solution : GameSolution, optional
+        ``solve_gare(game)``, computed here if not given.
+    fraction : float, default 0.5
+        In the open interval (0, 1).
+
+    Raises
+    ------
+    AssumptionError
+        If Assumption 1 (ii) fails (then no ``zeta`` keeps ``L*`` in ``Omega``).
+    InvalidOptionError
+        If ``fraction`` is not in (0, 1).
+
+    Examples
+    --------
+    >>> from lqverify import paper_case
+    >>> round(default_zeta(paper_case(1)), 4)
+    0.4369
+    """
+    if isinstance(fraction, bool) or not isinstance(fraction, numbers.Real) or not 0 < fraction < 1:
+        raise InvalidOptionError(f"fraction must be in the open interval (0, 1); got {fraction!r}")
+    if solution is None:
+        from .riccati import solve_gare
+
+        solution = solve_gare(game)
+    margin = solution.assumption.Q_minus_LtRvL_min_eig
+    if not margin > 0:
+        raise AssumptionError(
+            f"Assumption 1 (ii) fails: lambda_min(Q - L*^T Rv L*) = {margin:.6g} <= 0, "
+            "so no zeta > 0 keeps L* in Omega"
+        )
+    return float(fraction * margin)
+
+
+def _f(M: np.ndarray, S: np.ndarray, E: np.ndarray) -> float:
+    """``tr(M E S E^T)``, the squared metric norm of ``E``."""
+    return float(np.sum((M @ E @ S) * E))
+
+
+def projection_objective(
+    game: ZeroSumLQGame, L_tilde: Any, L: Any, *,
+    kind: Literal["gd", "ng", "gn"] = "gd", Sigma: Any = None, W: Any = None,
+) -> float:
+    r"""``f(L) = tr(M (L - L~) S (L - L~)^T)``, the objective of the projection.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+    L_tilde, L : array_like, shape (m2, d)
+    kind : {"gd", "ng", "gn"}, default "gd"
+        ``(M, S) = (I, I)``, ``(I, Sigma)`` or ``(W, Sigma)``.
+    Sigma : array_like, shape (d, d)
+        Required for ``"ng"`` and ``"gn"``; symmetric positive definite.
+    W : array_like, shape (m2, m2)
+        Required for ``"gn"``; symmetric positive definite.
+    """
+    zeros = np.zeros((game.m1, game.d))
+    L_tilde = validate_policy(game, zeros, L_tilde)[1]
+    L = validate_policy(game, zeros, L)[1]
+    M, S = _weights(game, kind, Sigma, W)
+    return _f(M, S, L - L_tilde)
+
+
+# ---------------------------------------------------------------------------
+# Duality and the optimality check
+# ---------------------------------------------------------------------------
+
+
+def _g(prob: _Problem, Z: np.ndarray) -> float:
+    d = prob.d
+    Z = symmetrize(Z)
+    Z11, Z21, Z22 = Z[:d, :d], Z[d:, :d], Z[d:, d:]
+    return float(
+        -np.sum((prob.M_inv @ Z21 @ prob.S_inv) * Z21)
+        - 2.0 * np.sum(Z21 * prob.L_tilde)
+        - np.sum(Z11 * prob.Qz)
+        - np.sum(Z22 * prob.Rv_inv)
+    )
+
+
+def dual_objective(
+    game: ZeroSumLQGame, L_tilde: Any, Z: Any, *, zeta: float,
+    kind: Literal["gd", "ng", "gn"] = "gd", Sigma: Any = None, W: Any = None,
+) -> float:
+    r"""The Lagrange dual function of the projection at ``Z``.
+
+    With ``Z = [[Z11, Z21^T], [Z21, Z22]]`` partitioned as ``Phi(L)``
+    (``Z11`` of shape (d, d), ``Z21`` of shape (m2, d)),
+
+    .. math::
+
+        g(Z) = \min_L f(L) - \langle Z, \Phi(L)\rangle
+             = -\operatorname{tr}(M^{-1} Z_{21} S^{-1} Z_{21}^T)
+               - 2\langle Z_{21}, \tilde L\rangle
+               - \operatorname{tr}(Z_{11}(Q - \zeta I))
+               - \operatorname{tr}(Z_{22} R_v^{-1}),
+
+    the minimum being attained at ``L = L~ + M^{-1} Z21 S^{-1}``.  For every
+    positive semidefinite ``Z`` (not checked here), ``g(Z) <= f(L)`` for
+    every ``L`` in ``Omega`` (weak duality).
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+    L_tilde : array_like, shape (m2, d)
+    Z : array_like, shape (d + m2, d + m2)
+    zeta : float
+    kind, Sigma, W
+        As for :func:`projection_objective`.
+    """
+    prob = _setup(game, L_tilde, zeta, kind, Sigma, W)
+    Z = np.asarray(Z, dtype=float)
+    n = game.d + game.m2
+    if Z.shape != (n, n):
+        raise InvalidOptionError(
+            f"Incompatible dimensions of Z matrix; expected {(n, n)} but found {Z.shape}"
+        )
+    return _g(prob, Z)
+
+
+def _Z_from_Lam(prob: _Problem, L: np.ndarray, Lam: np.ndarray) -> np.ndarray:
+    """``Z = [I; -Rv L] Lam [I; -Rv L]^T``, the form of the optimal multiplier."""
+    T = np.vstack([np.eye(prob.d), -prob.Rv @ L])
+    return symmetrize(T @ Lam @ T.T)
+
+
+def _kkt(prob: _Problem, L: np.ndarray, Lam: np.ndarray) -> float:
+    # Columns along V0 (zero eigenvalues of Q - zeta I) are constrained by
+    # L V0 = 0, whose multiplier absorbs that part of stationarity.
+    V1 = prob.V1 if prob.nullity else np.eye(prob.d)
+    MLS = prob.M @ L @ prob.S @ V1
+    MLtS = prob.M @ prob.L_tilde @ prob.S @ V1
+    RLL = prob.Rv @ L @ Lam @ V1
+    stationarity = relative_residual(MLS - MLtS + RLL, MLS, MLtS, RLL)
+    LRL = symmetrize(L.T @ prob.Rv @ L)
+    C = prob.Qz - LRL
+    scale_C = float(np.linalg.norm(prob.Qz) + np.linalg.norm(LRL))
+    lam_norm = float(np.linalg.norm(Lam))
+    complementarity = (
+        float(np.linalg.norm(C @ Lam)) / (scale_C * lam_norm) if lam_norm > 0 and scale_C > 0 else 0.0
+    )
+    margin = _margin(prob.Q, prob.Rv, L, prob.zeta)
+    primal = max(0.0, -margin) / (float(np.linalg.norm(prob.Q, 2) + np.linalg.norm(LRL, 2)) + prob.zeta)
+    if prob.nullity and np.any(L):
+        primal = max(primal, float(np.linalg.norm(L @ prob.V0) / np.linalg.norm(L)))
+    dual = max(0.0, -min_eig(Lam)) / float(np.linalg.norm(Lam, 2)) if lam_norm > 0 else 0.0
+    return max(stationarity, complementarity, primal, dual)
+
+
+def kkt_residual(
+    game: ZeroSumLQGame, L_tilde: Any, L: Any, Lam: Any, *, zeta: float,
+    kind: Literal["gd", "ng", "gn"] = "gd", Sigma: Any = None, W: Any = None,
+) -> float:
+    r"""Relative first-order optimality residual of ``(L, Lam)`` for the projection.
+
+    ``L`` is the projection of ``L~`` exactly when some ``Lam >= 0`` (d, d) gives
+
+    * stationarity: ``M (L - L~) S + Rv L Lam = 0``,
+    * complementarity: ``(Q - zeta I - L^T Rv L) Lam = 0``,
+    * feasibility: ``L`` in ``Omega``.
+
+    (Then ``Z = [I; -Rv L] Lam [I; -Rv L]^T`` is the optimal multiplier of
+    ``Phi(L) >= 0`` and ``g(Z) = f(L)``.)  The residual is the largest of:
+    ``||M (L - L~) S + Rv L Lam||_F`` divided by the sum of the norms of
+    its three terms (a backward error, as :func:`lqverify._linalg.relative_residual`);
+    ``||C Lam||_F / ((||Q - zeta I||_F + ||L^T Rv L||_F) ||Lam||_F)`` with
+    ``C = Q - zeta I - L^T Rv L``; the infeasibility ``max(0, -omega_margin)``
+    divided by ``||Q||_2 + ||L^T Rv L||_2 + zeta``; and
+    ``max(0, -lambda_min(Lam)) / ||Lam||_2``.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+    L_tilde, L : array_like, shape (m2, d)
+    Lam : array_like, shape (d, d)
+        The multiplier of ``Q - zeta I - L^T Rv L >= 0``.
+    zeta : float
+    kind, Sigma, W
+        As for :func:`projection_objective`.
+    """
+    prob, L = _setup(game, L_tilde, zeta, kind, Sigma, W, L)
+    Lam = np.asarray(Lam, dtype=float)
+    if Lam.shape != (game.d, game.d):
+        raise InvalidOptionError(
+            f"Incompatible dimensions of Lam matrix; expected {(game.d, game.d)} but found {Lam.shape}"
+        )
+    return _kkt(prob, L, symmetrize(Lam))
+
+
+def _sym_basis(k: int) -> list[np.ndarray]:
+    out = []
+    for i in range(k):
+        for j in range(i, k):
+            E = np.zeros((k, k))
+            E[i, j] = E[j, i] = 1.0
+            out.append(E)
+    return out
+
+
+def _fit_multipliers(prob: _Problem, L: np.ndarray):
+    """Candidate ``Lam``: for each ``k``, least squares for the stationarity
+    condition with ``Lam = X_k G X_k^T`` supported on the eigenvectors
+    ``X_k`` of the ``k`` smallest eigenvalues of ``Q - zeta I - L^T Rv L``
+    (the numerical kernel for the right ``k``), ``G`` symmetric, clipped to
+    PSD.  Trying every ``k`` avoids a rank threshold: weak duality holds for
+    every candidate, and the best bound is kept by the caller."""
+    C = symmetrize(prob.Qz - L.T @ prob.Rv @ L)
+    # Within the range V1 of Q - zeta I (all of R^d unless zeta is
+    # lambda_min(Q)), C is positive definite minus a rank-m2 term, so its
+    # kernel has dimension at most m2.
+    _, X1 = np.linalg.eigh(symmetrize(prob.V1.T @ C @ prob.V1))
+    X = prob.V1 @ X1
+    R0 = prob.M @ (L - prob.L_tilde) @ prob.S
+    RvL = prob.Rv @ L
+    kmax = min(prob.V1.shape[1], prob.m2)
+    cands = [np.zeros((prob.d, prob.d))]
+    for k in range(1, kmax + 1):
+        Xk = X[:, :k]
+        Y = RvL @ Xk
+        basis = _sym_basis(k)
+        A = np.column_stack([(Y @ E).ravel() for E in basis])
+        coef = np.linalg.lstsq(A, -(R0 @ Xk).ravel(), rcond=None)[0]
+        G = sum(c * E for c, E in zip(coef, basis))
+        w, U = np.linalg.eigh(G)
+        G = (U * np.maximum(w, 0.0)) @ U.T
+        cands.append(symmetrize(Xk @ G @ Xk.T))
+    return cands
+
+
+def _fold(prob: _Problem, L: np.ndarray, Z: np.ndarray) -> np.ndarray:
+    r"""Add the multiplier ``Y`` of ``L V0 = 0`` to ``Z21`` (no-op unless
+    ``Q - zeta I`` has zero eigenvalues, i.e. ``zeta = lambda_min(Q)``).
+
+    There ``Omega`` has no interior and the dual of the LMI is not attained
+    (its sup needs ``Z11 -> infinity`` along ``V0``); the problem with the
+    constraint ``L V0 = 0`` made explicit has the dual
+    ``g(Z) with Z21 -> Z21 + Y V0^T``, ``Y`` free.  ``Y`` is chosen to
+    satisfy the ``V0`` columns of stationarity, ``M (L - L~) S = Z21``.
+    """
+    if not prob.nullity:
+        return Z
+    d, V0 = prob.d, prob.V0
+    Z = Z.copy()
+    R0 = prob.M @ (L - prob.L_tilde) @ prob.S
+    Z21 = Z[d:, :d]
+    Z21 = Z21 + ((R0 - Z21) @ V0) @ V0.T
+    Z[d:, :d] = Z21
+    Z[:d, d:] = Z21.T
+    return Z
+
+
+def _psd_part(Z: np.ndarray) -> np.ndarray:
+    w, U = np.linalg.eigh(symmetrize(Z))
+    return symmetrize((U * np.maximum(w, 0.0)) @ U.T)
+
+
+@dataclass(frozen=True, eq=False)
+class ProjectionCertificate:
+    """The optimality check of a candidate projection (see :func:`certify`).
+
+    Attributes
+    ----------
+    objective : float
+        ``f(L)``.
+    dual_bound : float
+        ``g(Z) <= f(P(L~))``.
+    gap : float
+        ``f(L) - g(Z)`` (clipped at 0; a negative difference is rounding),
+        or ``inf`` when ``L`` is not in ``Omega``.  By strong convexity the
+        metric distance of ``L`` to the exact projection is at most
+        ``sqrt(gap)``.
+    relative_gap : float
+        ``gap / f(0)``, with ``f(0) = ||L~||^2`` in the metric (the
+        objective of the feasible point ``L = 0``, so ``f(P(L~)) <= f(0)``);
+        ``sqrt(relative_gap)`` bounds the metric distance to the projection
+        relative to ``||L~||``.  ``0`` when ``L~ = 0``.
+    Lam : ndarray, shape (d, d)
+        The multiplier of ``Q - zeta I - L^T Rv L >= 0``.
+    Z : ndarray, shape (d + m2, d + m2)
+        The dual matrix giving ``dual_bound = dual_objective(Z)``; positive
+        semidefinite, except when ``zeta = lambda_min(Q)`` (see below).
+    kkt_residual : float
+        :func:`kkt_residual` of ``(L, Lam)``.
+    margin : float
+        :func:`omega_margin` of ``L``.
+
+    Notes
+    -----
+    When ``zeta = lambda_min(Q)`` (eigenvalues of ``Q - zeta I`` within
+    rounding of zero) ``Omega`` has no interior, its members satisfy
+    ``L V0 = 0`` for the eigenvectors ``V0`` of those eigenvalues, and the
+    LMI dual is not attained.  The certificate is then that of the problem
+    with ``L V0 = 0`` explicit and those eigenvalues taken as exact zeros:
+    ``Z21`` includes its multiplier, so ``Z`` need not be semidefinite.
+    """
+
+    objective: float
+    dual_bound: float
+    gap: float
+    relative_gap: float
+    Lam: np.ndarray
+    Z: np.ndarray
+    kkt_residual: float
+    margin: float
+
+
+def _certify(prob: _Problem, L: np.ndarray, extra_Z: np.ndarray | None = None) -> ProjectionCertificate:
+    f = _f(prob.M, prob.S, L - prob.L_tilde)
+    best = None
+    for Lam in _fit_multipliers(prob, L):
+        Z = _fold(prob, L, _Z_from_Lam(prob, L, Lam))
+        g = _g(prob, Z)
+        if best is None or g > best[0]:
+            best = (g, Lam, Z)
+    if extra_Z is not None and np.all(np.isfinite(extra_Z)):
+        Z = _fold(prob, L, _psd_part(extra_Z))
+        g = _g(prob, Z)
+        if g > best[0]:
+            best = (g, symmetrize(Z[: prob.d, : prob.d]), Z)
+    g, Lam, Z = best
+    margin = _margin(prob.Q, prob.Rv, L, prob.zeta)
+    gap = max(f - g, 0.0) if margin >= 0 else float("inf")
+    rel = gap / prob.f0 if prob.f0 > 0 else (0.0 if gap == 0 else float("inf"))
+    return ProjectionCertificate(
+        objective=f, dual_bound=g, gap=gap, relative_gap=rel, Lam=Lam, Z=Z,
+        kkt_residual=_kkt(prob, L, Lam), margin=margin,
+    )
+
+
+def certify(
+    game: ZeroSumLQGame, L_tilde: Any, L: Any, *, zeta: float,
+    kind: Literal["gd", "ng", "gn"] = "gd", Sigma: Any = None, W: Any = None,
+) -> ProjectionCertificate:
+    r"""Check independently whether ``L`` is the projection of ``L~`` onto ``Omega``.
+
+    Only the data and ``L`` are used.  A multiplier ``Lam >= 0`` is fitted
+    by least squares to ``M (L - L~) S + Rv L Lam = 0`` on the numerical
+    kernel of ``Q - zeta I - L^T Rv L`` (complementary slackness); it gives
+    the positive semidefinite ``Z = [I; -Rv L] Lam [I; -Rv L]^T`` and, by
+    weak duality, ``g(Z) <= f(P(L~)) <= f(L)`` for ``L`` in ``Omega``
+    (:func:`dual_objective`).  A wrong ``L`` has a large gap and KKT
+    residual.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+    L_tilde, L : array_like, shape (m2, d)
+    zeta : float
+    kind, Sigma, W
+        As for :func:`projection_objective`.
+
+    Returns
+    -------
+    ProjectionCertificate
+    """
+    prob, L = _setup(game, L_tilde, zeta, kind, Sigma, W, L)
+    return _certify(prob, L)
+
+
+# ---------------------------------------------------------------------------
+# Feasibility and the polish
+# ---------------------------------------------------------------------------
+
+
+def _into_omega(prob: _Problem, L: np.ndarray) -> np.ndarray:
+    """``L`` itself if it is in ``Omega``, else ``t L`` for (nearly) the
+    largest ``t`` in [0, 1) that is.
+
+    The exact factor is ``1 / ||N||_2`` in the coordinates of the polish;
+    rounding may leave ``t L`` a hair outside, so ``t`` is then reduced by
+    ``1 - 2^j eps`` (``j = 0, 1, ...``) until the computed margin is
+    non-negative, and refined by bisection.  ``Omega`` is star-shaped about
+    0 (convex, containing 0), so feasibility of ``t L`` is monotone in ``t``
+    up to rounding, and ``t = 0`` is always feasible (see :func:`_margin`)."""
+    def ok(t: float) -> bool:
+        return _margin(prob.Q, prob.Rv, t * L, prob.zeta) >= 0.0
+
+    if ok(1.0):
+        return L
+    hi = 1.0
+    if prob.q1.size:
+        norm = float(np.linalg.norm(_to_N(prob, L), 2))
+        if np.isfinite(norm) and norm > 1.0:
+            hi = 1.0 / norm
+            if ok(hi):
+                return hi * L
+    lo, delta = None, _EPS
+    while delta < 1.0:
+        t = hi * (1.0 - delta)
+        if ok(t):
+            lo = t
+            break
+        hi, delta = t, 2.0 * delta
+    if lo is None:
+        return np.zeros_like(L)
+    for _ in range(60):  # bisection between the feasible lo and infeasible hi
+        mid = 0.5 * (lo + hi)
+        if mid <= lo or mid >= hi:
+            break
+        if ok(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo * L
+
+
+# The polish works in N = Rv^{1/2} L V1 D^{-1/2} (Q - zeta I = V1 D V1^T on
+# its range), where Omega is the unit ball of the spectral norm and
+# f = <N, A N B> - 2 <N, G> + f(0), A = Rv^{-1/2} M Rv^{-1/2},
+# B = D^{1/2} V1^T S V1 D^{1/2}, G = Rv^{-1/2} M L~ S V1 D^{1/2}.
+
+
+def _to_N(prob: _Problem, L: np.ndarray) -> np.ndarray:
+    return (prob.Rv_half @ L @ prob.V1) / np.sqrt(prob.q1)[None, :]
+
+
+def _to_L(prob: _Problem, N: np.ndarray) -> np.ndarray:
+    return prob.Rv_ihalf @ (N * np.sqrt(prob.q1)[None, :]) @ prob.V1.T
+
+
+def _quadratic(prob: _Problem):
+    Dh = np.sqrt(prob.q1)
+    A = symmetrize(prob.Rv_ihalf @ prob.M @ prob.Rv_ihalf)
+    B = symmetrize((Dh[:, None] * (prob.V1.T @ prob.S @ prob.V1)) * Dh[None, :])
+    G = (prob.Rv_ihalf @ prob.M @ prob.L_tilde @ prob.S @ prob.V1) * Dh[None, :]
+    return A, B, G
+
+
+def _ball(Y: np.ndarray, tau: float = 0.0) -> np.ndarray:
+    """Euclidean projection onto ``{N : ||N||_2 <= 1}``: clip singular values at 1.
+
+    With ``tau > 0`` singular values in ``[1 - tau, 1]`` are also moved to
+    1 (the Newton step's guess that they are active)."""
+    U, s, Vt = np.linalg.svd(Y, full_matrices=False)
+    if s.size == 0 or s[0] < 1.0 - tau:
+        return Y
+    clipped = np.minimum(s, 1.0)
+    if tau > 0:
+        clipped[s >= 1.0 - tau] = 1.0
+    return (U * clipped) @ Vt
+
+
+def _ball_jacobian(Y: np.ndarray, tau: float = 0.0) -> np.ndarray:
+    r"""An element of the (B-)Jacobian of :func:`_ball` at ``Y``, acting on
+    row-major ``vec``.
+
+    ``_ball(Y) = h(Y Y^T) Y`` with the matrix function
+    ``h(lam) = min(1, lam^{-1/2})``, so by the Daleckii-Krein formula
+    ``D[E] = h(YY^T) E + U (H o (U^T (E Y^T + Y E^T) U)) U^T Y`` with
+    ``YY^T = U diag(lam) U^T`` and ``H`` the first divided differences of
+    ``h``.  Singular values ``>= 1 - tau`` are treated as on the sphere
+    (the derivative from above, ``h'(1+) = -1/2``, at the kink and just
+    below it); with ``tau = 0`` this is the B-Jacobian element of the
+    side ``lam <= 1``.
+    """
+    m, r = Y.shape
+    lam, U = np.linalg.eigh(Y @ Y.T)
+    lam = np.maximum(lam, 0.0)
+    h = np.where(lam > 1.0, 1.0 / np.sqrt(np.maximum(lam, 1.0)), 1.0)
+    on_sphere = (lam > 1.0) | (lam >= (1.0 - tau) ** 2 if tau > 0 else False)
+    dh = np.where(on_sphere, -0.5 * np.maximum(lam, 1.0) ** -1.5, 0.0)
+    dl = lam[:, None] - lam[None, :]
+    close = np.abs(dl) <= np.sqrt(_EPS) * max(float(lam[-1]), 1.0)
+    H = np.where(close, 0.5 * (dh[:, None] + dh[None, :]),
+                 (h[:, None] - h[None, :]) / np.where(close, 1.0, dl))
+    n = m * r
+    Ep = U.T @ np.eye(n).reshape(n, m, r)
+    Yp = U.T @ Y
+    Sp = Ep @ Yp.T + Yp @ Ep.transpose(0, 2, 1)
+    out = U @ (h[:, None] * Ep + (H * Sp) @ Yp)
+    return out.reshape(n, n).T
+
+
+def _newton(A, B, G, N0, *, max_iter: int):
+    r"""Semismooth Newton on the fixed-point equation of projected gradient,
+    ``R(N) = N - ball(N - t (A N B - G)) = 0`` with ``t = 1/(||A|| ||B||)``.
+
+    Why Newton here rather than only accelerated projected gradient (the
+    fallback, :func:`_fista`): the latter needs about
+    ``sqrt(kappa) log(1/eps)`` steps (``kappa = cond(A) cond(B)``, easily
+    1e4 to 1e6 for ``Sigma_{K,L}``-weighted metrics), Newton a handful.
+    Working on ``R`` instead of the KKT system with the SDP's active set
+    needs neither the rank of the active constraint nor strict
+    complementarity: every generalized Jacobian ``I - V (I - t H)``
+    (``V`` the Jacobian of the ball projection, symmetric with spectrum in
+    [0, 1]; ``t H`` the scaled Hessian, spectrum in [1/kappa, 1]) is
+    nonsingular, and ``ball`` is strongly semismooth, so convergence is
+    locally quadratic.  A backtracking line search on ``||R||`` guards the
+    start.
+
+    Returns ``(N, iterations, converged)``; ``N`` is the last projected
+    point ``ball(...)``, inside the ball.
+    """
+    m, r = N0.shape
+    n = m * r
+    t = 1.0 / (float(np.linalg.eigvalsh(A)[-1]) * float(np.linalg.eigvalsh(B)[-1]))
+    DZ = np.eye(n) - t * np.kron(A, B)  # B is symmetric, so B^T = B
+
+    def residual(N, tau=0.0):
+        Zm = N - t * (A @ N @ B - G)
+        P = _ball(Zm, tau)
+        return Zm, P, N - P
+
+    N = _ball(N0)
+    Zm, P, R = residual(N)
+    rn = float(np.linalg.norm(R))
+    for it in range(1, max_iter + 1):
+        scale = float(np.linalg.norm(Zm)) + float(np.linalg.norm(N))
+        if rn <= POLISH_STOP_ULPS * _EPS * scale:
+            return P, it - 1, True
+        # A singular value of Zm within about the current error of 1 may
+        # belong on the sphere: the SDP's 1e-6 error can leave an active one
+        # a hair below 1, where the exact Jacobian (inactive side) has an
+        # eigenvalue 1/kappa and the step either creeps or flies off.  So
+        # the step is first computed as if such singular values were on the
+        # sphere (residual and Jacobian alike), then, if the line search
+        # rejects it, from the exact B-Jacobian.
+        step = None
+        for tau in (min(ACTIVE_FACTOR * rn, ACTIVE_TAU_MAX), 0.0):
+            R_tau = R if tau == 0.0 else residual(N, tau)[2]
+            J = np.eye(n) - _ball_jacobian(Zm, tau) @ DZ
+            try:
+                dN = np.linalg.solve(J, -R_tau.ravel()).reshape(m, r)
+            except np.linalg.LinAlgError:
+                continue
+            alpha = 1.0
+            while alpha >= NEWTON_MIN_STEP:
+                trial = residual(N + alpha * dN)
+                r_try = float(np.linalg.norm(trial[2]))
+                if r_try < (1.0 - 1e-4 * alpha) * rn:
+                    step = (N + alpha * dN, *trial, r_try)
+                    break
+                alpha *= 0.5
+            if step is not None:
+                break
+        if step is None:
+            return P, it, False
+        N, Zm, P, R, rn = step
+    scale = float(np.linalg.norm(Zm)) + float(np.linalg.norm(N))
+    return P, max_iter, bool(rn <= POLISH_STOP_ULPS * _EPS * scale)
+
+
+def _fista(A, B, G, N0, *, max_iter: int):
+    r"""Accelerated projected gradient on ``<N, A N B> - 2 <N, G>`` over the ball.
+
+    The constant-momentum scheme for strongly convex functions,
+    ``beta = (sqrt(kappa) - 1)/(sqrt(kappa) + 1)``, ``kappa = cond(A) cond(B)``,
+    converging linearly at rate about ``1 - 1/sqrt(kappa)``, with the
+    gradient restart of O'Donoghue & Candes (2015) against overshoot.  It
+    is the fallback of :func:`_newton`: slower, but every step is a
+    contraction towards the projection.
+
+    Returns ``(N, iterations, converged)``.
+    """
+    la, lb = np.linalg.eigvalsh(A), np.linalg.eigvalsh(B)
+    lip, mu = la[-1] * lb[-1], la[0] * lb[0]
+    step = 1.0 / lip
+    root = np.sqrt(lip / mu)
+    beta = (root - 1.0) / (root + 1.0)
+    Gs = step * G
+    x = _ball(N0)
+    y = x
+    for it in range(1, max_iter + 1):
+        z = y - step * (A @ y @ B) + Gs
+        x_new = _ball(z)
+        dx = x_new - x
+        scale = float(np.linalg.norm(z)) + float(np.linalg.norm(x_new))
+        if float(np.linalg.norm(dx)) <= POLISH_STOP_ULPS * _EPS * scale:
+            return x_new, it, True
+        if np.sum((y - x_new) * dx) > 0.0:
+            y = x_new  # restart: the momentum pointed uphill
+        else:
+            y = x_new + beta * dx
+        x = x_new
+    return x, max_iter, False
+
+
+def _polish(prob: _Problem, L0: np.ndarray):
+    """Polish the SDP solution ``L0``: :func:`_newton`, then :func:`_fista`
+    from its result if Newton did not reach rounding level.
+
+    Returns ``(L, iterations, converged)`` (iterations of both together)."""
+    A, B, G = _quadratic(prob)
+    N, its, ok = _newton(A, B, G, _to_N(prob, L0), max_iter=NEWTON_MAX_ITER)
+    if not ok:
+        N, more, ok = _fista(A, B, G, N, max_iter=POLISH_MAX_ITER)
+        its += more
+    return _to_L(prob, N), its, ok
+
+
+# ---------------------------------------------------------------------------
+# The projection
+# ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class ProjectionResult:
+    r"""A projection onto ``Omega`` with its certificate.
+
+    Attributes
+    ----------
+    L : ndarray, shape (m2, d)
+        The projection; in ``Omega`` exactly (``omega_margin(L) >= 0`` as
+        computed).  When ``L~`` is already in ``Omega`` it is ``L~``
+        unchanged.
+    active : bool
+        Whether ``L~`` was outside ``Omega`` (the constraint is active).
+    kind : str
+        ``"gd"``, ``"ng"`` or ``"gn"``.
+    status : str
+        The solver's status (``"optimal"``), or ``"inactive"``.  (When
+        ``Q = zeta I`` up to rounding, ``Omega = {0}`` and no solver runs:
+        ``"optimal"`` with ``solver = ""``.)
+    objective : float
+        ``f(L)``.
+    dual_bound : float
+        ``g(Z)``, a lower bound on the optimal value.
+    gap, relative_gap : float
+        ``f(L) - g(Z)`` and ``gap / f(0)`` (see :class:`ProjectionCertificate`).
+    Z : ndarray or None
+        The dual matrix, shape (d + m2, d + m2); ``None`` when inactive.
+        It is the better (larger ``g``) of the one built from the fitted
+        ``Lam`` and the solver's multiplier clipped to PSD, each evaluated
+        by :func:`dual_objective` here, never by the solver.
+    Lam : ndarray or None
+        The multiplier of ``Q - zeta I - L^T Rv L >= 0``, shape (d, d).
+    kkt_residual : float
+        :func:`kkt_residual` of ``(L, Lam)``.
+    polished : bool
+        Whether the polished point was kept (rather than the SDP's).
+    solver : str
+        E.g. ``"CLARABEL 0.11.1"``; ``""`` when no solver ran.
+    solve_time : float
+        Wall-clock seconds of the SDP solve.
+    converged : bool
+        ``relative_gap <= GAP_RTOL`` and the polish, if asked for, reached
+        rounding level.
+    polish_iterations : int
+        Iterations of the polish (0 if it did not run).
+    """
+
+    L: np.ndarray
+    active: bool
+    kind: str
+    status: str
+    objective: float
+    dual_bound: float
+    gap: float
+    relative_gap: float
+    Z: np.ndarray | None
+    Lam: np.ndarray | None
+    kkt_residual: float
+    polished: bool
+    solver: str
+    solve_time: float
+    converged: bool
+    polish_iterations: int = 0
+
+    @property
+    def residual(self) -> float:
+        """Alias of :attr:`kkt_residual`."""
+        return self.kkt_residual
+
+
+def project(
+    game: ZeroSumLQGame,
+    L_tilde: Any,
+    *,
+    zeta: float,
+    kind: Literal["gd", "ng", "gn"] = "gd",
+    Sigma: Any = None,
+    W: Any = None,
+    polish: bool = True,
+) -> ProjectionResult:
+    r"""Project ``L~`` onto ``Omega`` (``equ:def_proj_GD``, ``_NG``, ``_GN``).
+
+    .. math::
+
+        P(\tilde L) = \arg\min_{Q - L^T R^v L \succeq \zeta I}
+            \operatorname{tr}\big(M (L - \tilde L) S (L - \tilde L)^T\big)
+
+    with ``(M, S) = (I, I)`` (``"gd"``), ``(I, Sigma)`` (``"ng"``) or
+    ``(W, Sigma)`` (``"gn"``).  The SDP (Clarabel) gives a first solution,
+    the polish takes it to rounding level, and the result carries an
+    independent certificate (:func:`certify`).
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+    L_tilde : array_like, shape (m2, d)
+        The point to project (e.g. ``L + eta * grad``).
+    zeta : float
+        ``0 < zeta <= lambda_min(Q)``; see :func:`default_zeta`.
+    kind : {"gd", "ng", "gn"}, default "gd"
+        Which projection.
+    Sigma : array_like, shape (d, d)
+        ``Sigma_{K(L),L}``; required for ``"ng"`` and ``"gn"``, ignored by
+        ``"gd"``.  Symmetric positive definite.
+    W : array_like, shape (m2, m2)
+        ``W_L`` (``eq:define_wll``); required for ``"gn"``, ignored
+        otherwise.  Symmetric positive definite.
+    polish : bool, default True
+        Polish the SDP solution (without it ``L`` is accurate to about 1e-6).
+
+    Returns
+    -------
+    ProjectionResult
+        If ``L~`` is in ``Omega``: ``L~`` unchanged, ``active=False``,
+        ``status="inactive"``, gap 0, and no SDP is solved.
+
+    Raises
+    ------
+    InvalidPolicyError
+        ``L_tilde`` has the wrong shape or a non-finite entry.
+    InvalidOptionError
+        Unknown ``kind``; ``Sigma`` or ``W`` missing or not symmetric
+        positive definite of the right shape; ``zeta <= 0`` or
+        ``zeta > lambda_min(Q)`` (``Omega`` empty).
+    ProjectionError
+        The solver status is not optimal (e.g. ``optimal_inaccurate``), or
+        the result fails its optimality check
+        (``relative_gap > REJECT_RTOL``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from lqverify import paper_case
+    >>> g = paper_case(1)                       # Q = I, Rv = 1
+    >>> res = project(g, [[2.0, 0.0, 0.0]], zeta=0.75)
+    >>> bool(np.allclose(res.L, [[0.5, 0.0, 0.0]], rtol=0, atol=1e-12)), res.converged
+    (True, True)
+    """
+    zeros = np.zeros((game.m1, game.d))
+    L_tilde = validate_policy(game, zeros, L_tilde)[1]
+    zeta = _check_zeta(game, zeta)
+    M, S = _weights(game, kind, Sigma, W)
+    if not isinstance(polish, bool):
+        raise InvalidOptionError(f"polish must be True or False; got {polish!r}")
+    if _margin(game.Q, game.Rv, L_tilde, zeta) >= 0.0:
+        return ProjectionResult(
+            L=L_tilde, active=False, kind=kind, status="inactive", objective=0.0,
+            dual_bound=0.0, gap=0.0, relative_gap=0.0, Z=None, Lam=None,
+            kkt_residual=0.0, polished=False, solver="", solve_time=0.0, converged=True,
+        )
+    # Imported here so that the rest of this module (omega_margin, certify,
+    # ...) does not pay for importing cvxpy.
+    from . import _projection_sdp
+
+    prob = _problem(game, L_tilde, zeta, M, S)
+    if prob.q1.size == 0:
+        # Q = zeta I up to rounding: Omega = {0}, the projection needs no solver.
+        L, sdp_Z, status, solver, elapsed = np.zeros_like(L_tilde), None, "optimal", "", 0.0
+        polished, its, polish_ok = False, 0, True
+    else:
+        sdp = _projection_sdp.solve_projection_sdp(
+            prob.q1, prob.V1, prob.Rv_inv, prob.M_half, prob.S_half, L_tilde, scale=prob.f0
+        )
+        status, solver, elapsed, sdp_Z = sdp.status, sdp.solver, sdp.solve_time, sdp.Z
+        if status != _projection_sdp.OPTIMAL or sdp.L is None or not np.all(np.isfinite(sdp.L)):
+            tried = ", ".join(map(repr, sdp.attempts or (status,)))
+            raise ProjectionError(
+                f"the {kind!r} projection SDP was not solved reliably: {sdp.solver} returned "
+                f"status {status!r} (attempts: {tried}; only {_projection_sdp.OPTIMAL!r} "
+                "is accepted)"
+            )
+        L = _into_omega(prob, sdp.L)
+        polished, its, polish_ok = False, 0, True
+        if polish:
+            L_pol, its, polish_ok = _polish(prob, sdp.L)
+            L_pol = _into_omega(prob, L_pol)
+            f_pol, f_sdp = _f(M, S, L_pol - L_tilde), _f(M, S, L - L_tilde)
+            # "Not worse" up to the rounding of f itself: at the optimum the
+            # SDP's point can tie with the polished one in f while being
+            # 1e-6 away from it in L.
+            if f_pol - f_sdp <= OBJECTIVE_ULPS * L.size * _EPS * max(f_pol, f_sdp):
+                L, polished = L_pol, True
+    cert = _certify(prob, L, sdp_Z)
+    if not cert.relative_gap <= REJECT_RTOL:
+        raise ProjectionError(
+            f"the {kind!r} projection fails its optimality check: relative duality gap "
+            f"{cert.relative_gap:.3g} > {REJECT_RTOL:g} (KKT residual {cert.kkt_residual:.3g}, "
+            f"solver status {status!r})"
+        )
+    return ProjectionResult(
+        L=L, active=True, kind=kind, status=status, objective=cert.objective,
+        dual_bound=cert.dual_bound, gap=cert.gap, relative_gap=cert.relative_gap,
+        Z=cert.Z, Lam=cert.Lam, kkt_residual=cert.kkt_residual, polished=polished,
+        solver=solver, solve_time=elapsed,
+        converged=bool(cert.relative_gap <= GAP_RTOL and polish_ok),
+        polish_iterations=its,
+    )

@@ -1,0 +1,386 @@
+"""The projections onto Omega (equ:def_Omega; equ:def_proj_GD, _NG, _GN).
+
+Every property has a deliberately wrong input it must reject (STYLE rule 10):
+the closed form is checked against the SVD formula, optimality against an
+independently recomputed KKT residual and duality gap, which a wrong answer
+(the Frobenius projection used for a weighted metric, the projection onto
+the wrong zeta) fails by orders of magnitude.
+"""
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from lqverify import _projection_sdp, paper_case, solve_gare
+from lqverify.errors import (
+    AssumptionError,
+    InvalidOptionError,
+    InvalidPolicyError,
+    ProjectionError,
+)
+from lqverify.game import ZeroSumLQGame
+from lqverify.generators import random_spd
+from lqverify.projections import (
+    GAP_RTOL,
+    KINDS,
+    ProjectionResult,
+    certify,
+    default_zeta,
+    dual_objective,
+    in_omega,
+    kkt_residual,
+    omega_margin,
+    project,
+    projection_objective,
+)
+
+# Tolerances.  A polished projection has a relative duality gap and a KKT
+# residual of 1e-16 to 1e-13 on these well-conditioned data (measured); the
+# SDP solution alone has a KKT residual of about 1e-6 and an error in L of
+# 1e-6 to 1e-5.  OPT_TOL = 1e-8 is thus far above rounding (robust across
+# platforms and BLAS) yet far below what an unpolished or wrong answer gives.
+OPT_TOL = 1e-8
+# A wrong answer must miss by at least this much; the wrong answers below
+# give KKT residuals of 0.1 to 0.3 and relative gaps of 0.07 to infinity.
+WRONG = 1e-3
+
+
+def make_game(d, m2, *, Q=None, Rv=None):
+    """A game whose projection data are Q and Rv; A, B, C do not enter."""
+    return ZeroSumLQGame(
+        A=0.5 * np.eye(d),
+        B=np.ones((d, 1)),
+        C=np.ones((d, m2)),
+        Q=np.eye(d) if Q is None else Q,
+        Ru=np.eye(1),
+        Rv=np.eye(m2) if Rv is None else Rv,
+    )
+
+
+def random_problem(rng, d, m2, cond=10.0):
+    """A game with general Q, Rv, a zeta inside (0, lambda_min(Q)), SPD
+    weights, and a point far enough out to be outside Omega."""
+    game = make_game(d, m2, Q=random_spd(rng, d, cond=cond), Rv=random_spd(rng, m2, cond=cond))
+    zeta = rng.uniform(0.1, 0.9) * np.linalg.eigvalsh(game.Q)[0]
+    Sigma = random_spd(rng, d, cond=cond, scale=rng.uniform(0.5, 5.0))
+    W = random_spd(rng, m2, cond=cond, scale=rng.uniform(0.5, 5.0))
+    L_tilde = rng.uniform(1.0, 4.0) * rng.standard_normal((m2, d))
+    if in_omega(game, L_tilde, zeta):  # pragma: no cover - depends on the draw
+        L_tilde = 10.0 * L_tilde
+    return game, zeta, Sigma, W, L_tilde
+
+
+def weights(kind, Sigma, W, d, m2):
+    """(M, S) of the metric of kind, computed here independently of the module."""
+    return {
+        "gd": (np.eye(m2), np.eye(d)),
+        "ng": (np.eye(m2), Sigma),
+        "gn": (W, Sigma),
+    }[kind]
+
+
+def inner(M, S, X, Y):
+    """<X, Y> = tr(M X S Y^T)."""
+    return float(np.trace(M @ X @ S @ Y.T))
+
+
+def random_feasible(rng, game, zeta):
+    """A random point of Omega: a random direction scaled to a random
+    fraction of its largest feasible multiple (generalized eigenvalue of
+    (L^T Rv L, Q - zeta I))."""
+    L = rng.standard_normal((game.m2, game.d))
+    lam_max = scipy.linalg.eigh(L.T @ game.Rv @ L, game.Q - zeta * np.eye(game.d), eigvals_only=True)[-1]
+    return rng.uniform(0.0, 0.999) / np.sqrt(lam_max) * L
+
+
+def svd_projection(L_tilde, zeta):
+    """Closed form for Q = I, Rv = I: clip the singular values at sqrt(1 - zeta)."""
+    U, s, Vt = np.linalg.svd(L_tilde, full_matrices=False)
+    return (U * np.minimum(s, np.sqrt(1.0 - zeta))) @ Vt
+
+
+# ---------------------------------------------------------------------------
+# 1. Closed form
+# ---------------------------------------------------------------------------
+
+CLOSED_FORM_SHAPES = [(1, 2), (1, 5), (2, 3), (2, 4), (2, 6), (3, 3), (3, 5), (3, 6), (1, 3), (2, 2)]
+
+
+@pytest.mark.parametrize("case", range(len(CLOSED_FORM_SHAPES)))
+def test_frobenius_projection_matches_svd_closed_form(case):
+    m2, d = CLOSED_FORM_SHAPES[case]
+    rng = np.random.default_rng(100 + case)
+    game = make_game(d, m2)
+    zeta = rng.uniform(0.05, 0.95)
+    # Omega = {||L||_2 <= sqrt(1 - zeta)}; make the largest singular value exceed it.
+    L_tilde = rng.standard_normal((m2, d))
+    L_tilde *= rng.uniform(1.2, 3.0) * np.sqrt(1.0 - zeta) / np.linalg.norm(L_tilde, 2)
+    assert not in_omega(game, L_tilde, zeta)
+    res = project(game, L_tilde, zeta=zeta, kind="gd")
+    # 1e-7 is below the SDP's own accuracy (1e-6 to 1e-5), so this passes only
+    # with a working polish; the polished error is about 1e-16.
+    assert np.max(np.abs(res.L - svd_projection(L_tilde, zeta))) <= 1e-7
+    assert res.active and res.polished and res.converged and res.status == "optimal"
+    assert omega_margin(game, res.L, zeta) >= 0.0
+    assert res.solver.startswith("CLARABEL") and res.solve_time > 0
+
+
+def test_omega_is_a_point_when_zeta_is_lambda_min_of_scaled_identity():
+    # Q = 2 I, zeta = 2: Omega = {0}, so the projection of anything is 0.
+    game = make_game(3, 2, Q=2.0 * np.eye(3))
+    res = project(game, np.ones((2, 3)), zeta=2.0)
+    assert np.array_equal(res.L, np.zeros((2, 3)))
+    # The dual (with the multiplier of L V0 = 0) is exact: gap at rounding level.
+    assert res.relative_gap <= OPT_TOL and res.converged
+
+
+# ---------------------------------------------------------------------------
+# 2. Weighted projections: feasibility, first-order optimality, sanity
+# ---------------------------------------------------------------------------
+
+WEIGHTED_CASES = [(seed, kind) for seed in range(6) for kind in ("ng", "gn")]
+
+
+@pytest.mark.parametrize("seed, kind", WEIGHTED_CASES)
+def test_weighted_projection_is_optimal(seed, kind):
+    rng = np.random.default_rng(seed)
+    d, m2 = 2 + seed % 5, 1 + seed % 3
+    game, zeta, Sigma, W, L_tilde = random_problem(rng, d, m2)
+    res = project(game, L_tilde, zeta=zeta, kind=kind, Sigma=Sigma, W=W)
+    assert res.kind == kind and res.active and res.converged
+    assert omega_margin(game, res.L, zeta) >= 0.0
+    # The residual is recomputed by the public function from (L, Lam) alone.
+    assert res.residual == res.kkt_residual
+    again = kkt_residual(game, L_tilde, res.L, res.Lam, zeta=zeta, kind=kind, Sigma=Sigma, W=W)
+    assert again <= OPT_TOL and res.kkt_residual <= OPT_TOL
+    assert res.relative_gap <= OPT_TOL
+    # Sanity: no feasible point does better, including the Frobenius projection.
+    M, S = weights(kind, Sigma, W, d, m2)
+    f_opt = inner(M, S, res.L - L_tilde, res.L - L_tilde)
+    assert f_opt == pytest.approx(res.objective, rel=1e-12)
+    competitors = [random_feasible(rng, game, zeta) for _ in range(5)]
+    competitors.append(project(game, L_tilde, zeta=zeta, kind="gd").L)
+    competitors.append(np.zeros((m2, d)))
+    for L in competitors:
+        assert in_omega(game, L, zeta)
+        assert f_opt <= inner(M, S, L - L_tilde, L - L_tilde) * (1 + 1e-12)
+
+
+# ---------------------------------------------------------------------------
+# 3. A point already in Omega is returned unchanged
+# ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_point_in_omega_is_returned_unchanged(kind, monkeypatch):
+    rng = np.random.default_rng(7)
+    game, zeta, Sigma, W, _ = random_problem(rng, 4, 2)
+    L_in = random_feasible(rng, game, zeta)
+
+    def no_sdp(*args, **kwargs):
+        raise AssertionError("no SDP may be solved for a point in Omega")
+
+    monkeypatch.setattr(_projection_sdp, "solve_projection_sdp", no_sdp)
+    res = project(game, L_in, zeta=zeta, kind=kind, Sigma=Sigma, W=W)
+    assert isinstance(res, ProjectionResult)
+    assert np.array_equal(res.L, L_in)
+    assert not res.active and res.status == "inactive" and not res.polished
+    assert res.gap == 0.0 and res.relative_gap == 0.0 and res.objective == 0.0
+    assert res.Z is None and res.Lam is None and res.converged
+    # The Nash gain of the paper's Case 1 lies inside Omega for the default zeta.
+    case1 = paper_case(1)
+    sol = solve_gare(case1)
+    zeta1 = default_zeta(case1, solution=sol)
+    assert np.array_equal(project(case1, sol.L, zeta=zeta1).L, sol.L)
+
+
+# ---------------------------------------------------------------------------
+# 4. Duality gap, recomputed
+# ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("kind", KINDS)
+def test_reported_gap_is_small_and_reproducible(kind, seed):
+    rng = np.random.default_rng(50 + seed)
+    d, m2 = 3 + seed, 1 + seed % 3
+    game, zeta, Sigma, W, L_tilde = random_problem(rng, d, m2)
+    res = project(game, L_tilde, zeta=zeta, kind=kind, Sigma=Sigma, W=W)
+    assert res.relative_gap <= OPT_TOL and res.relative_gap <= GAP_RTOL
+    # The dual matrix is positive semidefinite (to rounding) and its dual
+    # value, recomputed by the public function, is the reported bound.
+    Z = res.Z
+    assert np.linalg.eigvalsh(Z)[0] >= -1e-12 * np.linalg.norm(Z, 2)
+    g = dual_objective(game, L_tilde, Z, zeta=zeta, kind=kind, Sigma=Sigma, W=W)
+    f = projection_objective(game, L_tilde, res.L, kind=kind, Sigma=Sigma, W=W)
+    assert g == pytest.approx(res.dual_bound, rel=1e-12, abs=1e-14 * f)
+    assert f == pytest.approx(res.objective, rel=1e-14)
+    # Weak duality with rounding: g <= f.  The relative gap is gap / f(0).
+    assert g <= f * (1 + 1e-12)
+    f0 = projection_objective(game, L_tilde, np.zeros_like(L_tilde), kind=kind, Sigma=Sigma, W=W)
+    assert res.relative_gap == pytest.approx(max(f - g, 0.0) / f0, abs=1e-15)
+
+
+def test_unpolished_sdp_solution_is_certified_but_less_accurate():
+    rng = np.random.default_rng(11)
+    game, zeta, Sigma, W, L_tilde = random_problem(rng, 5, 2)
+    raw = project(game, L_tilde, zeta=zeta, kind="gn", Sigma=Sigma, W=W, polish=False)
+    pol = project(game, L_tilde, zeta=zeta, kind="gn", Sigma=Sigma, W=W)
+    assert not raw.polished and pol.polished
+    assert omega_margin(game, raw.L, zeta) >= 0.0
+    # The polish can only improve the objective (up to its rounding).
+    assert pol.objective <= raw.objective * (1 + 1e-12)
+    assert pol.kkt_residual <= raw.kkt_residual
+
+
+# ---------------------------------------------------------------------------
+# 5. Wrong answers are rejected by the same check
+# ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("m2, d", [(1, 3), (2, 4), (3, 5)])
+def test_frobenius_answer_fails_the_weighted_check(m2, d):
+    rng = np.random.default_rng(20 + d)
+    game = make_game(d, m2)
+    zeta = 0.4
+    Sigma = random_spd(rng, d, cond=10)
+    L_tilde = 2.0 * rng.standard_normal((m2, d))
+    # The exact Frobenius projection, pulled 1e-12 inside so it is feasible.
+    L_gd = svd_projection(L_tilde, zeta) * (1 - 1e-12)
+    assert in_omega(game, L_gd, zeta)
+    right = certify(game, L_tilde, project(game, L_tilde, zeta=zeta, kind="ng", Sigma=Sigma).L,
+                    zeta=zeta, kind="ng", Sigma=Sigma)
+    wrong = certify(game, L_tilde, L_gd, zeta=zeta, kind="ng", Sigma=Sigma)
+    assert right.kkt_residual <= OPT_TOL and right.relative_gap <= OPT_TOL
+    assert wrong.kkt_residual >= WRONG and wrong.relative_gap >= WRONG
+    # ... while it passes its own (Frobenius) check.
+    own = certify(game, L_tilde, L_gd, zeta=zeta, kind="gd")
+    assert own.kkt_residual <= OPT_TOL and own.relative_gap <= OPT_TOL
+
+
+@pytest.mark.parametrize("wrong_zeta", [0.2, 0.6])
+def test_projection_onto_the_wrong_zeta_fails_the_check(wrong_zeta):
+    rng = np.random.default_rng(31)
+    game, _, Sigma, W, L_tilde = random_problem(rng, 4, 2)
+    lam_q = np.linalg.eigvalsh(game.Q)[0]
+    zeta = 0.4 * lam_q
+    L_wrong = project(game, L_tilde, zeta=wrong_zeta * lam_q, kind="gn", Sigma=Sigma, W=W).L
+    cert = certify(game, L_tilde, L_wrong, zeta=zeta, kind="gn", Sigma=Sigma, W=W)
+    # A smaller zeta gives a point outside Omega (no certificate: gap inf),
+    # a larger one a point strictly inside, far from optimal.
+    assert cert.kkt_residual >= WRONG and cert.relative_gap >= WRONG
+    assert (cert.margin < 0) == (wrong_zeta < 0.4)
+
+
+def test_project_rejects_a_solver_answer_that_fails_the_check(monkeypatch):
+    """An 'optimal' status with a wrong point (here 0, feasible) and no
+    polish must raise rather than be returned."""
+    game = make_game(3, 1)
+
+    def bogus(q, V1, Rv_inv, M_half, S_half, L_tilde, *, scale):
+        return _projection_sdp.SDPSolution(np.zeros_like(L_tilde), None, "optimal", "fake", 0.0)
+
+    monkeypatch.setattr(_projection_sdp, "solve_projection_sdp", bogus)
+    with pytest.raises(ProjectionError, match="optimality check"):
+        project(game, [[2.0, 0.0, 0.0]], zeta=0.5, polish=False)
+    # With the polish on, the same wrong start is repaired and certified.
+    res = project(game, [[2.0, 0.0, 0.0]], zeta=0.5)
+    assert np.max(np.abs(res.L - [[np.sqrt(0.5), 0.0, 0.0]])) <= 1e-12 and res.converged
+
+
+# ---------------------------------------------------------------------------
+# 6. Errors
+# ---------------------------------------------------------------------------
+
+_G = make_game(3, 2, Q=np.diag([1.0, 2.0, 3.0]))
+_L = 3.0 * np.ones((2, 3))
+_S = np.eye(3)
+_W = np.eye(2)
+
+BAD_OPTIONS = [
+    (dict(zeta=0.5, kind="newton"), "kind must be one of 'gd', 'ng', 'gn'"),
+    (dict(zeta=0.5, kind="GD"), "kind must be one of"),
+    (dict(zeta=0.5, kind="ng"), "requires Sigma"),
+    (dict(zeta=0.5, kind="gn", Sigma=_S), "requires W"),
+    (dict(zeta=0.5, kind="gn", W=_W), "requires Sigma"),
+    (dict(zeta=0.5, kind="ng", Sigma=np.eye(2)), "Sigma matrix; expected (3, 3)"),
+    (dict(zeta=0.5, kind="ng", Sigma=-np.eye(3)), "Sigma must be positive definite"),
+    (dict(zeta=0.5, kind="ng", Sigma=np.triu(np.ones((3, 3)))), "Sigma is not symmetric"),
+    (dict(zeta=0.5, kind="gn", Sigma=_S, W=np.diag([1.0, 0.0])), "W must be positive definite"),
+    (dict(zeta=0.0), "zeta must be positive"),
+    (dict(zeta=-1.0), "zeta must be positive"),
+    (dict(zeta=float("nan")), "zeta must be positive"),
+    (dict(zeta=1.5), "Omega would be empty"),
+    (dict(zeta=True), "zeta must be a real number"),
+    (dict(zeta="0.5"), "zeta must be a real number"),
+    (dict(zeta=0.5, polish="yes"), "polish must be True or False"),
+]
+
+
+@pytest.mark.parametrize("options, message", BAD_OPTIONS, ids=[m for _, m in BAD_OPTIONS])
+def test_bad_options_raise_invalid_option_error(options, message):
+    with pytest.raises(InvalidOptionError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        project(_G, _L, **options)
+    assert issubclass(InvalidOptionError, ValueError)
+
+
+def test_bad_point_raises_invalid_policy_error():
+    with pytest.raises(InvalidPolicyError, match=r"expected \(2, 3\) but found \(3, 2\)"):
+        project(_G, np.ones((3, 2)), zeta=0.5)
+    with pytest.raises(InvalidPolicyError, match="non-finite"):
+        project(_G, [[np.inf, 0, 0], [0, 0, 0]], zeta=0.5)
+
+
+@pytest.mark.parametrize("status", ["optimal_inaccurate", "infeasible", "user_limit", "solver_error"])
+def test_non_optimal_solver_status_raises_projection_error(status, monkeypatch):
+    def inaccurate(q, V1, Rv_inv, M_half, S_half, L_tilde, *, scale):
+        # Even with a plausible point attached, the status alone must refuse it.
+        return _projection_sdp.SDPSolution(
+            svd_projection(L_tilde, 0.5), np.zeros((5, 5)), status, "fake 0.0", 0.01
+        )
+
+    monkeypatch.setattr(_projection_sdp, "solve_projection_sdp", inaccurate)
+    with pytest.raises(ProjectionError, match=status):
+        project(make_game(3, 2), _L, zeta=0.5)
+    assert issubclass(ProjectionError, ArithmeticError)
+
+
+def test_default_zeta_and_assumption_ii():
+    case1 = paper_case(1)
+    margin = solve_gare(case1).assumption.Q_minus_LtRvL_min_eig
+    assert default_zeta(case1) == pytest.approx(0.5 * margin, rel=1e-14)
+    assert default_zeta(case1, fraction=0.25) == pytest.approx(0.25 * margin, rel=1e-14)
+    with pytest.raises(AssumptionError, match=r"Assumption 1 \(ii\) fails"):
+        default_zeta(paper_case(2))
+    with pytest.raises(InvalidOptionError, match="fraction"):
+        default_zeta(case1, fraction=1.0)
+
+
+# ---------------------------------------------------------------------------
+# 7. Firm non-expansiveness in the metric (Lemma 8)
+# ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("seed", range(3))
+def test_projection_is_firmly_nonexpansive_in_its_metric(kind, seed):
+    rng = np.random.default_rng(70 + seed)
+    d, m2 = 3 + seed, 1 + seed
+    game, zeta, Sigma, W, L1 = random_problem(rng, d, m2)
+    M, S = weights(kind, Sigma, W, d, m2)
+    others = [
+        L1 + 0.3 * rng.standard_normal((m2, d)),  # nearby, also outside
+        2.0 * rng.standard_normal((m2, d)),  # elsewhere
+        random_feasible(rng, game, zeta),  # inside Omega, returned unchanged
+    ]
+    P1 = project(game, L1, zeta=zeta, kind=kind, Sigma=Sigma, W=W).L
+    for L2 in others:
+        P2 = project(game, L2, zeta=zeta, kind=kind, Sigma=Sigma, W=W).L
+        dP, dL = P1 - P2, L1 - L2
+        lhs, rhs = inner(M, S, dP, dL), inner(M, S, dP, dP)
+        # Each projection is exact to ~1e-14 relative; 1e-10 of the scale
+        # ||L1 - L2||^2 absorbs that and the rounding of the inner products,
+        # while a violation of the lemma would be of the order of rhs.
+        slack = 1e-10 * inner(M, S, dL, dL)
+        assert lhs >= rhs - slack
+        assert rhs <= inner(M, S, dL, dL) + slack  # hence non-expansive
