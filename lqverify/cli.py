@@ -25,7 +25,7 @@ import numpy as np
 from . import __version__
 from .errors import LQVerifyError
 from .game import BUILTIN_GAMES, ZeroSumLQGame, builtin_game, load_game, save_game
-from .riccati import GameSolution, solve_gare
+from .riccati import GameSolution, solve_gare, solve_inner
 
 _ALGO_OPTIONS = ("eta", "alpha", "zeta", "tol", "max_iter", "inner", "inner_steps",
                  "inner_tol", "inner_max_iter")
@@ -235,6 +235,131 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _matrix_arg(text: str | None, flag: str) -> np.ndarray | None:
+    """A matrix given on the command line as JSON text or as a JSON file."""
+    if text is None:
+        return None
+    source = text
+    if not text.lstrip().startswith("["):
+        path = Path(text)
+        if not path.exists():
+            raise UsageError(f"{flag}: neither JSON text nor an existing file: {text!r}")
+        source = path.read_text()
+    try:
+        value = json.loads(source)
+        M = np.array(value, dtype=float)
+    except (json.JSONDecodeError, TypeError, ValueError) as exc:
+        raise UsageError(f"{flag}: not a JSON matrix ({_one_line(exc)})") from None
+    if M.ndim == 1:
+        M = M.reshape(1, -1)
+    if M.ndim != 2 or not np.all(np.isfinite(M)):
+        raise UsageError(f"{flag}: expected a finite matrix (list of rows)")
+    return M
+
+
+def _certify_one(game: ZeroSumLQGame, claim: str, args: argparse.Namespace) -> dict:
+    from .certificates import producer as prod
+
+    K = _matrix_arg(args.K, "--K")
+    L = _matrix_arg(args.L, "--L")
+    if claim == "stabilizing":
+        if K is None or L is None:
+            sol = solve_gare(game)
+            K = sol.K if K is None else K
+            L = sol.L if L is None else L
+        return prod.certify_stabilizing(game, K, L)
+    if claim == "nash":
+        return prod.certify_nash(game, K, L)
+    if claim == "inner-bound":
+        if L is None:
+            L = 0.5 * solve_gare(game).L
+        return prod.certify_inner_bound(game, L)
+    if claim == "projection":
+        from .projections import default_zeta
+
+        sol = solve_gare(game)
+        L_tilde = _matrix_arg(args.L_tilde, "--L-tilde")
+        L_tilde = 3.0 * sol.L if L_tilde is None else L_tilde
+        zeta = args.zeta if args.zeta is not None else default_zeta(game, solution=sol)
+        Sigma = W = None
+        if args.kind in ("ng", "gn"):
+            inner = solve_inner(game, sol.L if L is None else L)
+            Sigma, W = inner.Sigma, inner.W
+        return prod.certify_projection(game, L_tilde, zeta=zeta, kind=args.kind, Sigma=Sigma,
+                                       W=W if args.kind == "gn" else None)
+    # nonconvexity
+    if args.search:
+        found = prod.search_nonconvexity(game, form=args.form, seed=args.seed, budget=args.budget)
+        print(f"nonconvexity search ({args.form} form, seed {args.seed}): "
+              f"{'found' if found['found'] else 'not found'} after {found['trials']} of "
+              f"{found['budget']} trials")
+        if not found["found"]:
+            raise prod.NotCertifiedError(
+                f"no nonconvexity witness found within the budget of {args.budget} trials "
+                "(this proves nothing about the game)")
+        return prod.certify_nonconvexity(game, form=args.form, fixed=found["fixed"],
+                                         G1=found["G1"], G2=found["G2"])
+    return prod.certify_nonconvexity(None, form=args.form)
+
+
+def _cmd_certify(args: argparse.Namespace) -> int:
+    from .certificates.checker import verify
+    from .certificates.producer import CLAIMS
+
+    claims = CLAIMS if args.claim == "all" else (args.claim,)
+    out = Path(args.output)
+    if args.claim == "all":
+        targets = {c: out / f"{c}.json" for c in claims}
+    else:
+        targets = {args.claim: out}
+    clash = [str(p) for p in targets.values() if p.exists()]
+    if clash and not args.force:
+        raise UsageError(f"refusing to overwrite {', '.join(clash)} (use --force)")
+    game = load_game(args.game)
+    failures = []
+    for claim, path in targets.items():
+        if claim == "nonconvexity" and not args.search:
+            note = " (canonical construction of Lemma 2's proof)"
+        else:
+            note = ""
+        try:
+            cert = _certify_one(game, claim, args)
+        except LQVerifyError as exc:
+            if args.claim != "all" or isinstance(exc, ValueError):
+                raise
+            failures.append(f"{claim}: {_one_line(exc)}")
+            print(f"{claim}: NOT CERTIFIED - {_one_line(exc)}")
+            continue
+        report = verify(cert)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(cert, indent=1) + "\n")
+        extra = ""
+        if "eps_float" in report.derived:
+            extra = f", eps = {report.derived['eps_float']:.3g}"
+        if not report.valid:  # pragma: no cover - the producer verifies before returning
+            raise LQVerifyError(f"{claim}: the produced certificate does not verify")
+        print(f"{claim}: certified{note}{extra}; wrote {path}")
+    if failures:
+        print("lqverify certify: " + "; ".join(failures), file=sys.stderr)
+        return EXIT_FAILS
+    return EXIT_OK
+
+
+def _cmd_verify(args: argparse.Namespace) -> int:
+    from .certificates.checker import verify
+
+    report = verify(Path(args.certificate))
+    if args.json:
+        print(json.dumps(report.to_dict(), indent=1))
+    else:
+        print(report.format_text())
+    if not report.valid:
+        names = ", ".join(c.name for c in report.failed_checks())
+        print(f"lqverify verify: INVALID: failing check(s): {names}", file=sys.stderr)
+        return EXIT_FAILS
+    return EXIT_OK
+
+
 def _positive_float(text: str) -> float:
     try:
         value = float(text)
@@ -307,6 +432,34 @@ def build_parser() -> argparse.ArgumentParser:
                    help="progress line on stderr (default: when stderr is a terminal)")
     p.set_defaults(func=_cmd_run)
 
+    p = sub.add_parser("certify", help="produce a certificate checked in exact arithmetic")
+    p.add_argument("game", metavar="GAME", help="a game JSON file or a built-in name")
+    p.add_argument("--claim", required=True,
+                   choices=("stabilizing", "nash", "inner-bound", "projection", "nonconvexity",
+                            "all"))
+    p.add_argument("-o", "--output", required=True, metavar="CERT.json",
+                   help="output file (a directory for --claim all)")
+    p.add_argument("--force", action="store_true", help="overwrite existing files")
+    p.add_argument("--K", help="player 1's gain, JSON text or file (default K*)")
+    p.add_argument("--L", help="player 2's gain, JSON text or file (default L*; for "
+                               "inner-bound L*/2)")
+    p.add_argument("--L-tilde", dest="L_tilde", help="the point to project (default 3 L*)")
+    p.add_argument("--zeta", type=_positive_float, help="Omega's margin (default "
+                   "lambda_min(Q - L*^T Rv L*) / 2)")
+    p.add_argument("--kind", choices=("gd", "ng", "gn"), default="gd",
+                   help="projection metric (default gd)")
+    p.add_argument("--form", choices=("K", "L"), default="K", help="nonconvexity form")
+    p.add_argument("--search", action="store_true",
+                   help="nonconvexity: search GAME for a witness instead of the canonical one")
+    p.add_argument("--budget", type=_positive_int, default=2000)
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=_cmd_certify)
+
+    p = sub.add_parser("verify", help="check a certificate in exact arithmetic")
+    p.add_argument("certificate", metavar="CERT.json")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=_cmd_verify)
+
     p = sub.add_parser("reproduce", help="run the paper's Section 6 / Appendix C experiments")
     p.add_argument("--out", default="reproduce-out", metavar="DIR",
                    help="output directory (default reproduce-out)")
@@ -323,7 +476,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = parser.parse_args(argv)
         if args.command is None:
-            raise UsageError("lqverify: a command is required (cases, solve, run, reproduce); see --help")
+            raise UsageError("lqverify: a command is required (cases, solve, run, certify, verify, reproduce); see --help")
         return int(args.func(args))
     except UsageError as exc:
         print(_one_line(exc), file=sys.stderr)

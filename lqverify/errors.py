@@ -21,6 +21,7 @@ __all__ = [
     "AssumptionError",
     "ProjectionError",
     "AlgorithmError",
+    "NotCertifiedError",
 ]
 
 
@@ -80,3 +81,9 @@ class ProjectionError(LQVerifyError, ArithmeticError):
 class AlgorithmError(LQVerifyError, ArithmeticError):
     """A policy-optimization run cannot start (e.g. its initial pair is not
     stabilizing or its initial ``L`` is not in ``Omega``)."""
+
+
+class NotCertifiedError(LQVerifyError, ArithmeticError):
+    """The producer could not build a certificate that passes the exact
+    checker (a claim that does not hold, or holds with too little margin to
+    survive rounding); the message says which check and why."""

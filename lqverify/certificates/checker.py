@@ -1,0 +1,669 @@
+r"""The independent certificate checker.
+
+:func:`verify` reads a certificate (:mod:`lqverify.certificates.format`),
+recomputes its fingerprints, and re-derives every claimed inequality in
+exact rational arithmetic (:mod:`lqverify.certificates.exact`).  It trusts
+nothing the producer computed except the witness matrices themselves, and it
+imports neither numpy nor scipy nor cvxpy nor the rest of lqverify, so that
+its trusted base is small: the standard library, FLINT, and this package.
+
+Run it as ``python -m lqverify.certificates.checker CERT.json [--json]``, or
+without the lqverify package on the path (no numpy at all) as
+``python lqverify/certificates/checker.py CERT.json``.  Exit status: 0 the
+certificate is valid, 1 a check fails (named on the last line), 2 the file
+is malformed (:class:`~lqverify.certificates.format.CertificateFormatError`).
+
+Notation: ``x+ = A x + B u + C v``, stage cost ``x'Qx + u'Ru u - v'Rv v``,
+``u = -K x`` (minimizer), ``v = -L x`` (maximizer), ``Acl = A - B K - C L``,
+``A_L = A - C L``, ``A_K = A - B K``, ``Q_L = Q - L'Rv L``,
+``Q_K = Q + K'Ru K``, ``Q_KL = Q + K'Ru K - L'Rv L``.  Every definiteness
+test is exact (:func:`~lqverify.certificates.exact.definiteness`) and every
+witness matrix said to be symmetric must be exactly symmetric.  Why each
+claim's checks imply its conclusion:
+
+**stabilizing** (``X``).  Checks ``X > 0`` and ``X - Acl X Acl' > 0``.  If
+``Acl' w = lambda w`` with ``w != 0``, then ``w*(X - Acl X Acl')w =
+(1 - |lambda|^2) w*Xw > 0`` and ``w*Xw > 0`` force ``|lambda| < 1``, so
+``rho(Acl) < 1`` (Stein's theorem).
+
+**nash** (``P_lower``, ``P_upper``).  (a) ``Q_L > 0``; (b) ``M_lower =
+[[A_L'Pl A_L - Pl + Q_L, A_L'Pl B], [B'Pl A_L, Ru + B'Pl B]] >= 0``; (c)
+``Pu >= 0``; (d) ``M_upper = [[A_K'Pu A_K - Pu + Q_K, A_K'Pu C],
+[C'Pu A_K, C'Pu C - Rv]] <= 0``; the game has ``Ru >= 0``, ``Sigma0 >= 0``.
+Lower bound: ``[x;u]'M_lower[x;u] = V(A_L x + B u) - V(x) + x'Q_L x + u'Ru u``
+with ``V = x'Pl x``, so along any input sequence of player 1 against
+``v = -Lx`` the stage cost (which is ``>= 0``) satisfies ``c_t >= V(x_t) -
+V(x_{t+1})``; a finite total cost forces ``sum x_t'Q_L x_t < inf``, hence
+``x_t -> 0`` and ``V(x_t) -> 0``, so the cost is ``>= x_0'Pl x_0``.
+Upper bound: likewise (d) gives ``c_t <= V(x_t) - V(x_{t+1})`` for
+``V = x'Pu x`` along any input sequence of player 2 against ``u = -Kx``, so
+every partial sum is ``<= x_0'Pu x_0 - V(x_T) <= x_0'Pu x_0`` by (c).
+Taking expectations, with ``lower = tr(Pl Sigma0)`` and ``upper = tr(Pu
+Sigma0)``: ``C(u, L) >= lower`` for every causal ``u``, ``C(K, v) <= upper``
+for every causal ``v``, in particular ``lower <= C(K, L) <= upper``; so
+with ``eps = upper - lower`` neither player gains more than ``eps`` by
+deviating, and ``lower <= inf_u C(u,L) <= sup_v inf_u <= inf_u sup_v <=
+sup_v C(K,v) <= upper``.  Also, ``C(K, L) < inf`` with stage cost
+``x'(Q_L + K'Ru K)x``, ``Q_L > 0``, forces ``x_t -> 0``: the pair is
+stabilizing.  The informational consequence ``Rv - C'Pu C > 0`` strengthens
+the ``>= 0`` that (d) implies; it bounds ``Rv - C'P* C`` since ``P* <= Pu``.
+
+**inner-bound** (``K, X, P_hat, P_L_lower, nash_L, P_star_lower``).  ``Q_L
+> 0`` and ``Ru > 0`` make the inner problem an LQR with value ``x'P_L* x``
+(``equ:Inner_Riccati``).  ``X`` proves ``Acl`` stable (as in
+*stabilizing*), so ``P_{K,L}`` solves ``P = Acl'P Acl + Q_KL``
+(``equ:P_KL_Sol``) and ``D = P_hat - P_{K,L}`` solves ``D - Acl'D Acl =
+R >= 0`` (the checked residual), hence ``D = sum (Acl')^t R Acl^t >= 0``:
+``P_hat >= P_{K,L} >= P_L*`` (``K`` is one admissible policy).  The lower
+bound argument of *nash* (b) gives ``P_L_lower <= P_L*``, and for
+``nash_L in Omega_underline`` it gives ``P_star_lower <= P_{nash_L}* <=
+P*``, since ``x'P*x`` (the game value, ``equ:strong_duality``, under
+Assumption 1) is at least what player 2 secures with any fixed ``nash_L``.
+With the two checked orderings: ``Q_L <= P_L_lower <= P_L* <= P_hat <=
+P_star_lower <= P*``.
+
+**projection** (``L_hat``, ``Z = Y Y'``).  ``Omega = {L : Q - L'Rv L >=
+zeta I}`` (``equ:def_Omega``) is ``{L : Phi(L) >= 0}`` with ``Phi(L) = [[Q -
+zeta I, L'], [L, Rv^-1]]`` (Schur complement, ``Rv > 0``).  For the metric
+``f(L) = tr(M (L - L~) S (L - L~)')`` (``M = I`` or ``W``, ``S = I`` or
+``Sigma``, ``equ:def_proj_GD/_NG/_GN``) and any ``Z >= 0``, ``<Z, Phi(L)> >=
+0`` on ``Omega``, so ``f* >= g(Z) = min_L f(L) - <Z, Phi(L)>``; the
+minimizer is ``L = L~ + M^-1 Z21 S^-1``, giving ``g(Z) = -tr(M^-1 Z21 S^-1
+Z21') - 2 tr(Z21'L~) - tr(Z11 (Q - zeta I)) - tr(Z22 Rv^-1)``.  ``f`` is
+``||L - L~||^2`` in the norm ``||X||^2 = tr(M X S X')``, so with ``L* =
+P_Omega(L~)`` the first-order optimality ``<grad f(L*), L - L*> >= 0`` on
+the convex ``Omega`` (``lemma:convex_Omega``) gives ``f(L) - f* >= ||L -
+L*||^2``; for ``L_hat in Omega``: ``||L_hat - L*||^2 <= f(L_hat) - g(Z) =
+gap``.
+
+**nonconvexity** (``G1, G2, X1, X2, Y, z``).  ``X_i`` prove ``A_i`` stable
+(as in *stabilizing*).  If the midpoint closed loop ``A_m`` were stable, the
+Stein equation ``Y - A_m Y A_m' = R`` with ``R > 0`` (checked) would have
+the unique solution ``Y = sum A_m^t R (A_m')^t >= R > 0``, contradicting
+``z'Yz < 0``; so ``rho(A_m) >= 1`` (indeed, by the discrete inertia theorem,
+``A_m`` has no eigenvalue on the unit circle and as many outside it as ``Y``
+has negative eigenvalues).  Two stabilizing gains with a non-stabilizing
+midpoint: the set of stabilizing gains (within ``Omega_underline`` for form
+L, where the checks also put ``G1, G2`` and their midpoint) is not convex,
+and the cost, finite on it and infinite off it when ``Q_KL > 0``, is neither
+convex in ``K`` nor concave in ``L`` (``lemma:nonconvex_nonconcave``).
+"""
+
+# Run as a plain script (``python path/to/checker.py``): load this directory
+# as a standalone package so the relative imports below work without
+# importing ``lqverify`` (whose ``__init__`` imports numpy and scipy).
+if __name__ == "__main__" and not __package__:
+    import importlib as _importlib
+    import importlib.util as _importlib_util
+    import os as _os
+    import sys as _sys
+
+    _here = _os.path.dirname(_os.path.abspath(__file__))
+    if _sys.path and _os.path.abspath(_sys.path[0] or ".") == _here:
+        del _sys.path[0]  # don't let the files here shadow top-level modules
+    _name = "lqverify_certificates_standalone"
+    _spec = _importlib_util.spec_from_file_location(
+        _name, _os.path.join(_here, "__init__.py"), submodule_search_locations=[_here]
+    )
+    _package = _importlib_util.module_from_spec(_spec)
+    _sys.modules[_name] = _package
+    _spec.loader.exec_module(_package)
+    raise SystemExit(_importlib.import_module(_name + ".checker").main())
+
+# (No ``from __future__ import annotations``: it would have to precede the
+# bootstrap above; Python >= 3.10 evaluates these annotations natively.)
+import argparse  # noqa: E402
+import json  # noqa: E402
+import sys  # noqa: E402
+from dataclasses import dataclass  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any, Mapping, Sequence  # noqa: E402
+
+from .exact import (  # noqa: E402
+    definiteness,
+    fmpq,
+    fmpq_mat,
+    identity,
+    rational_str,
+    sqrt_upper,
+    to_float,
+    trace,
+    block,
+    asymmetry,
+)
+from .format import CertificateFormatError, Certificate, parse_certificate  # noqa: E402
+
+__all__ = ["Check", "VerificationReport", "verify", "main"]
+
+
+# ---------------------------------------------------------------- results
+
+
+@dataclass(frozen=True)
+class Check:
+    """One exact check of a certificate.
+
+    Attributes
+    ----------
+    name : str
+        A stable identifier (``"X_pd"``, ``"lower_lmi"``).
+    description : str
+        The mathematical condition, in words and symbols.
+    passed : bool
+        Whether it holds exactly.
+    margin_exact : str or None
+        A reduced ``"p/q"`` margin: the smallest LDL^T pivot for a
+        definiteness test (positive when a definite test passes), the slack
+        of a scalar inequality; ``None`` when not applicable.
+    margin_float : float or None
+        ``margin_exact`` rounded to a float.
+    informational : bool
+        Reported but not required for validity.
+    detail : str
+        Why it failed (or a note), one line.
+    """
+
+    name: str
+    description: str
+    passed: bool
+    margin_exact: str | None = None
+    margin_float: float | None = None
+    informational: bool = False
+    detail: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dict of the fields."""
+        return {
+            "name": self.name,
+            "description": self.description,
+            "passed": self.passed,
+            "margin_exact": self.margin_exact,
+            "margin_float": self.margin_float,
+            "informational": self.informational,
+            "detail": self.detail,
+        }
+
+
+@dataclass(frozen=True)
+class VerificationReport:
+    """The outcome of :func:`verify`.
+
+    A failing check is an outcome, not an exception: ``valid`` is False and
+    :meth:`failed_checks` names it.
+
+    Attributes
+    ----------
+    valid : bool
+        All non-informational checks passed.
+    claim : str
+        The claim verified.
+    statement : str
+        The producer's statement, as written in the file (not checked).
+    checks : tuple of Check
+        Every check, in order.
+    derived : dict
+        Exact derived quantities as ``"p/q"`` strings, each with a
+        ``<name>_float`` companion (e.g. ``lower``, ``upper``, ``eps`` for
+        *nash*; ``gap`` and the rigorous upper bound ``eps_upper_float`` for
+        *projection*).
+    conclusion : str
+        What the certificate proves, written by the checker from the claim;
+        prefixed by ``NOT CERTIFIED`` when ``valid`` is False.
+    game_sha256, content_sha256 : str
+        The verified fingerprints.
+    """
+
+    valid: bool
+    claim: str
+    statement: str
+    checks: tuple[Check, ...]
+    derived: Mapping[str, Any]
+    conclusion: str
+    game_sha256: str = ""
+    content_sha256: str = ""
+
+    def failed_checks(self) -> tuple[Check, ...]:
+        """The non-informational checks that failed."""
+        return tuple(c for c in self.checks if not c.passed and not c.informational)
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dict (what ``--json`` prints)."""
+        return {
+            "valid": self.valid,
+            "claim": self.claim,
+            "statement": self.statement,
+            "conclusion": self.conclusion,
+            "checks": [c.to_dict() for c in self.checks],
+            "failed_checks": [c.name for c in self.failed_checks()],
+            "derived": dict(self.derived),
+            "game_sha256": self.game_sha256,
+            "content_sha256": self.content_sha256,
+        }
+
+    def format_text(self) -> str:
+        """A human-readable report; the last line is the verdict."""
+        lines = [
+            f"claim: {self.claim}",
+            f"statement (from the producer, not checked): {_printable(self.statement)}",
+            "checks:",
+        ]
+        width = max((len(c.name) for c in self.checks), default=0)
+        for c in self.checks:
+            tag = ("PASS" if c.passed else "FAIL") if not c.informational else ("info" if c.passed else "INFO")
+            margin = ""
+            if c.margin_float is not None:
+                margin = f"  margin {c.margin_float:.6g}"
+                if c.margin_exact is not None and "/" in c.margin_exact and len(c.margin_exact) <= 40:
+                    margin += f" (= {c.margin_exact})"
+            note = " (informational, not required)" if c.informational else ""
+            line = f"  {tag} {c.name:<{width}}  {c.description}{note}{margin}"
+            if c.detail and not c.passed:
+                line += f"  [{c.detail}]"
+            lines.append(line)
+        floats = {k: v for k, v in self.derived.items() if not k.endswith("_float")}
+        if self.derived:
+            lines.append("derived:")
+            for key, value in self.derived.items():
+                if key.endswith("_float") and key[: -len("_float")] in floats:
+                    continue
+                if key in floats and f"{key}_float" in self.derived:
+                    shown = f"{self.derived[key + '_float']:.12g}"
+                    if len(str(value)) <= 60:
+                        shown += f" (exactly {value})"
+                    lines.append(f"  {key} = {shown}")
+                else:
+                    lines.append(f"  {key} = {value}")
+        lines.append(f"conclusion: {self.conclusion}")
+        failed = self.failed_checks()
+        if self.valid:
+            lines.append(f"VALID: all {sum(not c.informational for c in self.checks)} required checks passed")
+        else:
+            lines.append("INVALID: failed check(s): " + ", ".join(c.name for c in failed))
+        return "\n".join(lines)
+
+
+def _printable(text: str) -> str:
+    """``text`` with control characters escaped, so that a statement cannot
+    forge report lines (``"\\nVALID"``) or terminal escape sequences."""
+    return "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in text)
+
+
+class _Checks:
+    """Accumulates :class:`Check` objects."""
+
+    def __init__(self) -> None:
+        self.items: list[Check] = []
+
+    def add(self, name: str, description: str, passed: bool, margin: fmpq | None = None, *,
+            informational: bool = False, detail: str = "") -> bool:
+        self.items.append(
+            Check(
+                name,
+                description,
+                bool(passed),
+                None if margin is None else rational_str(margin),
+                None if margin is None else to_float(margin),
+                informational,
+                detail,
+            )
+        )
+        return bool(passed)
+
+    def definite(self, name: str, description: str, M: fmpq_mat, kind: str, *,
+                 informational: bool = False) -> bool:
+        result = definiteness(M, kind)
+        return self.add(name, description, result.holds, result.margin,
+                        informational=informational, detail=result.detail)
+
+    def symmetric(self, label: str, M: fmpq_mat) -> bool:
+        bad = asymmetry(M)
+        detail = ""
+        if bad is not None:
+            i, j = bad
+            detail = f"{label}[{i}][{j}] = {rational_str(M[i, j])} but {label}[{j}][{i}] = {rational_str(M[j, i])}"
+        return self.add(f"{label}_symmetric", f"{label} is exactly symmetric", bad is None, detail=detail)
+
+    def not_evaluated(self, name: str, description: str, reason: str) -> bool:
+        return self.add(name, description, False, detail=f"not evaluated: {reason}")
+
+
+def _derive(derived: dict[str, Any], name: str, value: fmpq) -> None:
+    derived[name] = rational_str(value)
+    derived[f"{name}_float"] = to_float(value)
+
+
+def _T(M: fmpq_mat) -> fmpq_mat:
+    return M.transpose()
+
+
+def _rows(M: fmpq_mat, start: int, stop: int) -> fmpq_mat:
+    rows = M.tolist()[start:stop]
+    return fmpq_mat(stop - start, M.ncols(), [x for row in rows for x in row])
+
+
+def _m_lower(game: Mapping[str, fmpq_mat], P: fmpq_mat, L: fmpq_mat) -> fmpq_mat:
+    """``[[A_L'P A_L - P + Q_L, A_L'P B], [B'P A_L, Ru + B'P B]]``."""
+    A, B, C, Q, Ru, Rv = (game[k] for k in ("A", "B", "C", "Q", "Ru", "Rv"))
+    A_L = A - C * L
+    PA = P * A_L
+    PB = P * B
+    return block(
+        _T(A_L) * PA - P + Q - _T(L) * Rv * L,
+        _T(A_L) * PB,
+        _T(B) * PA,
+        Ru + _T(B) * PB,
+    )
+
+
+def _m_upper(game: Mapping[str, fmpq_mat], P: fmpq_mat, K: fmpq_mat) -> fmpq_mat:
+    """``[[A_K'P A_K - P + Q + K'Ru K, A_K'P C], [C'P A_K, C'P C - Rv]]``."""
+    A, B, C, Q, Ru, Rv = (game[k] for k in ("A", "B", "C", "Q", "Ru", "Rv"))
+    A_K = A - B * K
+    PA = P * A_K
+    PC = P * C
+    return block(
+        _T(A_K) * PA - P + Q + _T(K) * Ru * K,
+        _T(A_K) * PC,
+        _T(C) * PA,
+        _T(C) * PC - Rv,
+    )
+
+
+# ---------------------------------------------------------------- the claims
+
+
+def _verify_stabilizing(cert: Certificate, out: _Checks, derived: dict) -> str:
+    """``X > 0`` and ``X - Acl X Acl' > 0`` imply ``rho(Acl) < 1``."""
+    g, p, w = cert.game, cert.parameters, cert.witness
+    K, L, X = p["K"], p["L"], w["X"]
+    Acl = g["A"] - g["B"] * K - g["C"] * L
+    out.symmetric("X", X)
+    out.definite("X_pd", "X > 0", X, "pd")
+    out.definite("stein_X", "X - Acl X Acl^T > 0 (Acl = A - B K - C L)", X - Acl * X * _T(Acl), "pd")
+    return (
+        "rho(A - B K - C L) < 1: the pair (K, L) is stabilizing "
+        "(Stein: X > 0 and X - Acl X Acl^T > 0)."
+    )
+
+
+def _verify_nash(cert: Certificate, out: _Checks, derived: dict) -> str:
+    """The lower/upper value bounds and eps-Nash property; see the module
+    docstring."""
+    g, p, w = cert.game, cert.parameters, cert.witness
+    K, L = p["K"], p["L"]
+    Pl, Pu = w["P_lower"], w["P_upper"]
+    out.definite("game_Ru_psd", "Ru >= 0 (player 1's stage cost is non-negative)", g["Ru"], "psd")
+    out.definite("game_Sigma0_psd", "Sigma0 >= 0 (a second-moment matrix)", g["Sigma0"], "psd")
+    out.symmetric("P_lower", Pl)
+    out.symmetric("P_upper", Pu)
+    out.definite("L_in_Omega_underline", "Q - L^T Rv L > 0 (L in Omega_underline)",
+                 g["Q"] - _T(L) * g["Rv"] * L, "pd")
+    out.definite(
+        "lower_lmi",
+        "[[A_L^T Pl A_L - Pl + Q - L^T Rv L, A_L^T Pl B], [B^T Pl A_L, Ru + B^T Pl B]] >= 0 (A_L = A - C L)",
+        _m_lower(g, Pl, L), "psd",
+    )
+    out.definite("P_upper_psd", "P_upper >= 0", Pu, "psd")
+    out.definite(
+        "upper_lmi",
+        "[[A_K^T Pu A_K - Pu + Q + K^T Ru K, A_K^T Pu C], [C^T Pu A_K, C^T Pu C - Rv]] <= 0 (A_K = A - B K)",
+        _m_upper(g, Pu, K), "nsd",
+    )
+    lower = trace(Pl * g["Sigma0"])
+    upper = trace(Pu * g["Sigma0"])
+    eps = upper - lower
+    _derive(derived, "lower", lower)
+    _derive(derived, "upper", upper)
+    _derive(derived, "eps", eps)
+    out.add("eps_nonnegative", "eps = tr(P_upper Sigma0) - tr(P_lower Sigma0) >= 0 (implied by the checks above)",
+            eps >= 0, eps)
+    if "eps_bound" in p:
+        bound = p["eps_bound"]
+        _derive(derived, "eps_bound", bound)
+        out.add("eps_bound", f"eps <= eps_bound = {to_float(bound):.6g}", eps <= bound, bound - eps)
+    out.definite("Rv_minus_CPuC_pd",
+                 "Rv - C^T P_upper C > 0 (then Rv - C^T P* C > 0 since P* <= P_upper)",
+                 g["Rv"] - _T(g["C"]) * Pu * g["C"], "pd", informational=True)
+    bound_text = f" <= eps_bound" if "eps_bound" in p else ""
+    return (
+        f"(K, L) is stabilizing and an eps-Nash equilibrium with eps = {to_float(eps):.6g}{bound_text} "
+        f"over all causal opponent policies: C(u, L) >= lower for every causal u and C(K, v) <= upper "
+        f"for every causal v, so lower <= C(K, L) <= upper; the lower and upper values of the game lie "
+        f"in [lower, upper] = [{to_float(lower):.12g}, {to_float(upper):.12g}]."
+    )
+
+
+def _verify_inner_bound(cert: Certificate, out: _Checks, derived: dict) -> str:
+    """The ordering ``Q_L <= P_L_lower <= P_L* <= P_hat <= P_star_lower <=
+    P*``; see the module docstring."""
+    g, p, w = cert.game, cert.parameters, cert.witness
+    L = p["L"]
+    K, X, P_hat, P_L_lower, nash_L, P_star_lower = (
+        w[k] for k in ("K", "X", "P_hat", "P_L_lower", "nash_L", "P_star_lower")
+    )
+    Q, Ru, Rv = g["Q"], g["Ru"], g["Rv"]
+    Q_L = Q - _T(L) * Rv * L
+    Acl = g["A"] - g["B"] * K - g["C"] * L
+    out.definite("game_Ru_pd", "Ru > 0 (the inner problem is an LQR)", Ru, "pd")
+    out.definite("L_in_Omega_underline", "Q - L^T Rv L > 0 (L in Omega_underline)", Q_L, "pd")
+    out.symmetric("X", X)
+    out.definite("X_pd", "X > 0", X, "pd")
+    out.definite("stein_X", "X - Acl X Acl^T > 0 (Acl = A - B K - C L: K stabilizes)", X - Acl * X * _T(Acl), "pd")
+    out.symmetric("P_hat", P_hat)
+    Q_KL = Q + _T(K) * Ru * K - _T(L) * Rv * L
+    out.definite("P_hat_lyapunov",
+                 "P_hat - Acl^T P_hat Acl - (Q + K^T Ru K - L^T Rv L) >= 0 (so P_hat >= P_{K,L} >= P_L*)",
+                 P_hat - _T(Acl) * P_hat * Acl - Q_KL, "psd")
+    out.symmetric("P_L_lower", P_L_lower)
+    out.definite("P_L_lower_lmi", "M_lower(P_L_lower; L) >= 0 (so P_L_lower <= P_L*)",
+                 _m_lower(g, P_L_lower, L), "psd")
+    out.definite("P_L_lower_above_Q_L", "P_L_lower - (Q - L^T Rv L) >= 0", P_L_lower - Q_L, "psd")
+    out.definite("nash_L_in_Omega_underline", "Q - nash_L^T Rv nash_L > 0",
+                 Q - _T(nash_L) * Rv * nash_L, "pd")
+    out.symmetric("P_star_lower", P_star_lower)
+    out.definite("P_star_lower_lmi", "M_lower(P_star_lower; nash_L) >= 0 (so P_star_lower <= P*)",
+                 _m_lower(g, P_star_lower, nash_L), "psd")
+    out.definite("P_star_lower_above_P_hat", "P_star_lower - P_hat >= 0", P_star_lower - P_hat, "psd")
+    return (
+        "Q - L^T Rv L <= P_L_lower <= P_L* <= P_hat <= P_star_lower <= P* (Loewner order), where P_L* is "
+        "the inner LQR solution for L (equ:Inner_Riccati) and P* the game's value matrix (under Assumption 1)."
+    )
+
+
+def _verify_projection(cert: Certificate, out: _Checks, derived: dict) -> str:
+    """``||L_hat - P_Omega(L_tilde)||^2 <= f(L_hat) - g(Z)``; see the
+    module docstring."""
+    g, p, w = cert.game, cert.parameters, cert.witness
+    d, m2 = cert.d, cert.m2
+    L_t, zeta, kind = p["L_tilde"], p["zeta"], p["kind"]
+    L_hat, Y = w["L_hat"], w["Z_factor"]
+    Q, Rv = g["Q"], g["Rv"]
+    ok_inverses = out.definite("game_Rv_pd", "Rv > 0 (Omega = {L : Phi(L) >= 0} by a Schur complement)", Rv, "pd")
+    out.add("zeta_positive", "zeta > 0", zeta > 0, zeta)
+    S = identity(d)
+    M = identity(m2)
+    if kind in ("ng", "gn"):
+        S = p["Sigma"]
+        ok_inverses &= out.definite("Sigma_pd", "Sigma > 0 (metric S = Sigma)", S, "pd")
+    if kind == "gn":
+        M = p["W"]
+        ok_inverses &= out.definite("W_pd", "W > 0 (metric M = W)", M, "pd")
+    Q_zeta = Q - zeta * identity(d)
+    out.definite("L_hat_in_Omega", "Q - zeta I - L_hat^T Rv L_hat >= 0 (L_hat in Omega)",
+                 Q_zeta - _T(L_hat) * Rv * L_hat, "psd")
+    metric = {"gd": "M = I, S = I", "ng": "M = I, S = Sigma", "gn": "M = W, S = Sigma"}[kind]
+    gap_text = "gap = f(L_hat) - g(Z) >= 0 (weak duality)"
+    if not ok_inverses:
+        reason = "Rv, Sigma and W must be positive definite to evaluate the dual"
+        out.not_evaluated("duality_gap_nonnegative", gap_text, reason)
+        if "eps_sq_bound" in p:
+            out.not_evaluated("gap_bound", "gap <= eps_sq_bound", reason)
+        return f"||L_hat - P_Omega(L_tilde)||^2 <= gap in the metric {metric} (not established)."
+    D = L_hat - L_t
+    f_hat = trace(M * D * S * _T(D))
+    Y1, Y2 = _rows(Y, 0, d), _rows(Y, d, d + m2)
+    Z11, Z21, Z22 = Y1 * _T(Y1), Y2 * _T(Y1), Y2 * _T(Y2)
+    dual = (
+        -trace(M.inv() * Z21 * S.inv() * _T(Z21))
+        - 2 * trace(_T(Z21) * L_t)
+        - trace(Z11 * Q_zeta)
+        - trace(Z22 * Rv.inv())
+    )
+    gap = f_hat - dual
+    _derive(derived, "f_L_hat", f_hat)
+    _derive(derived, "dual_value", dual)
+    _derive(derived, "gap", gap)
+    out.add("duality_gap_nonnegative", gap_text, gap >= 0, gap,
+            detail="" if gap >= 0 else "a negative gap contradicts weak duality: the witness is inconsistent")
+    eps_text = ""
+    if gap >= 0:
+        eps_up = sqrt_upper(gap)
+        derived["eps_upper_float"] = eps_up
+        eps_text = f", so ||L_hat - P_Omega(L_tilde)||_{{M,S}} <= {eps_up!r} (sqrt(gap) rounded up)"
+    if "eps_sq_bound" in p:
+        bound = p["eps_sq_bound"]
+        _derive(derived, "eps_sq_bound", bound)
+        out.add("gap_bound", f"gap <= eps_sq_bound = {to_float(bound):.6g}", gap <= bound, bound - gap)
+    return (
+        f"||L_hat - P_Omega(L_tilde)||_{{M,S}}^2 <= gap = {to_float(gap):.6g}{eps_text}, where "
+        f"||X||_{{M,S}}^2 = tr(M X S X^T) with {metric} (projection kind {kind!r}) and "
+        f"Omega = {{L : Q - L^T Rv L >= zeta I}}, zeta = {to_float(zeta):.6g}."
+    )
+
+
+def _verify_nonconvexity(cert: Certificate, out: _Checks, derived: dict) -> str:
+    """Two stabilizing gains whose midpoint is not stabilizing; see the
+    module docstring."""
+    g, p, w = cert.game, cert.parameters, cert.witness
+    form, F = p["form"], p["fixed"]
+    G1, G2 = w["G1"], w["G2"]
+    Gm = (G1 + G2) * fmpq(1, 2)
+    A, B, C = g["A"], g["B"], g["C"]
+
+    def closed(G: fmpq_mat) -> fmpq_mat:
+        return A - B * G - C * F if form == "K" else A - B * F - C * G
+
+    loop = "A - B G - C L" if form == "K" else "A - B K - C G"
+    for i, (G, X) in enumerate(((G1, w["X1"]), (G2, w["X2"])), start=1):
+        Ai = closed(G)
+        out.symmetric(f"X{i}", X)
+        out.definite(f"X{i}_pd", f"X{i} > 0", X, "pd")
+        out.definite(f"stein_X{i}", f"X{i} - A{i} X{i} A{i}^T > 0 (A{i} = {loop} with G = G{i}: G{i} stabilizes)",
+                     X - Ai * X * _T(Ai), "pd")
+    Y, z = w["Y"], w["z"]
+    Am = closed(Gm)
+    out.symmetric("Y", Y)
+    out.definite("stein_Y_midpoint", "Y - Am Y Am^T > 0 (Am with the midpoint G = (G1 + G2)/2)",
+                 Y - Am * Y * _T(Am), "pd")
+    zYz = (_T(z) * Y * z)[0, 0]
+    _derive(derived, "zYz", zYz)
+    out.add("z_Y_negative", "z^T Y z < 0 (so Am is not stable)", zYz < 0, -zYz)
+    Q, Rv = g["Q"], g["Rv"]
+    if form == "L":
+        for label, G in (("G1", G1), ("G2", G2), ("Gm", Gm)):
+            out.definite(f"{label}_in_Omega_underline", f"Q - {label}^T Rv {label} > 0", Q - _T(G) * Rv * G, "pd")
+        return (
+            "G1 and G2 are stabilizing maximizer gains in Omega_underline (for the fixed K) whose midpoint, "
+            "also in Omega_underline, is not stabilizing: the set of stabilizing L in Omega_underline is not "
+            "convex, so max over L in Omega_underline of C(K, L) is a nonconcave maximization "
+            "(lemma:nonconvex_nonconcave)."
+        )
+    out.definite("fixed_L_in_Omega_underline", "Q - L^T Rv L > 0 for the fixed L (as in Lemma 2)",
+                 Q - _T(F) * Rv * F, "pd", informational=True)
+    return (
+        "G1 and G2 are stabilizing minimizer gains (for the fixed L) whose midpoint is not stabilizing: the "
+        "set of stabilizing K is not convex, so min over K of C(K, L) is a nonconvex minimization "
+        "(lemma:nonconvex_nonconcave; when the fixed L is in Omega_underline, see the informational check, "
+        "the cost C(K, L) is finite exactly on that set)."
+    )
+
+
+_CLAIM_CHECKERS = {
+    "stabilizing": _verify_stabilizing,
+    "nash": _verify_nash,
+    "inner-bound": _verify_inner_bound,
+    "projection": _verify_projection,
+    "nonconvexity": _verify_nonconvexity,
+}
+
+
+def verify(cert: Any) -> VerificationReport:
+    """Verify a certificate exactly.
+
+    Parameters
+    ----------
+    cert : dict, str, bytes or os.PathLike
+        The certificate object, its JSON text, or a path to the file.
+
+    Returns
+    -------
+    VerificationReport
+        ``valid`` is True iff every non-informational check holds exactly.
+
+    Raises
+    ------
+    CertificateFormatError
+        If the input is not a structurally valid version-1 certificate or
+        a fingerprint does not match.
+
+    Examples
+    --------
+    >>> report = verify("certificate.json")  # doctest: +SKIP
+    >>> report.valid, [c.name for c in report.failed_checks()]  # doctest: +SKIP
+    (True, [])
+    """
+    parsed = cert if isinstance(cert, Certificate) else parse_certificate(cert)
+    out = _Checks()
+    derived: dict[str, Any] = {}
+    conclusion = _CLAIM_CHECKERS[parsed.claim](parsed, out, derived)
+    checks = tuple(out.items)
+    valid = all(c.passed for c in checks if not c.informational)
+    if not valid:
+        failed = ", ".join(c.name for c in checks if not c.passed and not c.informational)
+        conclusion = f"NOT CERTIFIED (failed: {failed}). A valid certificate of this claim would show: {conclusion}"
+    return VerificationReport(
+        valid=valid,
+        claim=parsed.claim,
+        statement=parsed.statement,
+        checks=checks,
+        derived=derived,
+        conclusion=conclusion,
+        game_sha256=parsed.game_sha256,
+        content_sha256=parsed.content_sha256,
+    )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command-line entry point: ``checker CERT.json [--json]``.
+
+    Prints the statement, every check with its margin, the derived
+    quantities and the conclusion (or, with ``--json``, the report as JSON).
+
+    Returns
+    -------
+    int
+        0 valid, 1 a check fails, 2 malformed certificate (one line on
+        stderr).
+    """
+    parser = argparse.ArgumentParser(
+        prog="lqverify-check",
+        description="Verify an lqverify certificate in exact rational arithmetic.",
+    )
+    parser.add_argument("certificate", help="certificate JSON file ('-' reads standard input)")
+    parser.add_argument("--json", action="store_true", help="print the report as JSON")
+    args = parser.parse_args(argv)
+    try:
+        source: Any = sys.stdin.buffer.read() if args.certificate == "-" else Path(args.certificate)
+        report = verify(source)
+    except CertificateFormatError as exc:
+        print(f"lqverify-check: malformed certificate: {exc}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(report.to_dict(), indent=2))
+    else:
+        print(report.format_text())
+    return 0 if report.valid else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

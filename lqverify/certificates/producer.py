@@ -1,0 +1,481 @@
+"""The (untrusted) producer of certificates.
+
+Each ``certify_*`` function computes a witness in floating point (Riccati
+and Stein solutions, the SDP projections, SDPs of the value bounds as a
+cross-check), backs it off into the interior of its cone by a margin that
+rounding cannot undo, writes every number as an exact hex float, seals the
+certificate (``game_sha256``, ``content_sha256``) and runs the exact checker
+on it before returning it.  If the checker rejects it at every margin tried,
+the result is :class:`lqverify.errors.NotCertifiedError` -- never a weaker
+claim under the same name.
+
+The checker (:mod:`lqverify.certificates.checker`) recomputes everything
+from the game and the witness in exact rational arithmetic; nothing the
+producer computed is trusted.  The mathematics of each claim is in
+``docs/certificates.md``.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from typing import Any, Callable
+
+import numpy as np
+import scipy.linalg
+
+from .. import __version__
+from .._linalg import solve_stein, spectral_radius, symmetrize
+from ..errors import InvalidOptionError, NotCertifiedError
+from ..game import ZeroSumLQGame
+from ..generators import as_generator
+from ..policy import validate_policy
+from ..riccati import GameSolution, solve_gare, solve_inner
+from .checker import verify
+from .format import FORMAT_NAME, FORMAT_VERSION, seal
+
+__all__ = [
+    "CLAIMS",
+    "certify_stabilizing",
+    "certify_nash",
+    "certify_inner_bound",
+    "certify_projection",
+    "certify_nonconvexity",
+    "canonical_nonconvexity_game",
+    "search_nonconvexity",
+    "CANONICAL_G1",
+    "CANONICAL_G2",
+]
+
+CLAIMS = ("stabilizing", "nash", "inner-bound", "projection", "nonconvexity")
+
+#: Back-off margins tried, relative to the scale of the witness.
+MARGINS = (1e-12, 1e-11, 1e-10, 1e-9, 1e-8, 1e-7)
+
+# Fazel et al. (2018), as in the proof of Lemma 2 (subsec:proof_nonconvex_nonconcave):
+# with A = I, B = C = I the closed loops I - G_i are nilpotent, while the
+# midpoint's has spectral radius sqrt(5).
+CANONICAL_G1 = [[1.0, 0.0, -10.0], [-1.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+CANONICAL_G2 = [[1.0, -10.0, 0.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 1.0]]
+
+
+def _hex(M: np.ndarray) -> list[list[str]]:
+    return [[float(x).hex() for x in row] for row in np.atleast_2d(np.asarray(M, dtype=float))]
+
+
+def _game_block(game: ZeroSumLQGame) -> dict[str, Any]:
+    return {k: v.tolist() for k, v in game.matrices().items()}
+
+
+def _finish(game: ZeroSumLQGame, claim: str, statement: str, parameters: dict, witness: dict,
+            producer: dict) -> dict:
+    cert = {
+        "format": FORMAT_NAME,
+        "version": FORMAT_VERSION,
+        "claim": claim,
+        "statement": statement,
+        "game": _game_block(game),
+        "game_sha256": "",
+        "parameters": parameters,
+        "witness": witness,
+        "producer": {"lqverify": __version__, **producer},
+        "content_sha256": "",
+    }
+    return seal(cert)
+
+
+def _try_margins(build: Callable[[float], dict], what: str) -> tuple[dict, Any]:
+    """Build with growing margins until the exact checker accepts."""
+    last = None
+    for tau in MARGINS:
+        cert = build(tau)
+        report = verify(cert)
+        if report.valid:
+            cert["producer"]["margin_used"] = tau
+            return seal(cert), report
+        last = report
+    failed = ", ".join(c.name for c in last.failed_checks()) if last is not None else "?"
+    raise NotCertifiedError(
+        f"{what}: the exact checker rejects the witness at every margin up to "
+        f"{MARGINS[-1]:g} (failing: {failed}); the claim does not hold with a margin that "
+        "survives rounding"
+    )
+
+
+def _stein_dual(A_cl: np.ndarray) -> np.ndarray:
+    """X with ``X - A_cl X A_cl^T = I``."""
+    return solve_stein(A_cl, np.eye(A_cl.shape[0]))
+
+
+def _stein_primal(A_cl: np.ndarray) -> np.ndarray:
+    """Z with ``Z - A_cl^T Z A_cl = I``."""
+    return solve_stein(A_cl.T, np.eye(A_cl.shape[0]))
+
+
+# ---------------------------------------------------------------------------
+# stabilizing
+# ---------------------------------------------------------------------------
+
+
+def certify_stabilizing(game: ZeroSumLQGame, K: Any, L: Any) -> dict:
+    """Certificate that ``(K, L)`` is stabilizing (Stein witness ``X``).
+
+    Raises
+    ------
+    NotCertifiedError
+        If ``rho(A - B K - C L) >= 1`` or the margin is too thin.
+    """
+    K, L = validate_policy(game, K, L)
+    A_cl = game.A - game.B @ K - game.C @ L
+    rho = spectral_radius(A_cl)
+    if not rho < 1.0:
+        raise NotCertifiedError(f"(K, L) is not stabilizing: rho(A - B K - C L) = {rho:.6g} >= 1")
+    t0 = time.perf_counter()
+    X = _stein_dual(A_cl)
+
+    def build(tau: float) -> dict:
+        return _finish(
+            game, "stabilizing",
+            "The closed loop A - B K - C L of the given pair (K, L) is Schur stable: all its "
+            "eigenvalues lie strictly inside the unit circle.",
+            {"K": _hex(K), "L": _hex(L)}, {"X": _hex(X)},
+            {"method": "Stein equation X - A_cl X A_cl^T = I", "spectral_radius": rho,
+             "time": time.perf_counter() - t0})
+
+    return _try_margins(build, "stabilizing")[0]
+
+
+# ---------------------------------------------------------------------------
+# nash
+# ---------------------------------------------------------------------------
+
+
+def _upper_riccati(game: ZeroSumLQGame, K: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Player 2's best response to ``K``: ``P_K*`` and ``L(K)``."""
+    A_K = game.A - game.B @ K
+    Q_K = symmetrize(game.Q + K.T @ game.Ru @ K)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            P = symmetrize(scipy.linalg.solve_discrete_are(A_K, game.C, Q_K, -game.Rv))
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise NotCertifiedError(
+            f"player 2's problem against K has no stabilizing Riccati solution ({exc}): "
+            "no upper value bound exists"
+        ) from None
+    W = game.Rv - game.C.T @ P @ game.C
+    if not np.linalg.eigvalsh(W)[0] > 0:
+        raise NotCertifiedError(
+            "Rv - C^T P_K C is not positive definite: player 2 can gain without bound against K"
+        )
+    L_K = np.linalg.solve(-W, game.C.T @ P @ A_K)
+    return P, L_K
+
+
+def _nash_witness(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray):
+    """Riccati bases and their back-off directions for P_lower, P_upper."""
+    margin_ii = float(np.linalg.eigvalsh(game.Q - L.T @ game.Rv @ L)[0])
+    if not margin_ii > 0:
+        raise NotCertifiedError(
+            f"Q - L^T Rv L is not positive definite (lambda_min = {margin_ii:.6g}): the lower "
+            "value bound needs it (Assumption 1 (ii) at the NE); no nash certificate exists "
+            "for this L"
+        )
+    inner = solve_inner(game, L)
+    A_cl_l = game.A - game.C @ L - game.B @ inner.K
+    X_l = _stein_primal(A_cl_l)
+    P_up, L_K = _upper_riccati(game, K)
+    A_cl_u = game.A - game.B @ K - game.C @ L_K
+    X_u = _stein_primal(A_cl_u)
+    return inner.P, X_l, P_up, X_u, margin_ii
+
+
+def certify_nash(game: ZeroSumLQGame, K: Any = None, L: Any = None, *,
+                 solution: GameSolution | None = None, sdp_check: bool = True) -> dict:
+    """Certificate that ``(K, L)`` (default ``(K*, L*)``) is an eps-Nash
+    equilibrium and that the game's lower and upper values lie in
+    ``[tr(P_lower Sigma0), tr(P_upper Sigma0)]``.
+
+    ``P_lower`` is the inner Riccati solution ``P_L*`` (the optimum of the
+    SDP ``max tr(P Sigma0)`` under the lower LMI) minus ``delta X`` with
+    ``X - A_cl^T X A_cl = I``; ``P_upper`` is player 2's Riccati solution
+    against ``K`` (the optimum of ``min tr(P Sigma0)`` under the upper LMI)
+    plus ``delta Y``.  With ``sdp_check`` the two SDPs are solved by
+    Clarabel and must agree with the Riccati optima to ``1e-6`` relative.
+
+    Raises
+    ------
+    NotCertifiedError
+        ``Q - L^T Rv L`` is not positive definite (e.g. Case 2, where
+        Assumption 1 (ii) fails), player 2's problem against ``K`` is
+        unbounded, an SDP is not solved to optimality, or no margin works.
+    """
+    t0 = time.perf_counter()
+    if K is None or L is None:
+        sol = solve_gare(game) if solution is None else solution
+        K = sol.K if K is None else K
+        L = sol.L if L is None else L
+    K, L = validate_policy(game, K, L)
+    P_lo, X_l, P_up, X_u, margin_ii = _nash_witness(game, K, L)
+    producer: dict[str, Any] = {"method": "Riccati optima backed off along Stein directions",
+                                "lambda_min_Q_minus_LtRvL": margin_ii}
+    if sdp_check:
+        from ._lmi_sdp import value_bound_sdp
+
+        lo = value_bound_sdp(game, L, side="lower")
+        up = value_bound_sdp(game, K, side="upper")
+        v_lo = float(np.trace(P_lo @ game.Sigma0))
+        v_up = float(np.trace(P_up @ game.Sigma0))
+        for name, sdp, v in (("lower", lo, v_lo), ("upper", up, v_up)):
+            if abs(sdp["objective"] - v) > 1e-6 * max(abs(v), 1.0):
+                raise NotCertifiedError(
+                    f"the {name} value-bound SDP ({sdp['objective']:.12g}) disagrees with the "
+                    f"Riccati optimum ({v:.12g}); refusing to certify"
+                )
+        producer["sdp"] = {
+            "solver": lo["solver"],
+            "lower": {"status": lo["status"], "objective": lo["objective"], "time": lo["time"]},
+            "upper": {"status": up["status"], "objective": up["objective"], "time": up["time"]},
+        }
+    scale_l = np.linalg.norm(P_lo, 2) / np.linalg.norm(X_l, 2)
+    scale_u = max(np.linalg.norm(P_up, 2), 1.0) / np.linalg.norm(X_u, 2)
+
+    def build(tau: float) -> dict:
+        P_lower = symmetrize(P_lo - tau * scale_l * X_l)
+        P_upper = symmetrize(P_up + tau * scale_u * X_u)
+        eps = float(np.trace((P_upper - P_lower) @ game.Sigma0))
+        producer["time"] = time.perf_counter() - t0
+        producer["eps_float"] = eps
+        return _finish(
+            game, "nash",
+            "(K, L) is an eps-Nash equilibrium of the zero-sum LQ game with E[x0 x0^T] = "
+            "Sigma0, against all causal policies of the opponent: no policy of player 1 "
+            "lowers the expected cost below tr(P_lower Sigma0) when player 2 plays v = -L x, "
+            "no policy of player 2 raises it above tr(P_upper Sigma0) when player 1 plays "
+            "u = -K x; the lower and upper values of the game lie in [tr(P_lower Sigma0), "
+            "tr(P_upper Sigma0)] and eps = tr((P_upper - P_lower) Sigma0).",
+            {"K": _hex(K), "L": _hex(L)},
+            {"P_lower": _hex(P_lower), "P_upper": _hex(P_upper)}, dict(producer))
+
+    return _try_margins(build, "nash")[0]
+
+
+# ---------------------------------------------------------------------------
+# inner-bound
+# ---------------------------------------------------------------------------
+
+
+def certify_inner_bound(game: ZeroSumLQGame, L: Any, *, solution: GameSolution | None = None
+                        ) -> dict:
+    """Certificate of Lemma 7 (``lemma:optim_of_KL``) at ``L``:
+    ``Q - L^T Rv L <= P_L* <= P*``.
+
+    Witness: ``K = K(L)`` with its Stein witness, ``P_hat >= P_{K,L}``
+    (so ``P_hat >= P_L*``), ``P_L_lower <= P_L*`` from the inner LMI, and a
+    lower bound ``P_star_lower <= P*`` from the lower half of a nash
+    certificate at ``L*``.
+
+    Raises
+    ------
+    NotCertifiedError
+        ``L`` is not in ``Omega_`` or too close to ``L*`` for the margin
+        ``P* - P_L*`` to survive rounding ("not certified").
+    """
+    t0 = time.perf_counter()
+    _, L = validate_policy(game, np.zeros((game.m1, game.d)), L)
+    margin = float(np.linalg.eigvalsh(game.Q - L.T @ game.Rv @ L)[0])
+    if not margin > 0:
+        raise NotCertifiedError(
+            f"L is not in Omega_ (lambda_min(Q - L^T Rv L) = {margin:.6g}); Lemma 7 needs it")
+    sol = solve_gare(game) if solution is None else solution
+    inner = solve_inner(game, L)
+    K = inner.K
+    A_cl = game.A - game.B @ K - game.C @ L
+    X = _stein_dual(A_cl)
+    Z = _stein_primal(A_cl)
+    P_KL_ = inner.P
+    Ps_lo, X_s, _, _, _ = _nash_witness(game, sol.K, sol.L)
+    sc = np.linalg.norm(P_KL_, 2) / np.linalg.norm(Z, 2)
+    sc_s = np.linalg.norm(Ps_lo, 2) / np.linalg.norm(X_s, 2)
+    gap = float(np.linalg.eigvalsh(Ps_lo - P_KL_)[0])
+
+    def build(tau: float) -> dict:
+        P_hat = symmetrize(P_KL_ + tau * sc * Z)
+        P_L_lower = symmetrize(P_KL_ - tau * sc * Z)
+        P_star_lower = symmetrize(Ps_lo - tau * sc_s * X_s)
+        return _finish(
+            game, "inner-bound",
+            "Lemma 7 (lemma:optim_of_KL) at the given L: Q - L^T Rv L <= P_L* <= P*, where "
+            "x0^T P_L* x0 is the optimal cost of player 1 against v = -L x and x0^T P* x0 is "
+            "the lower value of the game from x0.",
+            {"L": _hex(L)},
+            {"K": _hex(K), "X": _hex(X), "P_hat": _hex(P_hat), "P_L_lower": _hex(P_L_lower),
+             "nash_L": _hex(sol.L), "P_star_lower": _hex(P_star_lower)},
+            {"lambda_min_Pstar_minus_PL_float": gap, "time": time.perf_counter() - t0})
+
+    return _try_margins(build, "inner-bound")[0]
+
+
+# ---------------------------------------------------------------------------
+# projection
+# ---------------------------------------------------------------------------
+
+
+def certify_projection(game: ZeroSumLQGame, L_tilde: Any, *, zeta: float, kind: str = "gd",
+                       Sigma: Any = None, W: Any = None) -> dict:
+    """Certificate that ``L_hat`` is within ``eps`` of ``P_Omega(L_tilde)``
+    in the projection's metric (``equ:def_proj_GD``, ``_NG``, ``_GN``).
+
+    The SDP projection (with polish) gives ``L_hat`` and the multiplier
+    ``Z = Y Y^T`` of the LMI; ``L_hat`` is scaled towards 0 by ``1 - tau``
+    (``Omega`` is convex and contains 0) so that it lies in ``Omega``
+    exactly despite rounding.
+    """
+    from ..projections import project
+
+    t0 = time.perf_counter()
+    res = project(game, L_tilde, zeta=zeta, kind=kind, Sigma=Sigma, W=W)
+    _, L_t = validate_policy(game, np.zeros((game.m1, game.d)), L_tilde)
+    n = game.d + game.m2
+    if res.Z is None or not res.active:
+        Y = np.zeros((n, 0))
+    else:
+        w, V = np.linalg.eigh(symmetrize(res.Z))
+        keep = w > 1e-14 * max(w.max(), 1e-300)
+        Y = V[:, keep] * np.sqrt(w[keep])
+    params: dict[str, Any] = {"L_tilde": _hex(L_t), "zeta": float(zeta).hex(), "kind": kind}
+    if kind in ("ng", "gn"):
+        params["Sigma"] = _hex(symmetrize(np.asarray(Sigma, dtype=float)))
+    if kind == "gn":
+        params["W"] = _hex(symmetrize(np.asarray(W, dtype=float)))
+
+    def build(tau: float) -> dict:
+        L_hat = res.L if not res.active else (1.0 - tau) * res.L
+        witness = {"L_hat": _hex(L_hat), "Z_factor": [[float(x).hex() for x in row] for row in Y]}
+        return _finish(
+            game, "projection",
+            f"L_hat lies in Omega = {{L : Q - L^T Rv L >= zeta I}} and its squared distance, "
+            f"in the metric of the {kind.upper()} projection, to the exact projection "
+            "P_Omega(L_tilde) is at most the duality gap f(L_hat) - g(Z).",
+            dict(params), witness,
+            {"active": res.active, "solver": res.solver, "status": res.status,
+             "relative_gap_float": res.relative_gap, "time": time.perf_counter() - t0})
+
+    return _try_margins(build, "projection")[0]
+
+
+# ---------------------------------------------------------------------------
+# nonconvexity (Lemma 2)
+# ---------------------------------------------------------------------------
+
+
+def canonical_nonconvexity_game(form: str = "K") -> ZeroSumLQGame:
+    """The 3-state game of Lemma 2's proof: ``A = I``, ``B = C = I``,
+    ``Ru = Rv = Sigma0 = I``; ``Q = I`` for the ``K`` form and ``Q = 200 I``
+    for the ``L`` form (so that ``G_1``, ``G_2`` lie in ``Omega_``)."""
+    if form not in ("K", "L"):
+        raise InvalidOptionError(f"form must be 'K' or 'L'; got {form!r}")
+    I = np.eye(3)
+    return ZeroSumLQGame(A=I, B=I, C=I, Q=I if form == "K" else 200 * I, Ru=I, Rv=I,
+                         Sigma0=I, name=f"lemma2-{form}")
+
+
+def _closed_loop(game: ZeroSumLQGame, form: str, G: np.ndarray, fixed: np.ndarray) -> np.ndarray:
+    if form == "K":
+        return game.A - game.B @ G - game.C @ fixed
+    return game.A - game.B @ fixed - game.C @ G
+
+
+def _inertia_witness(A_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Y with ``Y - A_m Y A_m^T = I`` and ``z`` with ``z^T Y z < 0``."""
+    n = A_m.shape[0]
+    lhs = np.eye(n * n) - np.kron(A_m, A_m)
+    Y = np.linalg.solve(lhs, np.eye(n).reshape(-1)).reshape(n, n)
+    Y = symmetrize(Y)
+    w, V = np.linalg.eigh(Y)
+    return Y, V[:, 0]
+
+
+def certify_nonconvexity(game: ZeroSumLQGame | None = None, *, form: str = "K",
+                         fixed: Any = None, G1: Any = None, G2: Any = None) -> dict:
+    """Certificate of Lemma 2 (``lemma:nonconvex_nonconcave``): two
+    stabilizing gains whose midpoint is not stabilizing.
+
+    Without arguments: the canonical construction of the paper's proof.
+    For a user's game, pass ``G1``, ``G2`` (e.g. from
+    :func:`search_nonconvexity`) and the fixed gain.
+    """
+    if form not in ("K", "L"):
+        raise InvalidOptionError(f"form must be 'K' or 'L'; got {form!r}")
+    t0 = time.perf_counter()
+    if game is None:
+        game = canonical_nonconvexity_game(form)
+        G1, G2 = CANONICAL_G1, CANONICAL_G2
+        fixed = np.zeros((3, 3))
+    if G1 is None or G2 is None:
+        raise InvalidOptionError("pass G1 and G2 (or no game, for the canonical construction)")
+    m_var = game.m1 if form == "K" else game.m2
+    m_fix = game.m2 if form == "K" else game.m1
+    fixed = np.zeros((m_fix, game.d)) if fixed is None else np.asarray(fixed, dtype=float)
+    G1, G2 = (np.asarray(G, dtype=float).reshape(m_var, game.d) for G in (G1, G2))
+    A1, A2 = (_closed_loop(game, form, G, fixed) for G in (G1, G2))
+    A_m = _closed_loop(game, form, (G1 + G2) / 2, fixed)
+    for name, A_i in (("G1", A1), ("G2", A2)):
+        if not spectral_radius(A_i) < 1:
+            raise NotCertifiedError(f"{name} is not stabilizing (rho = {spectral_radius(A_i):.6g})")
+    if not spectral_radius(A_m) > 1:
+        raise NotCertifiedError(
+            f"the midpoint is stabilizing or on the boundary (rho = {spectral_radius(A_m):.6g})")
+    X1, X2 = _stein_dual(A1), _stein_dual(A2)
+    Y, z = _inertia_witness(A_m)
+    what = "K for the fixed L" if form == "K" else "L in Omega_ for the fixed K"
+
+    def build(tau: float) -> dict:
+        return _finish(
+            game, "nonconvexity",
+            f"Lemma 2 (lemma:nonconvex_nonconcave): the set of stabilizing gains {what} is "
+            "not convex: G1 and G2 are stabilizing and their midpoint is not.",
+            {"form": form, "fixed": _hex(fixed)},
+            {"G1": _hex(G1), "G2": _hex(G2), "X1": _hex(X1), "X2": _hex(X2), "Y": _hex(Y),
+             "z": [float(x).hex() for x in z]},
+            {"midpoint_spectral_radius": spectral_radius(A_m), "time": time.perf_counter() - t0})
+
+    return _try_margins(build, "nonconvexity")[0]
+
+
+def search_nonconvexity(game: ZeroSumLQGame, *, form: str = "K", fixed: Any = None,
+                        seed: int | None = 0, budget: int = 2000) -> dict[str, Any]:
+    """Seeded random search for a Lemma 2 witness on a user's game.
+
+    Draws pairs of gains around the best response to the fixed gain (default
+    ``L*`` for the ``K`` form, ``K*`` for the ``L`` form) at several scales,
+    and returns ``{"found": bool, "trials": n, "budget": budget, "G1", "G2",
+    "fixed"}``.  Not finding one within the budget proves nothing (when
+    ``m = d = 1`` the set is an interval and none exists).
+    """
+    if form not in ("K", "L"):
+        raise InvalidOptionError(f"form must be 'K' or 'L'; got {form!r}")
+    if not (isinstance(budget, int) and budget >= 1):
+        raise InvalidOptionError(f"budget must be a positive integer; got {budget!r}")
+    rng = as_generator(seed)
+    sol = solve_gare(game)
+    fixed = (sol.L if form == "K" else sol.K) if fixed is None else np.asarray(fixed, dtype=float)
+    center = sol.K if form == "K" else sol.L
+    Q_ok = (lambda G: True) if form == "K" else (
+        lambda G: np.linalg.eigvalsh(game.Q - G.T @ game.Rv @ G)[0] > 0)
+    scale = max(1.0, float(np.linalg.norm(center)))
+    for trial in range(1, budget + 1):
+        s = scale * 10 ** rng.uniform(-1, 1.5)
+        G1 = center + s * rng.standard_normal(center.shape)
+        G2 = center + s * rng.standard_normal(center.shape)
+        if not (Q_ok(G1) and Q_ok(G2)):
+            continue
+        r1 = spectral_radius(_closed_loop(game, form, G1, fixed))
+        r2 = spectral_radius(_closed_loop(game, form, G2, fixed))
+        if r1 < 1 and r2 < 1 and spectral_radius(_closed_loop(game, form, (G1 + G2) / 2, fixed)) > 1:
+            return {"found": True, "trials": trial, "budget": budget, "G1": G1, "G2": G2,
+                    "fixed": fixed, "form": form}
+    return {"found": False, "trials": budget, "budget": budget, "G1": None, "G2": None,
+            "fixed": fixed, "form": form}
+
+
