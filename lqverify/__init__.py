@@ -16,6 +16,7 @@ from .errors import (
     NotStabilizingError,
     ProjectionError,
     AlgorithmError,
+    NotCertifiedError,
 )
 from .game import ZeroSumLQGame, load_game, paper_case, save_game
 from .policy import (
@@ -55,4 +56,5 @@ __all__ = [
     "AssumptionError",
     "ProjectionError",
     "AlgorithmError",
+    "NotCertifiedError",
 ]
