@@ -14,7 +14,8 @@ from .errors import InvalidOptionError, NoStabilizingSolutionError
 from .game import ZeroSumLQGame
 from .riccati import GameSolution, solve_gare
 
-__all__ = ["as_generator", "random_spd", "random_game", "random_stabilizing_pair", "random_initial_pair"]
+__all__ = ["as_generator", "random_spd", "random_game", "shrink_C_until_assumption_1",
+           "random_stabilizing_pair", "random_initial_pair"]
 
 
 def as_generator(seed: int | np.random.Generator | None) -> np.random.Generator:
@@ -93,6 +94,28 @@ def random_game(
     Ru = random_spd(rng, m1, cond=cond)
     Rv = random_spd(rng, m2, cond=cond)
     Sigma0 = random_spd(rng, d, cond=cond)
+    return shrink_C_until_assumption_1(A, B, C, Q, Ru, Rv, Sigma0, margin_i=margin_i,
+                                       margin_ii=margin_ii, max_halvings=max_halvings)
+
+
+def shrink_C_until_assumption_1(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, Q: np.ndarray, Ru: np.ndarray,
+    Rv: np.ndarray, Sigma0: np.ndarray, *, margin_i: float = 0.1, margin_ii: float = 0.1,
+    max_halvings: int = 60,
+) -> tuple[ZeroSumLQGame, GameSolution]:
+    """Halve ``C`` until Assumption 1 holds with the relative margins
+    ``lambda_min(Rv - C^T P* C) >= margin_i lambda_min(Rv)`` and
+    ``lambda_min(Q - L*^T Rv L*) >= margin_ii lambda_min(Q)`` (and ``P* > 0``).
+
+    As ``C -> 0`` the game tends to the LQR problem of ``(A, B, Q, Ru)``
+    (``L* -> 0``, ``P*`` positive definite), so for a stabilizable
+    ``(A, B)`` the loop ends.
+
+    Raises
+    ------
+    NoStabilizingSolutionError
+        After ``max_halvings`` halvings (``(A, B)`` not stabilizable).
+    """
     lam_Q, lam_Rv = np.linalg.eigvalsh(Q)[0], np.linalg.eigvalsh(Rv)[0]
     for _ in range(max_halvings):
         game = ZeroSumLQGame(A=A, B=B, C=C, Q=Q, Ru=Ru, Rv=Rv, Sigma0=Sigma0, name="random")
@@ -110,7 +133,7 @@ def random_game(
         ):
             return game, sol
         C = C / 2.0
-    raise NoStabilizingSolutionError(  # pragma: no cover - (A, B) not stabilizable
+    raise NoStabilizingSolutionError(
         f"no game with the requested margins after {max_halvings} halvings of C; "
         "(A, B) is probably not stabilizable"
     )

@@ -1,0 +1,279 @@
+"""Hypothesis strategies for zero-sum LQ games, policies and the sets of
+the paper -- for lqverify's own property tests and for yours.
+
+Every strategy builds a valid object directly (no ``assume`` filtering):
+the raw numbers are bounded floats drawn by hypothesis (so failures
+shrink), and a deterministic construction turns them into an object with
+the promised property.  All options are keyword-only and checked.
+
+================================  ==================================================
+strategy                          guarantee
+================================  ==================================================
+:func:`spd_matrices`              symmetric, eigenvalues in ``[scale/cond, scale]``
+:func:`games`                     Assumption 1 holds with the requested margins
+:func:`games_failing_ii`          Assumption 1 (i) holds, (ii) fails
+:func:`stabilizing_pairs`         ``rho(A - B K - C L) <= max_rho < 1``
+:func:`omega_members`             ``Q - L^T Rv L >= zeta I`` (``L`` in ``Omega``)
+:func:`omega_underline_members`   ``Q - L^T Rv L > 0`` (``L`` in ``Omega_``)
+================================  ==================================================
+
+Example
+-------
+>>> from hypothesis import given, settings
+>>> from lqverify.strategies import games
+>>> @settings(max_examples=3, deadline=None)
+... @given(games(d=2))
+... def test_value_is_positive(pair):
+...     game, sol = pair
+...     assert sol.value > 0
+>>> test_value_is_positive()
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from .errors import InvalidOptionError, NoStabilizingSolutionError
+from .game import ZeroSumLQGame, paper_case
+from .generators import shrink_C_until_assumption_1
+from .policy import closed_loop_spectral_radius
+from .riccati import GameSolution, solve_gare
+
+__all__ = [
+    "spd_matrices",
+    "games",
+    "games_failing_ii",
+    "stabilizing_pairs",
+    "omega_members",
+    "omega_underline_members",
+]
+
+#: Raw entries are drawn from [-BOUND, BOUND] (then scaled).
+BOUND = 1.0
+
+
+def _entries(shape: tuple[int, ...]) -> st.SearchStrategy[np.ndarray]:
+    return hnp.arrays(np.float64, shape,
+                      elements=st.floats(-BOUND, BOUND, allow_nan=False, allow_subnormal=False))
+
+
+def _dim(name: str, value: int | st.SearchStrategy[int]) -> st.SearchStrategy[int]:
+    if isinstance(value, st.SearchStrategy):
+        return value
+    if not (isinstance(value, int) and not isinstance(value, bool) and 1 <= value <= 60):
+        raise InvalidOptionError(f"{name} must be an integer in [1, 60] or a strategy; got {value!r}")
+    return st.just(value)
+
+
+def _check_unit(name: str, value: float, *, low: float = 0.0, high: float = 1.0) -> None:
+    if not (isinstance(value, (int, float)) and low <= value < high):
+        raise InvalidOptionError(f"{name} must lie in [{low}, {high}); got {value!r}")
+
+
+def _orthogonal(raw: np.ndarray) -> np.ndarray:
+    """An orthogonal matrix from raw entries: the Q factor of ``raw + 2 I``
+    (any square matrix has one; the shift keeps the all-zero draw, to which
+    hypothesis shrinks, from giving a degenerate factorization)."""
+    n = raw.shape[0]
+    Qm, R = np.linalg.qr(raw + 2.0 * np.eye(n))
+    signs = np.sign(np.diag(R))
+    signs[signs == 0] = 1.0
+    return Qm * signs
+
+
+@st.composite
+def _spd(draw: Any, n: int, cond: float, scale: float) -> np.ndarray:
+    U = _orthogonal(draw(_entries((n, n))))
+    t = draw(hnp.arrays(np.float64, (n,), elements=st.floats(0.0, 1.0)))
+    eig = scale * cond ** (-t)
+    M = (U * eig) @ U.T
+    return (M + M.T) / 2.0
+
+
+def spd_matrices(n: int, *, cond: float = 10.0, scale: float = 1.0) -> st.SearchStrategy[np.ndarray]:
+    """Symmetric positive definite ``(n, n)`` matrices ``U diag(s) U^T`` with
+    ``U`` orthogonal and ``s`` in ``[scale / cond, scale]`` (so the condition
+    number is at most ``cond``)."""
+    if not (isinstance(n, int) and n >= 1):
+        raise InvalidOptionError(f"n must be a positive integer; got {n!r}")
+    if not (isinstance(cond, (int, float)) and cond >= 1):
+        raise InvalidOptionError(f"cond must be >= 1; got {cond!r}")
+    if not (isinstance(scale, (int, float)) and scale > 0):
+        raise InvalidOptionError(f"scale must be > 0; got {scale!r}")
+    return _spd(n, float(cond), float(scale))
+
+
+@st.composite
+def _raw_game(draw: Any, d: int, m1: int, m2: int, radius: tuple[float, float], cond: float):
+    A = draw(_entries((d, d)))
+    rho = np.max(np.abs(np.linalg.eigvals(A))) if d else 0.0
+    target = draw(st.floats(*radius))
+    A = A * (target / rho) if rho > 1e-12 else np.eye(d) * target
+    B = draw(_entries((d, m1)))
+    # Keep (A, B) stabilizable: a B that shrank towards 0 is lifted by a
+    # fixed full-rank-ish part (B + e_1 direction).
+    B = B + np.eye(d, m1)
+    C = draw(_entries((d, m2))) / np.sqrt(d)
+    Q = draw(_spd(d, cond, 1.0))
+    Ru = draw(_spd(m1, cond, 1.0))
+    Rv = draw(_spd(m2, cond, 1.0))
+    Sigma0 = draw(_spd(d, cond, 1.0))
+    return A, B, C, Q, Ru, Rv, Sigma0
+
+
+@st.composite
+def _games(draw: Any, d, m1, m2, margin_i, margin_ii, radius, cond):
+    dims = draw(d), draw(m1), draw(m2)
+    A, B, C, Q, Ru, Rv, Sigma0 = draw(_raw_game(*dims, radius, cond))
+    try:
+        return shrink_C_until_assumption_1(A, B, C, Q, Ru, Rv, Sigma0, margin_i=margin_i,
+                                           margin_ii=margin_ii)
+    except NoStabilizingSolutionError:
+        # (A, B) not stabilizable even with the lift: make A stable (K = 0 works).
+        A = A * (0.9 / max(np.max(np.abs(np.linalg.eigvals(A))), 1e-12))
+        return shrink_C_until_assumption_1(A, B, C, Q, Ru, Rv, Sigma0, margin_i=margin_i,
+                                           margin_ii=margin_ii)
+
+
+def games(*, d: int | st.SearchStrategy[int] = st.integers(1, 4),
+          m1: int | st.SearchStrategy[int] = st.integers(1, 2),
+          m2: int | st.SearchStrategy[int] = st.integers(1, 2),
+          margin_i: float = 0.1, margin_ii: float = 0.1,
+          open_loop_radius: tuple[float, float] = (0.5, 1.2), cond: float = 10.0,
+          ) -> st.SearchStrategy[tuple[ZeroSumLQGame, GameSolution]]:
+    """Games satisfying Assumption 1, with their exact solution.
+
+    ``A`` is scaled to a drawn spectral radius in ``open_loop_radius``;
+    ``B`` gets a fixed part ``I[:, :m1]`` added so that it never shrinks to
+    zero; ``Q, Ru, Rv, Sigma0`` come from :func:`spd_matrices` with condition
+    number ``<= cond``.  Then ``C`` is halved until
+    ``lambda_min(Rv - C^T P* C) >= margin_i lambda_min(Rv)``,
+    ``lambda_min(Q - L*^T Rv L*) >= margin_ii lambda_min(Q)`` and ``P* > 0``
+    (:func:`lqverify.generators.shrink_C_until_assumption_1`); small margins
+    give games near the boundary of Assumption 1.  If ``(A, B)`` is not
+    stabilizable ``A`` is rescaled to radius 0.9.
+
+    Yields ``(game, solution)``.
+    """
+    _check_unit("margin_i", margin_i)
+    _check_unit("margin_ii", margin_ii)
+    lo, hi = open_loop_radius
+    if not 0 < lo <= hi:
+        raise InvalidOptionError(f"open_loop_radius must be (low, high) with 0 < low <= high; "
+                                 f"got {open_loop_radius!r}")
+    return _games(_dim("d", d), _dim("m1", m1), _dim("m2", m2), margin_i, margin_ii,
+                  (float(lo), float(hi)), float(cond))
+
+
+@st.composite
+def _games_failing_ii(draw: Any, d, m1, m2, max_halvings):
+    game, sol = draw(_games(d, m1, m2, 0.05, 0.05, (1.05, 1.3), 10.0))
+    Q = game.Q
+    last = None
+    for _ in range(max_halvings):
+        Q = Q / 2.0
+        g = game.replace(Q=Q)
+        try:
+            s = solve_gare(g)
+        except NoStabilizingSolutionError:
+            break
+        if s.status == "solved" and s.assumption.P_min_eig > 0 and not s.assumption.ii:
+            last = (g, s)
+            break
+    if last is None:
+        # Documented fallback: the paper's Case 2, where (ii) fails.
+        g = paper_case(2)
+        last = (g, solve_gare(g))
+    return last
+
+
+def games_failing_ii(*, d: int | st.SearchStrategy[int] = st.integers(1, 4),
+                     m1: int | st.SearchStrategy[int] = st.integers(1, 2),
+                     m2: int | st.SearchStrategy[int] = st.integers(1, 2),
+                     max_halvings: int = 40) -> st.SearchStrategy[tuple[ZeroSumLQGame, GameSolution]]:
+    """Games where Assumption 1 (i) holds but (ii) fails, with their solution.
+
+    From an open-loop unstable game of :func:`games`, ``Q`` is halved until
+    ``Q - L*^T Rv L*`` loses definiteness while (i) still holds (as ``Q -> 0``
+    the cost of stabilizing keeps ``L*`` away from 0 and ``Q - L*^T Rv L*``
+    tends to ``-L*^T Rv L*``).  If that does not happen within
+    ``max_halvings`` the paper's Case 2 is returned (documented fallback).
+    """
+    if not (isinstance(max_halvings, int) and max_halvings >= 1):
+        raise InvalidOptionError(f"max_halvings must be a positive integer; got {max_halvings!r}")
+    return _games_failing_ii(_dim("d", d), _dim("m1", m1), _dim("m2", m2), max_halvings)
+
+
+@st.composite
+def _pairs(draw: Any, game: ZeroSumLQGame, center, radius: float, max_rho: float):
+    if center is None:
+        sol = solve_gare(game)
+        center = (sol.K, sol.L)
+    K0, L0 = (np.asarray(M, dtype=float) for M in center)
+    DK = draw(_entries(K0.shape))
+    DL = draw(_entries(L0.shape))
+    t = draw(st.floats(0.0, radius)) * max(1.0, float(np.linalg.norm(K0) + np.linalg.norm(L0)))
+    norm = float(np.sqrt(np.sum(DK**2) + np.sum(DL**2)))
+    if norm == 0:
+        return K0.copy(), L0.copy()
+    t /= norm
+    for _ in range(60):
+        K, L = K0 + t * DK, L0 + t * DL
+        if closed_loop_spectral_radius(game, K, L) <= max_rho:
+            return K, L
+        t /= 2.0
+    return K0.copy(), L0.copy()
+
+
+def stabilizing_pairs(game: ZeroSumLQGame, *, center: tuple[Any, Any] | None = None,
+                      radius: float = 0.5, max_rho: float = 0.999
+                      ) -> st.SearchStrategy[tuple[np.ndarray, np.ndarray]]:
+    """Stabilizing pairs ``(K, L)`` of ``game`` around ``center`` (default
+    ``(K*, L*)``, which must be stabilizing with ``rho <= max_rho``): a
+    drawn direction of relative size up to ``radius``, halved until
+    ``rho(A - B K - C L) <= max_rho``."""
+    if not (isinstance(radius, (int, float)) and radius >= 0):
+        raise InvalidOptionError(f"radius must be >= 0; got {radius!r}")
+    _check_unit("max_rho", max_rho)
+    return _pairs(game, center, float(radius), float(max_rho))
+
+
+@st.composite
+def _omega(draw: Any, game: ZeroSumLQGame, zeta: float, max_fill: float):
+    G = draw(_entries((game.m2, game.d)))
+    u = draw(st.floats(0.0, max_fill))
+    S = game.Q - zeta * np.eye(game.d)
+    Rv_half = np.linalg.cholesky(game.Rv).T
+    S_inv_half = np.linalg.inv(np.linalg.cholesky(S).T)
+    n = np.linalg.norm(Rv_half @ G @ S_inv_half, 2)
+    if n == 0:
+        return np.zeros((game.m2, game.d))
+    return (u / n) * G
+
+
+def omega_members(game: ZeroSumLQGame, *, zeta: float, max_fill: float = 1.0
+                  ) -> st.SearchStrategy[np.ndarray]:
+    """``L`` in ``Omega = {L : Q - L^T Rv L >= zeta I}`` (``equ:def_Omega``):
+    ``L = (u / n) G`` with ``n = ||Rv^{1/2} G (Q - zeta I)^{-1/2}||_2`` and
+    ``u`` in ``[0, max_fill]``, so ``Q - zeta I - L^T Rv L >= (1 - u^2)(Q - zeta I)``.
+    Requires ``0 <= zeta < lambda_min(Q)``; ``max_fill = 1`` reaches the
+    boundary of ``Omega``."""
+    lam = float(np.linalg.eigvalsh(game.Q)[0])
+    if not (isinstance(zeta, (int, float)) and 0 <= zeta < lam):
+        raise InvalidOptionError(f"zeta must lie in [0, lambda_min(Q) = {lam:.6g}); got {zeta!r}")
+    if not (isinstance(max_fill, (int, float)) and 0 <= max_fill <= 1):
+        raise InvalidOptionError(f"max_fill must lie in [0, 1]; got {max_fill!r}")
+    return _omega(game, float(zeta), float(max_fill))
+
+
+def omega_underline_members(game: ZeroSumLQGame, *, max_fill: float = 0.99
+                            ) -> st.SearchStrategy[np.ndarray]:
+    """``L`` in ``Omega_ = {L : Q - L^T Rv L > 0}`` (``equ:def_Omega_underline``):
+    :func:`omega_members` with ``zeta = 0`` and ``max_fill < 1``."""
+    if not (isinstance(max_fill, (int, float)) and 0 <= max_fill < 1):
+        raise InvalidOptionError(f"max_fill must lie in [0, 1); got {max_fill!r}")
+    return _omega(game, 0.0, float(max_fill))

@@ -1,0 +1,79 @@
+"""The guarantees of lqverify.strategies, each tested, and their option checks."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from lqverify import InvalidOptionError, is_stabilizing
+from lqverify.strategies import (
+    games,
+    games_failing_ii,
+    omega_members,
+    omega_underline_members,
+    spd_matrices,
+    stabilizing_pairs,
+)
+
+FAST = settings(max_examples=15, deadline=None)
+
+
+@FAST
+@given(spd_matrices(4, cond=50.0, scale=3.0))
+def test_spd_condition_bound(M):
+    w = np.linalg.eigvalsh(M)
+    assert np.array_equal(M, M.T)
+    assert w[0] >= 3.0 / 50.0 * (1 - 1e-12) and w[-1] <= 3.0 * (1 + 1e-12)
+
+
+@FAST
+@given(games(margin_i=0.2, margin_ii=0.3))
+def test_games_satisfy_assumption_1_with_margins(pair):
+    game, sol = pair
+    rep = sol.assumption
+    assert rep.i and rep.ii and sol.status == "solved"
+    assert rep.Rv_minus_CtPC_min_eig >= 0.2 * np.linalg.eigvalsh(game.Rv)[0] * (1 - 1e-12)
+    assert rep.Q_minus_LtRvL_min_eig >= 0.3 * np.linalg.eigvalsh(game.Q)[0] * (1 - 1e-12)
+
+
+@settings(max_examples=8, deadline=None)
+@given(games_failing_ii())
+def test_games_failing_ii(pair):
+    _, sol = pair
+    assert sol.assumption.i and not sol.assumption.ii
+
+
+@FAST
+@given(st.data())
+def test_pairs_and_omega_members(data):
+    game, sol = data.draw(games())
+    K, L = data.draw(stabilizing_pairs(game, radius=1.0, max_rho=0.99))
+    assert is_stabilizing(game, K, L)
+    zeta = 0.5 * sol.assumption.Q_minus_LtRvL_min_eig
+    L = data.draw(omega_members(game, zeta=zeta))
+    lam = np.linalg.eigvalsh(game.Q - L.T @ game.Rv @ L)[0]
+    assert lam >= zeta - 1e-12 * np.linalg.norm(game.Q)
+    L = data.draw(omega_underline_members(game))
+    assert np.linalg.eigvalsh(game.Q - L.T @ game.Rv @ L)[0] > 0
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda: spd_matrices(0), "n must be a positive integer"),
+    (lambda: spd_matrices(2, cond=0.5), "cond must be >= 1"),
+    (lambda: games(margin_i=1.5), "margin_i must lie in"),
+    (lambda: games(d=0), "d must be an integer in"),
+    (lambda: games(open_loop_radius=(2.0, 1.0)), "open_loop_radius"),
+    (lambda: games_failing_ii(max_halvings=0), "max_halvings"),
+])
+def test_bad_options(call, message):
+    with pytest.raises(InvalidOptionError, match=message):
+        call()
+
+
+def test_omega_option_checks(case1):
+    with pytest.raises(InvalidOptionError, match="zeta must lie in"):
+        omega_members(case1, zeta=2.0)
+    with pytest.raises(InvalidOptionError, match="max_fill"):
+        omega_underline_members(case1, max_fill=1.0)
+    with pytest.raises(InvalidOptionError, match="radius"):
+        stabilizing_pairs(case1, radius=-1.0)
