@@ -21,6 +21,10 @@ from lqverify import cost, evaluate
 from lqverify.generators import random_game, random_stabilizing_pair
 from lqverify.gradcheck import check_gradient
 
+from ._record import record
+
+RESULT, LABEL = "Lemma 3", "lemma:policy_grad"
+
 RTOL = 1e-6
 
 instances = st.builds(
@@ -45,6 +49,9 @@ def test_lemma3_gradients_match_finite_differences(args):
     game, K, L, ev = _instance(args)
     ck = check_gradient(lambda X: cost(game, X, L), K, ev.grad_K, rtol=RTOL)
     cl = check_gradient(lambda X: cost(game, K, X), L, ev.grad_L, rtol=RTOL)
+    err = max(ck.relative_error, cl.relative_error)
+    record(RESULT, LABEL, "gradients = central differences", passed=ck.passed and cl.passed,
+           margin=RTOL - err, ratio=err, instance=f"d={game.d} m1={game.m1} m2={game.m2}")
     assert ck.passed, ck.relative_error
     assert cl.passed, cl.relative_error
 
@@ -54,4 +61,6 @@ def test_broken_variant_is_rejected(args):
     game, K, L, ev = _instance(args)
     assume(np.linalg.norm(ev.grad_L) > 0)  # a random pair is not stationary a.s.
     bad = check_gradient(lambda X: cost(game, K, X), L, -ev.grad_L, rtol=RTOL)
+    record(RESULT, LABEL, "broken: sign of grad_L flipped", passed=bad.passed, broken=True,
+           ratio=bad.relative_error)
     assert not bad.passed
