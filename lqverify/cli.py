@@ -360,6 +360,26 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_report(args: argparse.Namespace) -> int:
+    from .report import _as_json, run_report
+
+    md, summaries = run_report(args.out, profile=args.profile, overwrite=args.force,
+                               reproduction=not args.no_reproduction)
+    (Path(args.out) / "theorem-checks.json").write_text(json.dumps(_as_json(summaries), indent=1))
+    ok = sum(s.ok for s in summaries)
+    print(f"{ok} of {len(summaries)} results pass; wrote {md}")
+    for s in summaries:
+        if not s.ok:
+            print(f"  {s.result}: {s.tests_failed} failed tests, "
+                  f"{s.instances - s.instances_passed} failed instances, "
+                  f"{s.broken - s.broken_rejected} broken variants accepted"
+                  + ("" if s.tests_passed or s.tests_failed else " (no module)"))
+    if ok < len(summaries):
+        print("lqverify report: some results do not pass (see the report)", file=sys.stderr)
+        return EXIT_FAILS
+    return EXIT_OK
+
+
 def _positive_float(text: str) -> float:
     try:
         value = float(text)
@@ -460,6 +480,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_cmd_verify)
 
+    p = sub.add_parser("report", help="run the property checks and write theorem-checks.md")
+    p.add_argument("--out", default="report-out", metavar="DIR")
+    p.add_argument("--profile", choices=("ci", "thorough"), default="ci")
+    p.add_argument("--force", action="store_true", help="overwrite an earlier report in DIR")
+    p.add_argument("--no-reproduction", dest="no_reproduction", action="store_true",
+                   help="skip the paper reproduction")
+    p.set_defaults(func=_cmd_report)
+
     p = sub.add_parser("reproduce", help="run the paper's Section 6 / Appendix C experiments")
     p.add_argument("--out", default="reproduce-out", metavar="DIR",
                    help="output directory (default reproduce-out)")
@@ -476,7 +504,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = parser.parse_args(argv)
         if args.command is None:
-            raise UsageError("lqverify: a command is required (cases, solve, run, certify, verify, reproduce); see --help")
+            raise UsageError("lqverify: a command is required (cases, solve, run, certify, verify, report, reproduce); see --help")
         return int(args.func(args))
     except UsageError as exc:
         print(_one_line(exc), file=sys.stderr)

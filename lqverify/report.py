@@ -1,0 +1,323 @@
+"""The theorem-check report: run the property checks and the reproduction,
+then write ``theorem-checks.md`` with per-result statistics and figures.
+
+``lqverify report [--out DIR] [--profile ci|thorough]`` runs
+``pytest property_tests`` with the chosen hypothesis profile and with
+``LQVERIFY_REPORT_DIR`` set, so each property test records what it observed
+(``property_tests/_record.py``); it then runs the paper reproduction
+(:mod:`lqverify.reproduce`) and writes, in ``DIR``:
+
+* ``theorem-checks.md`` -- per result of the paper: the statement and how it
+  is checked (from the test module's docstring), instances tried and passed,
+  deliberately broken variants and whether each was rejected, the worst
+  observed margin, the largest observed ratio, fitted rates;
+* ``figures/*.png`` -- worst margins, observed ratios, fitted rates, and the
+  reproduction's figures;
+* ``observations/*.jsonl`` -- the raw records.
+
+It needs the project checkout (the ``property_tests`` folder next to the
+package).
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import InvalidOptionError
+
+__all__ = ["RESULTS", "ResultSummary", "run_report", "find_property_tests"]
+
+#: The paper's results (numbering of the compiled paper), their labels and
+#: the property-test module of each.
+RESULTS: tuple[tuple[str, str, str], ...] = (
+    ("Assumption 1", "assum:invertibility", "test_assumption1_invertibility.py"),
+    ("Lemma 1", "lemma:saddle_point_formal", "test_lemma01_saddle_point.py"),
+    ("Lemma 2", "lemma:nonconvex_nonconcave", "test_lemma02_nonconvex_nonconcave.py"),
+    ("Lemma 3", "lemma:policy_grad", "test_lemma03_policy_grad.py"),
+    ("Lemma 4", "lemma:stationary_point", "test_lemma04_stationary_point.py"),
+    ("Lemma 5", "lemma:convex_Omega", "test_lemma05_convex_omega.py"),
+    ("Proposition 1", "prop:inner_full_grad_conv", "test_prop1_inner_full_grad_conv.py"),
+    ("Theorem 1", "thm:full_grad_conv", "test_thm1_full_grad_conv.py"),
+    ("Theorem 2", "thm:full_grad_conv_local", "test_thm2_full_grad_conv_local.py"),
+    ("Lemma 6", "lemma:Cost_Diff", "test_lemma06_cost_difference.py"),
+    ("Lemma 7", "lemma:optim_of_KL", "test_lemma07_optim_of_KL.py"),
+    ("Lemma 8", "lemma:proj_prop", "test_lemma08_proj_prop.py"),
+    ("Lemma 9", "lemma:conti_PLs", "test_lemma09_conti_PLs.py"),
+    ("Lemma 10", "lemma:conti_Sigma", "test_lemma10_conti_Sigma.py"),
+    ("Lemma 11", "lemma:bound_P_L_Sigma_L", "test_lemma11_bound_P_L_Sigma_L.py"),
+    ("Lemma 12", "lemma:Cost_Diff3", "test_lemma12_cost_diff3.py"),
+    ("Lemma 13", "lemma:perturb_Sigma_L", "test_lemma13_perturb_Sigma_L.py"),
+    ("Lemma 14", "lemma:bnd_gradient_mapping_norm", "test_lemma14_bnd_gradient_mapping_norm.py"),
+    ("Proposition 2", "prop:P_L_Perturb", "test_prop2_P_L_perturb.py"),
+    ("Lemma 15", "lemma:K_L_Perturb", "test_lemma15_K_L_perturb.py"),
+    ("Lemma 16", "lemma:T_L_norm_bnd", "test_lemma16_T_L_norm_bnd.py"),
+    ("Lemma 17", "lemma:pert_F_L", "test_lemma17_pert_F_L.py"),
+    ("Lemma 18", "lemma:lemma_20_ge_rong", "test_lemma18_lemma_20_ge_rong.py"),
+    ("Lemma 19", "lemma:dist_compact", "test_lemma19_dist_compact.py"),
+)
+
+PROFILES = ("ci", "thorough")
+
+
+@dataclass
+class ResultSummary:
+    """What the report says about one result of the paper."""
+
+    result: str
+    label: str
+    module: str
+    docstring: str = ""
+    tests_passed: int = 0
+    tests_failed: int = 0
+    instances: int = 0
+    instances_passed: int = 0
+    broken: int = 0
+    broken_rejected: int = 0
+    worst_margin: float | None = None
+    max_ratio: float | None = None
+    rates: list[float] = field(default_factory=list)
+    checks: dict[str, int] = field(default_factory=dict)
+    failures: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return (self.tests_failed == 0 and self.tests_passed > 0
+                and self.instances_passed == self.instances
+                and self.broken_rejected == self.broken)
+
+
+def find_property_tests() -> Path:
+    """The ``property_tests`` folder of the checkout (next to the package,
+    or in the current directory)."""
+    for base in (Path(__file__).resolve().parents[1], Path.cwd()):
+        if (base / "property_tests").is_dir():
+            return base / "property_tests"
+    raise InvalidOptionError(
+        "no property_tests folder found next to the lqverify package or in the current "
+        "directory; run lqverify report from the project checkout"
+    )
+
+
+def _module_docstring(path: Path) -> str:
+    try:
+        return ast.get_docstring(ast.parse(path.read_text(encoding="utf-8"))) or ""
+    except (OSError, SyntaxError):
+        return ""
+
+
+def _fmt(x: float | None) -> str:
+    return "—" if x is None else f"{x:.3g}"
+
+
+def _summaries(tests_dir: Path, obs_dir: Path, junit: Path) -> list[ResultSummary]:
+    per_module: dict[str, list[tuple[str, bool, str]]] = {}
+    if junit.exists():
+        for case in ET.parse(junit).iter("testcase"):
+            mod = case.get("classname", "").split(".")[-1] + ".py"
+            bad = case.find("failure") is not None or case.find("error") is not None
+            msg = ""
+            if bad:
+                node = case.find("failure") if case.find("failure") is not None else case.find("error")
+                msg = (node.get("message") or "")[:300]
+            per_module.setdefault(mod, []).append((case.get("name", ""), bad, msg))
+    out = []
+    for result, label, module in RESULTS:
+        s = ResultSummary(result, label, module)
+        path = tests_dir / module
+        s.docstring = _module_docstring(path) if path.exists() else ""
+        for name, bad, msg in per_module.get(module, []):
+            if bad:
+                s.tests_failed += 1
+                s.failures.append(f"{name}: {msg}")
+            else:
+                s.tests_passed += 1
+        obs = obs_dir / (result.replace(" ", "_").lower() + ".jsonl")
+        if obs.exists():
+            for line in obs.read_text(encoding="utf-8").splitlines():
+                row = json.loads(line)
+                if row.get("broken"):
+                    s.broken += 1
+                    s.broken_rejected += 0 if row["passed"] else 1
+                    continue
+                s.instances += 1
+                s.instances_passed += 1 if row["passed"] else 0
+                s.checks[row["check"]] = s.checks.get(row["check"], 0) + 1
+                if row.get("margin") is not None:
+                    m = float(row["margin"])
+                    s.worst_margin = m if s.worst_margin is None else min(s.worst_margin, m)
+                if row.get("ratio") is not None:
+                    r = float(row["ratio"])
+                    s.max_ratio = r if s.max_ratio is None else max(s.max_ratio, r)
+                if row.get("rate") is not None:
+                    s.rates.append(float(row["rate"]))
+        out.append(s)
+    return out
+
+
+def _figures(summaries: list[ResultSummary], fig_dir: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    names = [s.result for s in summaries]
+    inst = [s.instances for s in summaries]
+    fig, ax = plt.subplots(figsize=(11, 4), constrained_layout=True)
+    ax.bar(names, inst, color=["tab:green" if s.ok else "tab:red" for s in summaries])
+    ax.set_ylabel("instances checked")
+    ax.set_title("Instances per result (green: all passed and every broken variant rejected)")
+    ax.tick_params(axis="x", rotation=60)
+    p = fig_dir / "instances.png"
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    paths.append(p)
+    with_m = [s for s in summaries if s.worst_margin is not None]
+    if with_m:
+        fig, ax = plt.subplots(figsize=(11, 4), constrained_layout=True)
+        vals = np.array([s.worst_margin for s in with_m])
+        ax.bar([s.result for s in with_m], np.abs(vals) + 1e-300,
+               color=["tab:blue" if v >= 0 else "tab:red" for v in vals])
+        ax.set_yscale("log")
+        ax.set_ylabel("|worst margin| (red: negative)")
+        ax.set_title("Worst observed margin per result (how far inside its inequality the "
+                     "tightest instance was)")
+        ax.tick_params(axis="x", rotation=60)
+        p = fig_dir / "margins.png"
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        paths.append(p)
+    with_r = [s for s in summaries if s.rates]
+    if with_r:
+        fig, ax = plt.subplots(figsize=(8, 4), constrained_layout=True)
+        for i, s in enumerate(with_r):
+            ax.scatter(np.full(len(s.rates), i), s.rates, alpha=0.6)
+        ax.axhline(1.0, color="black", ls=":", lw=1)
+        ax.set_xticks(range(len(with_r)), [s.result for s in with_r])
+        ax.set_ylabel("fitted rate per iteration")
+        ax.set_title("Fitted linear rates (below 1: geometric convergence)")
+        p = fig_dir / "rates.png"
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        paths.append(p)
+    return paths
+
+
+def _markdown(summaries, profile, elapsed, repro, figs, pytest_tail) -> str:
+    ok = sum(s.ok for s in summaries)
+    lines = [
+        "# Theorem checks",
+        "",
+        f"Generated by `lqverify report --profile {profile}` in {elapsed:.0f} s. Each result of "
+        "Zhang, Yang & Başar (NeurIPS 2019) has a hypothesis property-test module in "
+        "`property_tests/`; the numbers below are what those tests observed (instances are "
+        "recorded per checked instance; *broken* are deliberately wrong inputs that the same "
+        "check must reject).",
+        "",
+        f"**{ok} of {len(summaries)} results pass** (all tests green, every instance passed, "
+        "every broken variant rejected).",
+        "",
+        "| result | label | module | tests | instances (passed) | broken rejected | "
+        "worst margin | max ratio | fitted rates |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for s in summaries:
+        rates = "—" if not s.rates else f"{min(s.rates):.3g} … {max(s.rates):.3g}"
+        tests = f"{s.tests_passed} passed" + (f", **{s.tests_failed} failed**" if s.tests_failed else "")
+        lines.append(
+            f"| {s.result} | `{s.label}` | `{s.module}` | {tests} | {s.instances} "
+            f"({s.instances_passed}) | {s.broken_rejected}/{s.broken} | {_fmt(s.worst_margin)} | "
+            f"{_fmt(s.max_ratio)} | {rates} |")
+    lines += ["", "## Figures", ""]
+    for p in figs:
+        lines.append(f"![{p.stem}](figures/{p.name})")
+    lines += ["", "## Results", ""]
+    for s in summaries:
+        lines += [f"### {s.result} (`{s.label}`)", ""]
+        if s.docstring:
+            lines += [s.docstring.strip(), ""]
+        else:
+            lines += ["*No property-test module.*", ""]
+        if s.checks:
+            lines.append("Checks and instances: " + "; ".join(f"{k} ({v})" for k, v in s.checks.items()))
+            lines.append("")
+        lines.append(f"Instances: {s.instances} ({s.instances_passed} passed); broken variants "
+                     f"rejected: {s.broken_rejected}/{s.broken}; worst margin "
+                     f"{_fmt(s.worst_margin)}; max ratio {_fmt(s.max_ratio)}"
+                     + (f"; fitted rates {min(s.rates):.4g} to {max(s.rates):.4g}" if s.rates else "")
+                     + ".")
+        for f in s.failures:
+            lines.append(f"- **failure**: {f}")
+        lines.append("")
+    if repro is not None:
+        lines += ["## Reproduction of Section 6 and Appendix C", "",
+                  f"All 18 runs reached the NE: {'yes' if repro.all_reached_ne else 'NO'} "
+                  "(see `reproduction/summary.md`).", ""]
+        for p in repro.figures:
+            lines.append(f"![{p.stem}](reproduction/{p.name})")
+        lines.append("")
+    lines += ["## pytest", "", "```", pytest_tail.strip(), "```", ""]
+    return "\n".join(lines)
+
+
+def run_report(out: str | os.PathLike[str], *, profile: str = "ci", overwrite: bool = False,
+               reproduction: bool = True) -> tuple[Path, list[ResultSummary]]:
+    """Run the property checks (and the reproduction) and write the report.
+
+    Returns the path of ``theorem-checks.md`` and the per-result summaries.
+
+    Raises
+    ------
+    FileExistsError
+        If ``out/theorem-checks.md`` exists and ``overwrite`` is false.
+    InvalidOptionError
+        Unknown profile, or no ``property_tests`` folder.
+    """
+    if profile not in PROFILES:
+        raise InvalidOptionError(f"profile must be one of {', '.join(PROFILES)}; got {profile!r}")
+    out = Path(out)
+    md = out / "theorem-checks.md"
+    if md.exists() and not overwrite:
+        raise FileExistsError(f"refusing to overwrite {str(md)!r} (use --force)")
+    tests_dir = find_property_tests()
+    obs_dir = out / "observations"
+    if obs_dir.exists():
+        shutil.rmtree(obs_dir)
+    obs_dir.mkdir(parents=True)
+    junit = out / "property-tests.xml"
+    env = dict(os.environ, HYPOTHESIS_PROFILE=profile, LQVERIFY_REPORT_DIR=str(obs_dir))
+    start = time.perf_counter()
+    proc = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(tests_dir),
+         f"--junitxml={junit}"],
+        cwd=tests_dir.parent, env=env, capture_output=True, text=True)
+    tail = "\n".join(proc.stdout.strip().splitlines()[-15:])
+    repro = None
+    if reproduction:
+        from .reproduce import reproduce
+
+        repro = reproduce(out / "reproduction", overwrite=True)
+    elapsed = time.perf_counter() - start
+    summaries = _summaries(tests_dir, obs_dir, junit)
+    figs = _figures(summaries, out / "figures")
+    md.write_text(_markdown(summaries, profile, elapsed, repro, figs, tail), encoding="utf-8")
+    return md, summaries
+
+
+def _as_json(summaries: list[ResultSummary]) -> list[dict[str, Any]]:
+    return [dict(result=s.result, label=s.label, module=s.module, ok=s.ok,
+                 instances=s.instances, instances_passed=s.instances_passed, broken=s.broken,
+                 broken_rejected=s.broken_rejected, worst_margin=s.worst_margin,
+                 max_ratio=s.max_ratio, rates=s.rates) for s in summaries]
