@@ -354,12 +354,15 @@ def solve_gare(game: ZeroSumLQGame, *, max_newton: int = 50) -> GameSolution:
     if not np.all(np.isfinite(P0)):
         raise NoStabilizingSolutionError("the GARE solver returned non-finite entries")
     P0 = symmetrize(P0)
-    P, _, _ = _newton(game, P0, max_iter=max_newton)
     try:
+        P, _, _ = _newton(game, P0, max_iter=max_newton)
         _, _, gains = _gare_terms(game, P)
     except np.linalg.LinAlgError:
+        # Found by hypothesis (games strategy): scipy can return a P at which
+        # R + G^T P G is singular, so the gains of equ:K_GARE do not exist.
         raise NoStabilizingSolutionError(
-            "R + G^T P G is singular at the computed GARE solution"
+            "R + G^T P G = diag(Ru, -Rv) + [B C]^T P [B C] is singular at the computed "
+            "GARE solution: the gains K*, L* are not defined"
         ) from None
     K, L = gains[: game.m1], gains[game.m1 :]
     residual = gare_residual(game, P)

@@ -43,3 +43,21 @@ def test_public_functions_have_docstrings(qualname, func):
 
 def test_version_is_exposed():
     assert re.fullmatch(r"\d+\.\d+\.\d+", lqverify.__version__)
+
+
+def test_strategies_doc_example_runs():
+    text = (ROOT / "docs" / "strategies.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    assert blocks, "docs/strategies.md has no Python example"
+    exec(compile(blocks[0], "docs/strategies.md", "exec"), {})
+
+
+def test_strategies_doc_example_catches_a_wrong_gradient():
+    """The doc's property test must be able to fail: with the sign of F flipped
+    in the user's function it raises."""
+    text = (ROOT / "docs" / "strategies.md").read_text()
+    code = re.findall(r"```python\n(.*?)```", text, flags=re.S)[0]
+    broken = code.replace("return 2 * F @ S", "return -2 * F @ S")
+    assert broken != code
+    with pytest.raises(AssertionError):
+        exec(compile(broken, "docs/strategies.md (broken)", "exec"), {})

@@ -153,3 +153,16 @@ def test_inner_problem_without_stabilizing_solution(case1):
         solve_inner(case1, [[3.0, 0.0, 0.0]])
     with pytest.raises(InnerProblemError, match="Ru \\+ B\\^T P_L B is not positive definite"):
         solve_inner(case1, [[10.0, 10.0, 10.0]])
+
+
+def test_singular_gain_matrix_is_a_clear_error(monkeypatch):
+    """Regression (found by hypothesis through lqverify.strategies.games): a
+    DARE solution at which R + G^T P G is singular must give
+    NoStabilizingSolutionError, not a numpy LinAlgError."""
+    import scipy.linalg
+
+    game = ZeroSumLQGame(A=[[0.5]], B=[[0.0]], C=[[1.0]], Q=[[1.0]], Ru=[[1.0]], Rv=[[1.0]])
+    # At P = 1: R + G^T P G = [[1, 0], [0, -1 + 1]] is singular.
+    monkeypatch.setattr(scipy.linalg, "solve_discrete_are", lambda *a, **k: np.array([[1.0]]))
+    with pytest.raises(NoStabilizingSolutionError, match="singular"):
+        solve_gare(game)
