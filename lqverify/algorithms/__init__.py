@@ -7,6 +7,9 @@
   ``equ:algorithm_nested_precond_L``);
 * :func:`alternating_gradient`, :func:`gradient_descent_ascent` -- the
   Appendix C variants (``alg:AG``, ``alg:GDA``);
+* :func:`model_free_inner`, :func:`model_free_nested` -- the model-free
+  (zeroth-order) versions (``alg:est_grad_corre``, ``alg:model_free_inner_NPG``,
+  ``alg:model_free_outer_NPG``), in :mod:`lqverify.algorithms.model_free`;
 * :func:`run` -- any of the three outer methods by name.
 """
 
@@ -17,6 +20,7 @@ from typing import Any
 from ..game import ZeroSumLQGame
 from ._steps import UPDATES, check_choice
 from .inner import InnerRun, run_inner
+from .model_free import model_free_inner, model_free_nested
 from .nested import nested_gradient
 from .records import History, RunResult
 from .simultaneous import alternating_gradient, gradient_descent_ascent
@@ -30,6 +34,8 @@ __all__ = [
     "nested_gradient",
     "alternating_gradient",
     "gradient_descent_ascent",
+    "model_free_inner",
+    "model_free_nested",
     "History",
     "RunResult",
 ]
