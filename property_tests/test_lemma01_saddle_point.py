@@ -1,0 +1,132 @@
+r"""Lemma 1 (``lemma:saddle_point_formal``): under Assumption 1 (i) the game
+has a value and ``(K*, L*)`` is stabilizing; under (ii) as well, ``(K*, L*)``
+is the saddle point (the Nash equilibrium):
+
+.. math::
+
+    C(K^*, L) \le C(K^*, L^*) \le C(K, L^*).
+
+How it is checked.  For games of :func:`lqverify.strategies.games` (both
+parts of Assumption 1 hold): ``rho(A - B K* - C L*) < 1``; and both
+inequalities at random stabilizing deviations of one player, ``K`` with
+``(K, L*)`` stabilizing and ``L`` with ``(K*, L)`` stabilizing.  The
+deviations come from :func:`lqverify.strategies.stabilizing_pairs` applied
+to an auxiliary game in which the other player's gain is folded into
+``A`` (``A - C L*`` with ``C = 0``, or ``A - B K*`` with ``B = 0``), so only
+the deviating gain moves.  Costs are exact closed forms ``tr(P_{K,L}
+Sigma0)``; each inequality may fail by at most ``COST_RTOL`` relative to the
+larger of the two costs (rounding).
+
+Broken input, rejected by the same check: a perturbed "equilibrium"
+``(K* + Delta, L*)`` with ``Delta != 0``.  Its upper inequality fails at
+``K = K*`` by exactly ``tr(Sigma_{K*+Delta,L*} Delta^T (Ru + B^T P* B) Delta)
+> 0`` (Lemma 6 with ``E_{K*,L*} = 0``).
+
+Not tested: deviations that are not stabilizing linear feedbacks (general
+input sequences; the paper's ``equ:def_state_game`` ranges over them), the
+existence of the value for non-feedback play, and uniqueness of the NE.
+(Remark: for *stabilizing* ``K`` the upper inequality does not need (ii) --
+by Lemma 6 the difference is the quadratic form above -- (ii) is what makes
+non-stabilizing ``K`` cost ``+inf`` rather than ``-inf``.)
+"""
+
+import numpy as np
+from hypothesis import assume, given, reject
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from lqverify import cost
+from lqverify.errors import NoStabilizingSolutionError
+from lqverify.policy import closed_loop_spectral_radius
+from lqverify.strategies import games, stabilizing_pairs
+
+from ._record import record
+
+RESULT, LABEL = "Lemma 1", "lemma:saddle_point_formal"
+
+
+@st.composite
+def genuine_games(draw):
+    """:func:`lqverify.strategies.games` minus its two known defects, pinned
+    in ``test_assumption1_invertibility``: a draw that raises
+    ``NoStabilizingSolutionError`` (raw ``B`` cancelling the strategy's lift),
+    and a returned non-solution of the GARE (flagged ``converged=False``)."""
+    try:
+        game, sol = draw(games())
+    except NoStabilizingSolutionError:
+        reject()
+    assume(sol.converged)
+    return game, sol
+
+#: Relative rounding of a computed cost: P_{K,L} solves a Stein equation
+#: with rho <= 0.999, whose condition number is <= 1/(1 - rho^2) ~ 500, so
+#: tr(P Sigma0) is right to ~1e-12 relative; 1e-9 leaves headroom.
+COST_RTOL = 1e-9
+
+
+def _K_only(game, L):
+    """Auxiliary game whose stabilizing pairs (K, .) are the K with (K, L)
+    stabilizing in ``game`` (player 2's gain folded into A)."""
+    return game.replace(A=game.A - game.C @ L, C=np.zeros_like(game.C))
+
+
+def _L_only(game, K):
+    return game.replace(A=game.A - game.B @ K, B=np.zeros_like(game.B))
+
+
+def saddle_check(game, Kc, Lc, K, L):
+    """The two inequalities of Lemma 1 for the claimed equilibrium
+    ``(Kc, Lc)`` at the deviations ``K`` (of player 1) and ``L`` (of
+    player 2).  Returns ``(lower, upper)`` relative margins:
+    ``(C(Kc,Lc) - C(Kc,L)) / scale`` and ``(C(K,Lc) - C(Kc,Lc)) / scale``."""
+    c0 = cost(game, Kc, Lc)
+    cl = cost(game, Kc, L)
+    cu = cost(game, K, Lc)
+    lower = (c0 - cl) / max(abs(c0), abs(cl))
+    upper = (cu - c0) / max(abs(c0), abs(cu))
+    return lower, upper
+
+
+
+@given(genuine_games(), st.data())
+def test_nash_pair_is_stabilizing_and_a_saddle_point(pair, data):
+    game, sol = pair
+    rho = closed_loop_spectral_radius(game, sol.K, sol.L)
+    K, _ = data.draw(stabilizing_pairs(_K_only(game, sol.L), center=(sol.K, sol.L)), label="K")
+    _, L = data.draw(stabilizing_pairs(_L_only(game, sol.K), center=(sol.K, sol.L)), label="L")
+    lower, upper = saddle_check(game, sol.K, sol.L, K, L)
+    passed = rho < 1 and lower >= -COST_RTOL and upper >= -COST_RTOL
+    record(RESULT, LABEL, "C(K*,L) <= C(K*,L*) <= C(K,L*), (K*,L*) stabilizing", passed=passed,
+           margin=min(lower, upper, 1 - rho), instance=f"d={game.d} m1={game.m1} m2={game.m2}")
+    assert rho < 1, rho
+    assert lower >= -COST_RTOL, lower
+    assert upper >= -COST_RTOL, upper
+
+
+def _fake_nash_K(game, sol, D):
+    """``K* + Delta`` with ``Delta`` of relative size 0.1 in the direction
+    ``D`` (a fixed direction if ``D`` is 0), halved until ``(K* + Delta, L*)``
+    is stabilizing with half the stability margin of ``(K*, L*)``."""
+    if not np.linalg.norm(D) > 1e-6:  # (near) zero draw: a fixed direction
+        D = np.ones_like(D)
+    D = D / np.linalg.norm(D)
+    rho_star = closed_loop_spectral_radius(game, sol.K, sol.L)
+    t = 0.1 * max(1.0, float(np.linalg.norm(sol.K)))
+    for _ in range(60):
+        Kf = sol.K + t * D
+        if closed_loop_spectral_radius(game, Kf, sol.L) <= (1 + rho_star) / 2:
+            return Kf
+        t /= 2
+    raise AssertionError("unreachable: (K*, L*) is stabilizing")
+
+
+@given(genuine_games(), st.data())
+def test_broken_perturbed_nash_K_is_rejected(pair, data):
+    game, sol = pair
+    D = data.draw(hnp.arrays(np.float64, sol.K.shape, elements=st.floats(-1, 1, allow_subnormal=False)), label="D")
+    Kf = _fake_nash_K(game, sol, D)
+    lower, upper = saddle_check(game, Kf, sol.L, sol.K, sol.L)
+    passed = lower >= -COST_RTOL and upper >= -COST_RTOL
+    record(RESULT, LABEL, "broken: (K* + Delta, L*) claimed as saddle point", passed=passed,
+           broken=True, margin=min(lower, upper), instance=f"d={game.d} m1={game.m1} m2={game.m2}")
+    assert not passed, (lower, upper)

@@ -1,0 +1,155 @@
+r"""Lemma 2 (``lemma:nonconvex_nonconcave``): there is an ``L`` in
+``Omega_`` (``equ:def_Omega_underline``) for which ``min_K C(K, L)`` is a
+nonconvex problem, and a ``K`` for which ``max_{L in Omega_} C(K, L)`` is
+nonconcave.  The proof (after Fazel et al. 2018) exhibits two stabilizing
+gains whose midpoint is not stabilizing; on ``Omega_`` the cost is finite
+exactly on stabilizing pairs, so neither the domain nor the cost is convex.
+
+How it is checked.
+
+* The canonical certificates (``certify_nonconvexity(form="K")`` and
+  ``form="L"``: ``A = B = C = I`` in dimension 3, ``G1``, ``G2`` of the
+  proof, fixed gain 0) verify with the exact rational checker
+  (:func:`lqverify.certificates.verify`).
+* Along the canonical segment ``G(lam) = lam G1 + (1 - lam) G2``,
+  ``I - G(lam)`` has characteristic polynomial ``s^3 - 20 lam (1 - lam) s``,
+  so ``rho = sqrt(20 lam (1 - lam))``: the endpoints are nilpotent, the
+  midpoint has ``rho = sqrt(5)``, and ``G(lam)`` is stabilizing exactly for
+  ``20 lam (1 - lam) < 1``.  Hypothesis draws ``lam`` and checks the
+  computed spectral radius against this closed form (relative ``RHO_RTOL``)
+  and the classification.
+* Hypothesis draws similarity transforms ``T`` (:func:`spd_matrices`, so
+  ``cond(T) <= 4``) and certifies ``T G_i T^{-1}`` (closed loops similar to
+  the canonical ones, ``Q`` scaled so the form-L gains lie in ``Omega_``);
+  every certificate must verify exactly.
+
+Broken inputs, rejected by the same checks: the canonical certificate with
+``G2 := G1`` (midpoint = ``G1``, stabilizing), re-sealed so that only the
+mathematics can reject it; and the nonconvexity test on a scalar game, where
+the stabilizing set is an interval and every convex combination of two
+stabilizing gains is stabilizing.
+
+Not tested: nonconvexity of the cost beyond its domain (the cost
+restricted to a convex subset of stabilizing gains), which the lemma does
+not claim separately.
+"""
+
+import copy
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from lqverify import ZeroSumLQGame
+from lqverify.certificates import seal, verify
+from lqverify.certificates.producer import (
+    CANONICAL_G1,
+    CANONICAL_G2,
+    canonical_nonconvexity_game,
+    certify_nonconvexity,
+)
+from lqverify.strategies import spd_matrices
+
+from ._record import record
+
+RESULT, LABEL = "Lemma 2", "lemma:nonconvex_nonconcave"
+
+G1, G2 = np.array(CANONICAL_G1), np.array(CANONICAL_G2)
+#: The eigenvalues of this 3x3 matrix (entries <= 10) come out within a
+#: few ulps of the closed form: a scan of lam over [1e-300, 1] gave a worst
+#: relative error of 4e-16, even next to the nilpotent endpoints, where a
+#: generic perturbation of a 3x3 Jordan block could move them by
+#: eps^(1/3).  1e-10 relative to max(rho, 1e-10) leaves wide headroom.
+RHO_RTOL = 1e-10
+
+
+def _rho(M):
+    return float(np.max(np.abs(np.linalg.eigvals(M))))
+
+
+def segment_is_nonconvex(game, form, Ga, Gb, fixed):
+    """The nonconvexity test on two gains: both stabilizing (rho < 1) and
+    the midpoint not (rho >= 1).  Returns ``(passed, rho_a, rho_b, rho_mid)``."""
+    def closed(G):
+        if form == "K":
+            return game.A - game.B @ G - game.C @ fixed
+        return game.A - game.B @ fixed - game.C @ G
+
+    ra, rb, rm = _rho(closed(Ga)), _rho(closed(Gb)), _rho(closed((Ga + Gb) / 2))
+    return (ra < 1 and rb < 1 and rm >= 1), ra, rb, rm
+
+
+@pytest.mark.parametrize("form", ["K", "L"])
+def test_canonical_certificates_verify_exactly(form):
+    cert = certify_nonconvexity(form=form)
+    report = verify(cert)
+    game = canonical_nonconvexity_game(form)
+    ok, ra, rb, rm = segment_is_nonconvex(game, form, G1, G2, np.zeros((3, 3)))
+    record(RESULT, LABEL, f"canonical certificate (form {form}) verifies exactly",
+           passed=report.valid and ok, margin=rm - 1, instance=f"canonical form {form}")
+    assert report.valid, [c.name for c in report.failed_checks()]
+    assert ok and rm == pytest.approx(np.sqrt(5), rel=1e-12)
+
+
+@given(st.floats(0.0, 1.0))
+def test_canonical_segment_spectral_radius(lam):
+    G = lam * G1 + (1 - lam) * G2
+    rho = _rho(np.eye(3) - G)
+    q = 20 * lam * (1 - lam)
+    exact = np.sqrt(q)
+    err = abs(rho - exact) / max(exact, RHO_RTOL)
+    # The classification is asserted only clear of the boundary q = 1,
+    # where rounding of rho could flip it.
+    decided = abs(q - 1) > 1e-9
+    classified = (not decided) or ((rho < 1) == (q < 1))
+    passed = err <= RHO_RTOL and classified
+    record(RESULT, LABEL, "rho(I - G(lam)) = sqrt(20 lam (1 - lam)) on the canonical segment",
+           passed=passed, margin=abs(q - 1), ratio=err, instance=f"lam={lam:.6g}")
+    assert err <= RHO_RTOL, (lam, rho, exact)
+    assert classified, (lam, rho)
+
+
+@given(spd_matrices(3, cond=4.0), st.sampled_from(["K", "L"]))
+def test_similar_instances_certify_exactly(T, form):
+    Ti = np.linalg.inv(T)
+    Ga, Gb = T @ G1 @ Ti, T @ G2 @ Ti
+    game = canonical_nonconvexity_game(form)
+    if form == "L":
+        # Omega_ = {G : Q - G^T G > 0}: scale Q above ||G||_2^2 of G1, G2, midpoint.
+        s = max(np.linalg.norm(G, 2) for G in (Ga, Gb, (Ga + Gb) / 2)) ** 2
+        game = game.replace(Q=2.0 * s * np.eye(3))
+    ok, ra, rb, rm = segment_is_nonconvex(game, form, Ga, Gb, np.zeros((3, 3)))
+    cert = certify_nonconvexity(game, form=form, fixed=np.zeros((3, 3)), G1=Ga, G2=Gb)
+    report = verify(cert)
+    record(RESULT, LABEL, f"similarity-transformed certificate (form {form}) verifies exactly",
+           passed=report.valid and ok, margin=rm - 1,
+           instance=f"form {form}, cond(T)={np.linalg.cond(T):.3g}")
+    assert ok, (ra, rb, rm)
+    assert report.valid, [c.name for c in report.failed_checks()]
+
+
+@pytest.mark.parametrize("form", ["K", "L"])
+def test_broken_tampered_certificate_is_rejected(form):
+    cert = copy.deepcopy(certify_nonconvexity(form=form))
+    cert["witness"]["G2"] = copy.deepcopy(cert["witness"]["G1"])  # midpoint := G1, stabilizing
+    bad = seal(cert)  # fresh fingerprints: only the mathematics can reject it
+    report = verify(bad)
+    record(RESULT, LABEL, f"broken: certificate with G2 := G1 (form {form}), re-sealed",
+           passed=report.valid, broken=True, instance=f"canonical form {form}")
+    assert not report.valid
+    assert "z_Y_negative" in {c.name for c in report.failed_checks()} or \
+        "stein_Y_midpoint" in {c.name for c in report.failed_checks()}
+
+
+@given(st.floats(0.01, 1.99), st.floats(0.01, 1.99))
+def test_broken_scalar_game_has_convex_stabilizing_set(ka, kb):
+    """For A = B = 1 the stabilizing K form the interval (0, 2): the
+    nonconvexity test must reject every pair of stabilizing gains."""
+    game = ZeroSumLQGame(A=[[1.0]], B=[[1.0]], C=[[0.1]], Q=[[1.0]], Ru=[[1.0]], Rv=[[1.0]],
+                         name="scalar")
+    ok, ra, rb, rm = segment_is_nonconvex(game, "K", np.array([[ka]]), np.array([[kb]]),
+                                          np.zeros((1, 1)))
+    record(RESULT, LABEL, "broken: nonconvexity claimed on a scalar game", passed=ok, broken=True,
+           margin=rm - 1, instance=f"K1={ka:.3g} K2={kb:.3g}")
+    assert not ok

@@ -1,0 +1,164 @@
+r"""Lemma 7 (``lemma:optim_of_KL``): under Assumption 1, for every ``L`` in
+``Omega_ = {L : Q - L^T Rv L > 0}`` the inner Riccati equation
+``equ:Inner_Riccati`` has a solution ``P_L* > 0``, ``(K(L), L)`` is
+stabilizing, ``K(L)`` is optimal (``C(K(L), L) <= C(K, L)`` for every ``K``),
+and
+
+.. math::  Q - L^T R^v L \;\preceq\; P_L^* \;\preceq\; P^*,
+
+so that ``C(K(L), L) <= C(K*, L*)``.
+
+How it is checked.  Games from :func:`lqverify.strategies.games`, ``L``
+from :func:`lqverify.strategies.omega_underline_members`, ``P_L*`` and
+``K(L)`` from :func:`lqverify.riccati.solve_inner`.
+
+* ``P_L* > 0`` and ``rho(A - B K(L) - C L) < 1``;
+* optimality at random ``K`` with ``(K, L)`` stabilizing (drawn by
+  :func:`stabilizing_pairs` on the auxiliary game with ``A - C L`` for
+  ``A`` and ``C = 0``, so only ``K`` moves): ``C(K, L) - C(K(L), L) >= 0``
+  up to ``COST_RTOL`` relative;
+* the ordering by eigenvalue margins: ``lambda_min(P_L* - Q_L) >= 0`` and
+  ``lambda_min(P* - P_L*) >= 0`` up to ``PSD_RTOL ||P*||``, and
+  ``C(K(L), L) <= C(K*, L*)``.
+
+Broken inputs, rejected by the same check: the reversed lower bound
+``P_L* <= Q - L^T Rv L`` (``P_L* - Q_L = K^T Ru K + A_cl^T P_L* A_cl`` is
+nonzero), and two deterministic ``L`` just outside ``Omega_`` in the
+paper's Case 1, where the conclusion does fail: ``L = 2 L*/||L*||`` (the
+inner problem is solvable but ``P_L* <= P*`` fails, ``(K*, L)`` not being
+stabilizing) and ``L = 1.1 e_3^T`` (``P_L*`` is indefinite).  Outside
+``Omega_`` the conclusion can also survive, so random ``L`` outside it
+are not a deterministic broken input.
+
+Nothing of the "there exists a constant" kind here.
+"""
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, reject
+from hypothesis import strategies as st
+
+from lqverify import cost, paper_case, solve_gare
+from lqverify.errors import InnerProblemError, NoStabilizingSolutionError
+from lqverify.riccati import solve_inner
+from lqverify.strategies import games, omega_underline_members, stabilizing_pairs
+
+from ._record import record
+
+RESULT, LABEL = "Lemma 7", "lemma:optim_of_KL"
+
+
+@st.composite
+def genuine_games(draw):
+    """:func:`lqverify.strategies.games` minus its two known defects, pinned
+    in ``test_assumption1_invertibility``: a draw that raises
+    ``NoStabilizingSolutionError`` (raw ``B`` cancelling the strategy's lift),
+    and a returned non-solution of the GARE (flagged ``converged=False``)."""
+    try:
+        game, sol = draw(games())
+    except NoStabilizingSolutionError:
+        reject()
+    assume(sol.converged)
+    return game, sol
+
+#: Costs are Stein solutions with rho <= 0.999 (condition <= ~500): right to
+#: ~1e-12 relative; 1e-9 leaves headroom.
+COST_RTOL = 1e-9
+#: P_L* (DARE + Newton polish) and P* (GARE + Newton) are each right to
+#: ~1e-13 relative here; the margins are differences of them, and vanish
+#: at L = L* (P_L* = P*), so the tolerance is relative to ||P*||.
+PSD_RTOL = 1e-9
+
+
+def _min_eig(M):
+    return float(np.linalg.eigvalsh((M + M.T) / 2)[0])
+
+
+def lemma7_check(game, sol, L, *, reverse_lower=False):
+    """Lemma 7's conclusion at ``L`` except optimality: returns
+    ``(passed, margins)`` with the margins relative to ``||P*||``.
+    ``reverse_lower`` checks the (wrong) claim ``P_L* <= Q_L`` instead of
+    ``Q_L <= P_L*``."""
+    try:
+        inn = solve_inner(game, L)
+    except InnerProblemError as exc:
+        return False, {"inner": str(exc)}
+    scale = float(np.linalg.norm(sol.P, 2))
+    Q_L = game.Q - L.T @ game.Rv @ L
+    lower = Q_L - inn.P if reverse_lower else inn.P - Q_L
+    m = {
+        "P_L_pd": _min_eig(inn.P) / scale,
+        "stability": 1.0 - inn.spectral_radius,
+        "lower": _min_eig(lower) / scale,
+        "upper": _min_eig(sol.P - inn.P) / scale,
+        "value": (sol.value - inn.cost) / abs(sol.value),
+    }
+    passed = (m["P_L_pd"] > 0 and m["stability"] > 0 and m["lower"] >= -PSD_RTOL
+              and m["upper"] >= -PSD_RTOL and m["value"] >= -COST_RTOL)
+    return bool(passed), m
+
+
+def _K_only(game, L):
+    return game.replace(A=game.A - game.C @ L, C=np.zeros_like(game.C))
+
+
+@st.composite
+def instances(draw):
+    game, sol = draw(genuine_games())
+    L = draw(omega_underline_members(game))
+    return game, sol, L
+
+
+def _desc(game, L):
+    lam = _min_eig(game.Q - L.T @ game.Rv @ L) / _min_eig(game.Q)
+    return f"d={game.d} m1={game.m1} m2={game.m2} lambda_min(Q_L)/lambda_min(Q)={lam:.3g}"
+
+
+@given(instances())
+def test_inner_solution_is_bounded_between_Q_L_and_P_star(inst):
+    game, sol, L = inst
+    passed, m = lemma7_check(game, sol, L)
+    record(RESULT, LABEL, "P_L* > 0, (K(L),L) stabilizing, Q_L <= P_L* <= P*, C~(L) <= C*",
+           passed=passed, margin=min(m.values()) if "inner" not in m else None,
+           instance=_desc(game, L))
+    assert passed, m
+
+
+@given(instances(), st.data())
+def test_K_of_L_is_optimal(inst, data):
+    game, sol, L = inst
+    inn = solve_inner(game, L)
+    K, _ = data.draw(stabilizing_pairs(_K_only(game, L), center=(inn.K, L)), label="K")
+    c = cost(game, K, L)
+    margin = (c - inn.cost) / max(abs(c), abs(inn.cost))
+    record(RESULT, LABEL, "C(K, L) >= C(K(L), L) for stabilizing K", passed=margin >= -COST_RTOL,
+           margin=margin, instance=_desc(game, L))
+    assert margin >= -COST_RTOL, margin
+
+
+@given(instances())
+def test_broken_reversed_lower_bound_is_rejected(inst):
+    game, sol, L = inst
+    passed, m = lemma7_check(game, sol, L, reverse_lower=True)
+    record(RESULT, LABEL, "broken: claim P_L* <= Q - L^T Rv L", passed=passed, broken=True,
+           margin=m.get("lower"), instance=_desc(game, L))
+    assert not passed, m
+
+
+def _case1_outside(which):
+    game = paper_case(1)
+    sol = solve_gare(game)
+    if which == "2 L*/||L*||":
+        return game, sol, 2.0 * sol.L / np.linalg.norm(sol.L)
+    return game, sol, np.array([[0.0, 0.0, 1.1]])
+
+
+@pytest.mark.parametrize("which", ["2 L*/||L*||", "1.1 e_3^T"])
+def test_broken_L_outside_omega_underline_is_rejected(which):
+    game, sol, L = _case1_outside(which)
+    assert _min_eig(game.Q - L.T @ game.Rv @ L) < 0  # outside Omega_
+    passed, m = lemma7_check(game, sol, L)
+    record(RESULT, LABEL, f"broken: Case 1 at L = {which} outside Omega_", passed=passed,
+           broken=True, margin=min(m.values()) if "inner" not in m else None,
+           instance=f"case1 L={which}")
+    assert not passed, m

@@ -1,0 +1,169 @@
+r"""Lemma 8 (``lemma:proj_prop``): the projections ``P^GD``, ``P^NG``,
+``P^GN`` onto ``Omega`` (``equ:def_proj_GD``, ``_NG``, ``_GN``) are firmly
+non-expansive in their own metrics: for all ``L1``, ``L2``,
+
+.. math::
+
+    \langle L_1 - L_2, P(L_1) - P(L_2)\rangle_{M,S} \ge \|P(L_1) - P(L_2)\|_{M,S}^2,
+    \qquad \langle X, Y\rangle_{M,S} = \operatorname{tr}(M X S Y^T),
+
+with ``(M, S) = (I, I)``, ``(I, Sigma)``, ``(W, Sigma)`` (the paper writes the
+GN metric as ``tr(W^{1/2} X Sigma Y^T W^{1/2})``, the same number).
+
+How it is checked.  Games from :func:`lqverify.strategies.games`,
+``zeta = f lambda_min(Q)`` with ``f`` in ``[0.1, 0.9]``, ``Sigma`` and ``W``
+from :func:`lqverify.strategies.spd_matrices` (condition ``<= 10``; the
+lemma holds for any SPD weights, not only ``Sigma_{K(L),L}``, ``W_L``), and
+``L1``, ``L2`` drawn at up to three times the boundary of ``Omega`` (so the
+projection is active or not).  The check on a projection map ``P``: both
+``P(Li)`` lie in ``Omega`` (margin ``>= 0`` up to rounding of the
+eigenvalue) and the inequality holds up to ``tol``, where ``tol`` is what
+the certified inexactness of the computed projections can explain: each
+:func:`lqverify.projections.project` result carries a duality gap with
+``||P_computed - P_exact||_{M,S} <= delta = sqrt(gap)``, which moves the two
+sides by at most ``(delta1 + delta2)(||L1 - L2|| + 2 ||P1 - P2|| + delta1 + delta2)``;
+a rounding floor of ``FLOOR_ULPS`` ulps of the products is added.
+
+Broken inputs, rejected by the same check: the projection onto the wrong
+set (``zeta / 2`` instead of ``zeta``; with ``L~`` outside that larger set
+its result lies on its boundary, where the ``Omega`` margin is
+``-zeta / 2``), and the plain scaling ``L -> 2 L`` (the inequality reads
+``2 ||L1 - L2||^2 >= 4 ||L1 - L2||^2``).
+
+Nothing of the "there exists a constant" kind here.
+"""
+
+import numpy as np
+from hypothesis import assume, given, reject
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from lqverify.errors import NoStabilizingSolutionError
+from lqverify.projections import omega_margin, project
+from lqverify.strategies import games, spd_matrices
+
+from ._record import record
+
+RESULT, LABEL = "Lemma 8", "lemma:proj_prop"
+
+
+@st.composite
+def genuine_games(draw):
+    """:func:`lqverify.strategies.games` minus its two known defects, pinned
+    in ``test_assumption1_invertibility``: a draw that raises
+    ``NoStabilizingSolutionError`` (raw ``B`` cancelling the strategy's lift),
+    and a returned non-solution of the GARE (flagged ``converged=False``)."""
+    try:
+        game, sol = draw(games())
+    except NoStabilizingSolutionError:
+        reject()
+    assume(sol.converged)
+    return game, sol
+
+EPS = float(np.finfo(float).eps)
+#: Rounding of the traces tr(M X S Y^T) (d, m2 <= 4): ~d^2 eps relative to
+#: ||X|| ||Y|| in the metric; 1e3 ulps is generous.
+FLOOR_ULPS = 1e3
+#: Eigenvalue rounding for the membership test, as in Lemma 5.
+MARGIN_ULPS = 100.0
+
+
+def _ip(M, S, X, Y):
+    return float(np.sum((M @ X @ S) * Y))
+
+
+def _norm(M, S, X):
+    return float(np.sqrt(max(_ip(M, S, X, X), 0.0)))
+
+
+def firm_nonexpansive_check(game, zeta, M, S, L1, L2, P1, P2, delta1=0.0, delta2=0.0):
+    """Membership of ``P1``, ``P2`` in Omega and the firm non-expansiveness
+    inequality.  Returns ``(passed, slack, membership_margin)``; ``slack`` is
+    ``<L1-L2, P1-P2> - ||P1-P2||^2`` plus ``tol`` (>= 0 passes)."""
+    dL, dP = L1 - L2, P1 - P2
+    lhs, rhs = _ip(M, S, dL, dP), _ip(M, S, dP, dP)
+    nL, nP, dd = _norm(M, S, dL), _norm(M, S, dP), delta1 + delta2
+    tol = dd * (nL + 2 * nP + dd) + FLOOR_ULPS * EPS * (nL * nP + nP * nP)
+    slack = lhs - rhs + tol
+    member = min(omega_margin(game, P, zeta) for P in (P1, P2))
+    big = max(np.linalg.norm(P, 2) for P in (P1, P2))
+    m_tol = MARGIN_ULPS * game.d * EPS * (np.linalg.norm(game.Q, 2) + np.linalg.norm(game.Rv, 2) * big**2)
+    return bool(slack >= 0 and member >= -m_tol), float(slack), float(member)
+
+
+def _metric(kind, Sigma, W, game):
+    M = W if kind == "gn" else np.eye(game.m2)
+    S = Sigma if kind in ("ng", "gn") else np.eye(game.d)
+    return M, S
+
+
+def _scale_to(game, zeta, G, s):
+    """``s`` times the boundary point of ``Omega(zeta)`` in the direction ``G``."""
+    w, U = np.linalg.eigh(game.Q - zeta * np.eye(game.d))
+    S_ihalf = (U / np.sqrt(w)) @ U.T
+    Rv_half = np.linalg.cholesky(game.Rv).T
+    return s * G / np.linalg.norm(Rv_half @ G @ S_ihalf, 2)
+
+
+@st.composite
+def instances(draw, s_range=(0.0, 3.0), zeta_factor=1.0):
+    game, sol = draw(genuine_games())
+    zeta = draw(st.floats(0.1, 0.9)) * float(np.linalg.eigvalsh(game.Q)[0])
+    kind = draw(st.sampled_from(["gd", "ng", "gn"]))
+    Sigma = draw(spd_matrices(game.d))
+    W = draw(spd_matrices(game.m2))
+    E = np.eye(game.m2, game.d)
+    Ls = []
+    for i in range(2):
+        G = draw(hnp.arrays(np.float64, (game.m2, game.d), elements=st.floats(-1, 1, allow_subnormal=False)))
+        if not np.linalg.norm(G) > 1e-6:
+            G = E if i == 0 else -np.ones_like(E)  # distinct fixed directions
+        Ls.append(_scale_to(game, zeta_factor * zeta, G, draw(st.floats(*s_range))))
+    L1, L2 = Ls
+    if np.array_equal(L1, L2):
+        L2 = L1 + _scale_to(game, zeta, E, 0.5)
+    return game, zeta, kind, Sigma, W, L1, L2
+
+
+def _desc(game, kind, r1, r2):
+    return f"d={game.d} m2={game.m2} kind={kind} active=({r1.active},{r2.active})"
+
+
+@given(instances())
+def test_projections_are_firmly_nonexpansive(inst):
+    game, zeta, kind, Sigma, W, L1, L2 = inst
+    M, S = _metric(kind, Sigma, W, game)
+    r1 = project(game, L1, zeta=zeta, kind=kind, Sigma=Sigma, W=W)
+    r2 = project(game, L2, zeta=zeta, kind=kind, Sigma=Sigma, W=W)
+    d1, d2 = np.sqrt(r1.gap), np.sqrt(r2.gap)
+    passed, slack, member = firm_nonexpansive_check(game, zeta, M, S, L1, L2, r1.L, r2.L, d1, d2)
+    scale = max(_norm(M, S, L1 - L2) ** 2, np.finfo(float).tiny)
+    record(RESULT, LABEL, f"firm non-expansiveness of P^{kind.upper()}", passed=passed,
+           margin=slack / scale, ratio=max(d1, d2), instance=_desc(game, kind, r1, r2))
+    assert passed, (slack, member, d1, d2)
+
+
+@given(instances(s_range=(1.5, 3.0), zeta_factor=0.5))
+def test_broken_projection_onto_the_wrong_set_is_rejected(inst):
+    game, zeta, kind, Sigma, W, L1, L2 = inst
+    M, S = _metric(kind, Sigma, W, game)
+    r1 = project(game, L1, zeta=zeta / 2, kind=kind, Sigma=Sigma, W=W)
+    r2 = project(game, L2, zeta=zeta / 2, kind=kind, Sigma=Sigma, W=W)
+    passed, slack, member = firm_nonexpansive_check(game, zeta, M, S, L1, L2, r1.L, r2.L,
+                                                    np.sqrt(r1.gap), np.sqrt(r2.gap))
+    record(RESULT, LABEL, "broken: projection onto Omega(zeta/2) instead of Omega(zeta)",
+           passed=passed, broken=True, margin=member / zeta, instance=_desc(game, kind, r1, r2))
+    assert not passed
+    assert member <= -zeta / 2 * (1 - 1e-6)  # on the boundary of Omega(zeta/2)
+
+
+@given(instances())
+def test_broken_scaling_map_is_rejected(inst):
+    game, zeta, kind, Sigma, W, L1, L2 = inst
+    M, S = _metric(kind, Sigma, W, game)
+    passed, slack, member = firm_nonexpansive_check(game, zeta, M, S, L1, L2, 2 * L1, 2 * L2)
+    scale = max(_norm(M, S, L1 - L2) ** 2, np.finfo(float).tiny)
+    record(RESULT, LABEL, "broken: 'projection' L -> 2 L", passed=passed, broken=True,
+           margin=slack / scale, instance=f"d={game.d} m2={game.m2} kind={kind}")
+    assert not passed
+    assert slack < 0  # the inequality itself fails, not only membership
