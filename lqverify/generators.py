@@ -127,6 +127,7 @@ def shrink_C_until_assumption_1(
         rep = sol.assumption
         if (
             sol.status == "solved"
+            and sol.converged
             and rep.P_min_eig > 0
             and rep.Rv_minus_CtPC_min_eig >= margin_i * lam_Rv
             and rep.Q_minus_LtRvL_min_eig >= margin_ii * lam_Q

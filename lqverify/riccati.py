@@ -66,6 +66,13 @@ __all__ = [
 #: Newton stops when the relative change of P falls below this many
 #: machine epsilons (it converges quadratically, so a few steps suffice).
 NEWTON_STOP_EPS = 8.0
+#: A Riccati "solution" whose relative residual after Newton polishing is
+#: above this is not a solution (a genuine one polishes to ~1e-16; this
+#: leaves room for condition numbers up to ~1e8).
+NON_SOLUTION_RESIDUAL = 1e-8
+#: Hewer's iteration for the inner problem stops once the relative residual
+#: is this many ulps.
+INNER_STOP_EPS = 64.0
 
 
 def _stacked(game: ZeroSumLQGame) -> tuple[np.ndarray, np.ndarray]:
@@ -374,6 +381,15 @@ def solve_gare(game: ZeroSumLQGame, *, max_newton: int = 50) -> GameSolution:
         )
     # Rounding level for this problem: a few hundred ulps of the data.
     converged = residual <= 1e3 * np.finfo(float).eps * max(1.0, np.linalg.cond(R + G.T @ P @ G))
+    if not residual <= NON_SOLUTION_RESIDUAL:
+        # Found by hypothesis: on a game whose GARE has no real solution
+        # (scalar, negative discriminant) scipy returns a P with residual
+        # ~0.3 that Newton cannot repair; that is not a solution.
+        raise NoStabilizingSolutionError(
+            f"the GARE solver found no solution: the best P has relative GARE residual "
+            f"{residual:.3g} after Newton polishing (the GARE may have no real solution, "
+            "e.g. when Rv is too small)"
+        )
     cross = _cross_check(game, P, max_iter=max_newton)
     fails = [f for f in report.failures() if "(ii)" not in f]
     if fails:
@@ -478,14 +494,48 @@ def _nested_gradient(game: ZeroSumLQGame, L: np.ndarray, P: np.ndarray, Sigma: n
     return 2.0 * (first - second) @ Sigma
 
 
-def solve_inner(game: ZeroSumLQGame, L: Any) -> InnerSolution:
+def _hewer(game, L, A_L, Q_L, K, *, max_iter):
+    """Hewer's iteration for ``equ:Inner_Riccati`` from a stabilizing ``K``.
+
+    Each step solves ``equ:P_KL_Sol`` for ``(K, L)`` and sets ``K <- K(P)``
+    (``equ:KL_def``); the iterates stay stabilizing and converge
+    quadratically.  Returns ``(P, K, A_cl, rho)`` for the best iterate (the
+    smallest residual).
+    """
+    best = None
+    for _ in range(max_iter):
+        A_cl = A_L - game.B @ K
+        rho = spectral_radius(A_cl)
+        if not rho < 1.0:  # pragma: no cover - only at the stability boundary
+            break
+        P = solve_stein(A_cl.T, symmetrize(Q_L + K.T @ game.Ru @ K))
+        K_new = np.linalg.solve(game.Ru + game.B.T @ P @ game.B, game.B.T @ P @ A_L)
+        res = inner_riccati_residual(game, L, P)
+        if best is not None and not res < best[0]:
+            break
+        best = (res, P, K_new)
+        K = K_new
+        if res <= INNER_STOP_EPS * np.finfo(float).eps:
+            break  # rounding level: the usual case after one step
+    if best is None:  # pragma: no cover - K was checked stabilizing
+        raise InnerProblemError("K(L) is not stabilizing")
+    _, P, K = best
+    A_cl = A_L - game.B @ K
+    rho = spectral_radius(A_cl)
+    if not rho < 1.0:  # pragma: no cover - only at the stability boundary
+        raise InnerProblemError(f"K(L) is not stabilizing (rho = {rho:.6g})")
+    return P, K, A_cl, rho
+
+
+def solve_inner(game: ZeroSumLQGame, L: Any, *, max_newton: int = 50) -> InnerSolution:
     r"""Solve the inner problem for a fixed ``L``: ``P_L*``, ``K(L)`` and the
     nested gradient.
 
     ``P_L*`` is the stabilizing solution of ``equ:Inner_Riccati``, the DARE
     of ``(A - C L, B, Q - L^T Rv L, Ru)``; it is polished by one Newton
     step (``P <- P_{K(P), L}``) so that ``P`` solves ``equ:P_KL_Sol`` for the
-    pair ``(K(L), L)`` to rounding level.
+    pair ``(K(L), L)`` to rounding level.  Further Newton (Hewer) steps are
+    taken while they reduce the residual, up to ``max_newton``.
 
     Raises
     ------
@@ -493,6 +543,8 @@ def solve_inner(game: ZeroSumLQGame, L: Any) -> InnerSolution:
         The inner LQR has no stabilizing solution with ``Ru + B^T P B > 0``
         (for example when ``L`` is far outside ``Omega``).
     """
+    if not (isinstance(max_newton, int) and max_newton >= 1):
+        raise InvalidOptionError(f"max_newton must be a positive integer; got {max_newton!r}")
     K0 = np.zeros((game.m1, game.d))
     _, L = validate_policy(game, K0, L)
     A_L = game.A - game.C @ L
@@ -501,12 +553,17 @@ def solve_inner(game: ZeroSumLQGame, L: Any) -> InnerSolution:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             P = symmetrize(scipy.linalg.solve_discrete_are(A_L, game.B, Q_L, game.Ru))
+        if not np.all(np.isfinite(P)):
+            raise ValueError("non-finite entries")
     except (np.linalg.LinAlgError, ValueError) as exc:
-        raise InnerProblemError(
-            f"the inner LQR for this L has no stabilizing solution ({exc})"
-        ) from None
-    if not np.all(np.isfinite(P)):
-        raise InnerProblemError("the inner Riccati solver returned non-finite entries")
+        if not spectral_radius(A_L) < 1.0:
+            raise InnerProblemError(
+                f"the inner LQR for this L has no stabilizing solution ({exc})"
+            ) from None
+        # Found by hypothesis: scipy gives up on some badly scaled A_L
+        # (entries 1e10 beside 1e-12) on which K = 0 is stabilizing, so
+        # Hewer's iteration can start from P_{0,L}.
+        P = solve_stein(A_L.T, Q_L)
     M = game.Ru + game.B.T @ P @ game.B
     if not min_eig(M) > 0:
         raise InnerProblemError(
@@ -520,13 +577,18 @@ def solve_inner(game: ZeroSumLQGame, L: Any) -> InnerSolution:
         raise InnerProblemError(
             f"the inner Riccati solution is not stabilizing (rho = {rho:.6g})"
         )
-    # One Newton step: P_{K(L),L} from its Lyapunov equation, then K again.
-    P = solve_stein(A_cl.T, symmetrize(Q_L + K.T @ game.Ru @ K))
-    K = np.linalg.solve(game.Ru + game.B.T @ P @ game.B, game.B.T @ P @ A_L)
-    A_cl = A_L - game.B @ K
-    rho = spectral_radius(A_cl)
-    if not rho < 1.0:  # pragma: no cover - only at the stability boundary
-        raise InnerProblemError(f"K(L) is not stabilizing (rho = {rho:.6g})")
+    # Hewer's (Newton's) iteration: P <- P_{K(P),L} from its Lyapunov
+    # equation, then K again, until the residual stops decreasing.  One step
+    # suffices from an accurate DARE solution; hypothesis found badly
+    # scaled games (entries of A near 2^-126 beside 1) where scipy's answer
+    # is off by 10% and several steps are needed.
+    P, K, A_cl, rho = _hewer(game, L, A_L, Q_L, K, max_iter=max_newton)
+    residual = inner_riccati_residual(game, L, P)
+    if not residual <= NON_SOLUTION_RESIDUAL:
+        raise InnerProblemError(
+            f"the inner Riccati solver found no solution for this L (relative residual "
+            f"{residual:.3g} after {max_newton} Newton steps)"
+        )
     Sigma = solve_stein(A_cl, game.Sigma0)
     return InnerSolution(
         L=L,
@@ -537,6 +599,6 @@ def solve_inner(game: ZeroSumLQGame, L: Any) -> InnerSolution:
         W=W_matrix(game, P),
         grad=_nested_gradient(game, L, P, Sigma),
         spectral_radius=rho,
-        residual=inner_riccati_residual(game, L, P),
+        residual=residual,
     )
 

@@ -2,8 +2,8 @@
 the paper -- for lqverify's own property tests and for yours.
 
 Every strategy builds a valid object directly (no ``assume`` filtering):
-the raw numbers are bounded floats drawn by hypothesis (so failures
-shrink), and a deterministic construction turns them into an object with
+the raw numbers are bounded floats drawn by hypothesis on a grid of spacing
+``2^-20`` (so failures shrink, and no entry is a stray ``1e-300``), and a deterministic construction turns them into an object with
 the promised property.  All options are keyword-only and checked.
 
 ================================  ==================================================
@@ -52,13 +52,23 @@ __all__ = [
     "omega_underline_members",
 ]
 
-#: Raw entries are drawn from [-BOUND, BOUND] (then scaled).
+#: Raw entries are drawn from [-BOUND, BOUND] (then scaled) ...
 BOUND = 1.0
+#: ... on a grid of spacing 2^-GRID_BITS.  Unrestricted floats let
+#: hypothesis draw entries like 1e-274 beside 1, and cancellations like
+#: 1.1e-16 = 1 + (-1 + 2^-53); on such data scipy's Riccati solvers return
+#: non-solutions (the solvers now refuse them, see lqverify.riccati), and the
+#: draw tests float64 scaling rather than the paper.  On the grid every
+#: nonzero raw entry is at least 2^-20 ~ 1e-6 in magnitude, and it still
+#: shrinks (towards 0 and small multiples of the spacing).
+GRID_BITS = 20
 
 
 def _entries(shape: tuple[int, ...]) -> st.SearchStrategy[np.ndarray]:
+    n = 2**GRID_BITS
+    k = int(BOUND * n)
     return hnp.arrays(np.float64, shape,
-                      elements=st.floats(-BOUND, BOUND, allow_nan=False, allow_subnormal=False))
+                      elements=st.integers(-k, k).map(lambda i: i / n))
 
 
 def _dim(name: str, value: int | st.SearchStrategy[int]) -> st.SearchStrategy[int]:

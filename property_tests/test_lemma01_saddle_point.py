@@ -31,12 +31,11 @@ non-stabilizing ``K`` cost ``+inf`` rather than ``-inf``.)
 """
 
 import numpy as np
-from hypothesis import assume, given, reject
+from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from lqverify import cost
-from lqverify.errors import NoStabilizingSolutionError
 from lqverify.policy import closed_loop_spectral_radius
 from lqverify.strategies import games, stabilizing_pairs
 
@@ -45,18 +44,6 @@ from ._record import record
 RESULT, LABEL = "Lemma 1", "lemma:saddle_point_formal"
 
 
-@st.composite
-def genuine_games(draw):
-    """:func:`lqverify.strategies.games` minus its two known defects, pinned
-    in ``test_assumption1_invertibility``: a draw that raises
-    ``NoStabilizingSolutionError`` (raw ``B`` cancelling the strategy's lift),
-    and a returned non-solution of the GARE (flagged ``converged=False``)."""
-    try:
-        game, sol = draw(games())
-    except NoStabilizingSolutionError:
-        reject()
-    assume(sol.converged)
-    return game, sol
 
 #: Relative rounding of a computed cost: P_{K,L} solves a Stein equation
 #: with rho <= 0.999, whose condition number is <= 1/(1 - rho^2) ~ 500, so
@@ -88,7 +75,7 @@ def saddle_check(game, Kc, Lc, K, L):
 
 
 
-@given(genuine_games(), st.data())
+@given(games(), st.data())
 def test_nash_pair_is_stabilizing_and_a_saddle_point(pair, data):
     game, sol = pair
     rho = closed_loop_spectral_radius(game, sol.K, sol.L)
@@ -120,7 +107,7 @@ def _fake_nash_K(game, sol, D):
     raise AssertionError("unreachable: (K*, L*) is stabilizing")
 
 
-@given(genuine_games(), st.data())
+@given(games(), st.data())
 def test_broken_perturbed_nash_K_is_rejected(pair, data):
     game, sol = pair
     D = data.draw(hnp.arrays(np.float64, sol.K.shape, elements=st.floats(-1, 1, allow_subnormal=False)), label="D")

@@ -30,10 +30,9 @@ sample), and compactness as such beyond the explicit bound.
 """
 
 import numpy as np
-from hypothesis import assume, given, reject
+from hypothesis import given
 from hypothesis import strategies as st
 
-from lqverify.errors import NoStabilizingSolutionError
 from lqverify.projections import omega_margin
 from lqverify.strategies import games, omega_members
 
@@ -42,18 +41,6 @@ from ._record import record
 RESULT, LABEL = "Lemma 5", "lemma:convex_Omega"
 
 
-@st.composite
-def genuine_games(draw):
-    """:func:`lqverify.strategies.games` minus its two known defects, pinned
-    in ``test_assumption1_invertibility``: a draw that raises
-    ``NoStabilizingSolutionError`` (raw ``B`` cancelling the strategy's lift),
-    and a returned non-solution of the GARE (flagged ``converged=False``)."""
-    try:
-        game, sol = draw(games())
-    except NoStabilizingSolutionError:
-        reject()
-    assume(sol.converged)
-    return game, sol
 
 EPS = float(np.finfo(float).eps)
 #: An eigenvalue of the symmetric Q - L^T Rv L is computed to within
@@ -90,7 +77,7 @@ def bound_check(game, zeta, L):
 
 @st.composite
 def omega_instances(draw, n_members=2):
-    game, _ = draw(genuine_games())
+    game, _ = draw(games())
     f = draw(st.floats(0.05, 0.95))
     zeta = f * float(np.linalg.eigvalsh(game.Q)[0])
     Ls = [draw(omega_members(game, zeta=zeta, max_fill=1.0)) for _ in range(n_members)]

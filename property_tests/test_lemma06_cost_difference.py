@@ -44,12 +44,11 @@ Nothing of the "there exists a constant" kind here: the lemma is an identity.
 
 import numpy as np
 import scipy.linalg
-from hypothesis import assume, given, reject
+from hypothesis import assume, given
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from lqverify import evaluate
-from lqverify.errors import NoStabilizingSolutionError
 from lqverify.policy import closed_loop_spectral_radius
 from lqverify.strategies import games, stabilizing_pairs
 
@@ -58,18 +57,6 @@ from ._record import record
 RESULT, LABEL = "Lemma 6", "lemma:Cost_Diff"
 
 
-@st.composite
-def genuine_games(draw):
-    """:func:`lqverify.strategies.games` minus its two known defects, pinned
-    in ``test_assumption1_invertibility``: a draw that raises
-    ``NoStabilizingSolutionError`` (raw ``B`` cancelling the strategy's lift),
-    and a returned non-solution of the GARE (flagged ``converged=False``)."""
-    try:
-        game, sol = draw(games())
-    except NoStabilizingSolutionError:
-        reject()
-    assume(sol.converged)
-    return game, sol
 
 #: The advantage formula is polynomial algebra on P: rounding ~d eps
 #: relative to the size of the terms; 1e-11 leaves headroom.
@@ -114,7 +101,7 @@ def expectation_check(game, ev_old, ev_new, M, *, Sigma):
 
 @st.composite
 def two_pairs(draw):
-    game, sol = draw(genuine_games())
+    game, sol = draw(games())
     K, L = draw(stabilizing_pairs(game, radius=0.5))
     K2, L2 = draw(stabilizing_pairs(game, center=(K, L), radius=0.5))
     return game, (K, L), (K2, L2)
@@ -155,7 +142,7 @@ def test_cost_difference_is_the_sum_of_advantages(inst):
     assert ok, err_C
 
 
-@given(genuine_games(), st.data())
+@given(games(), st.data())
 def test_broken_old_state_distribution_is_rejected(pair, data):
     game, sol = pair
     K, L = data.draw(stabilizing_pairs(game, radius=0.5), label="K, L")

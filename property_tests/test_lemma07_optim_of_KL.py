@@ -35,11 +35,11 @@ Nothing of the "there exists a constant" kind here.
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, reject
+from hypothesis import given
 from hypothesis import strategies as st
 
 from lqverify import cost, paper_case, solve_gare
-from lqverify.errors import InnerProblemError, NoStabilizingSolutionError
+from lqverify.errors import InnerProblemError
 from lqverify.riccati import solve_inner
 from lqverify.strategies import games, omega_underline_members, stabilizing_pairs
 
@@ -48,18 +48,6 @@ from ._record import record
 RESULT, LABEL = "Lemma 7", "lemma:optim_of_KL"
 
 
-@st.composite
-def genuine_games(draw):
-    """:func:`lqverify.strategies.games` minus its two known defects, pinned
-    in ``test_assumption1_invertibility``: a draw that raises
-    ``NoStabilizingSolutionError`` (raw ``B`` cancelling the strategy's lift),
-    and a returned non-solution of the GARE (flagged ``converged=False``)."""
-    try:
-        game, sol = draw(games())
-    except NoStabilizingSolutionError:
-        reject()
-    assume(sol.converged)
-    return game, sol
 
 #: Costs are Stein solutions with rho <= 0.999 (condition <= ~500): right to
 #: ~1e-12 relative; 1e-9 leaves headroom.
@@ -104,7 +92,7 @@ def _K_only(game, L):
 
 @st.composite
 def instances(draw):
-    game, sol = draw(genuine_games())
+    game, sol = draw(games())
     L = draw(omega_underline_members(game))
     return game, sol, L
 
@@ -162,3 +150,4 @@ def test_broken_L_outside_omega_underline_is_rejected(which):
            broken=True, margin=min(m.values()) if "inner" not in m else None,
            instance=f"case1 L={which}")
     assert not passed, m
+

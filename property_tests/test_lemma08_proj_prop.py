@@ -34,11 +34,10 @@ Nothing of the "there exists a constant" kind here.
 """
 
 import numpy as np
-from hypothesis import assume, given, reject
+from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from lqverify.errors import NoStabilizingSolutionError
 from lqverify.projections import omega_margin, project
 from lqverify.strategies import games, spd_matrices
 
@@ -47,18 +46,6 @@ from ._record import record
 RESULT, LABEL = "Lemma 8", "lemma:proj_prop"
 
 
-@st.composite
-def genuine_games(draw):
-    """:func:`lqverify.strategies.games` minus its two known defects, pinned
-    in ``test_assumption1_invertibility``: a draw that raises
-    ``NoStabilizingSolutionError`` (raw ``B`` cancelling the strategy's lift),
-    and a returned non-solution of the GARE (flagged ``converged=False``)."""
-    try:
-        game, sol = draw(games())
-    except NoStabilizingSolutionError:
-        reject()
-    assume(sol.converged)
-    return game, sol
 
 EPS = float(np.finfo(float).eps)
 #: Rounding of the traces tr(M X S Y^T) (d, m2 <= 4): ~d^2 eps relative to
@@ -107,7 +94,7 @@ def _scale_to(game, zeta, G, s):
 
 @st.composite
 def instances(draw, s_range=(0.0, 3.0), zeta_factor=1.0):
-    game, sol = draw(genuine_games())
+    game, sol = draw(games())
     zeta = draw(st.floats(0.1, 0.9)) * float(np.linalg.eigvalsh(game.Q)[0])
     kind = draw(st.sampled_from(["gd", "ng", "gn"]))
     Sigma = draw(spd_matrices(game.d))

@@ -31,13 +31,12 @@ compared with the fitted rate.
 """
 
 import numpy as np
-from hypothesis import assume, given, reject
+from hypothesis import given, reject
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from lqverify.algorithms import run_inner
 from lqverify.algorithms.inner import default_alpha
-from lqverify.errors import NoStabilizingSolutionError
 from lqverify.policy import closed_loop_spectral_radius, evaluate
 from lqverify.riccati import solve_inner
 from lqverify.strategies import games, omega_underline_members
@@ -57,23 +56,11 @@ MAX_ITER = 300
 BROKEN_FACTOR = 100.0
 
 
-@st.composite
-def genuine_games(draw):
-    """:func:`lqverify.strategies.games` minus its two known defects, pinned
-    in ``test_assumption1_invertibility``: a draw that raises
-    ``NoStabilizingSolutionError`` (raw ``B`` cancelling the strategy's lift),
-    and a returned non-solution of the GARE (flagged ``converged=False``)."""
-    try:
-        game, sol = draw(games())
-    except NoStabilizingSolutionError:
-        reject()
-    assume(sol.converged)
-    return game, sol
 
 
 @st.composite
 def inner_instances(draw):
-    game, sol = draw(genuine_games())
+    game, sol = draw(games())
     L = draw(omega_underline_members(game))
     inn = solve_inner(game, L)
     D = draw(hnp.arrays(np.float64, inn.K.shape, elements=st.floats(-1, 1, allow_subnormal=False)))

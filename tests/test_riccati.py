@@ -92,9 +92,70 @@ def test_small_Rv_is_assumption_i_failure_not_solved(case1):
 
 
 def test_indefinite_P_is_assumption_i_failure():
-    game = ZeroSumLQGame(A=[[1.0]], B=[[1.0]], C=[[1.0]], Q=[[1.0]], Ru=[[1.0]], Rv=[[0.5]])
+    # Scalar GARE P = Q + a^2 P / (1 + s P), s = b^2/Ru - c^2/Rv = -1:
+    # P^2 + 2.5 P + 0.5 = 0, whose stabilizing root is P = -2.2808 < 0.
+    game = ZeroSumLQGame(A=[[2.0]], B=[[1.0]], C=[[1.0]], Q=[[0.5]], Ru=[[1.0]], Rv=[[0.5]])
     sol = solve_gare(game)
     assert sol.status == "assumption_i_fails" and "P* is not positive definite" in sol.message
+    assert sol.P[0, 0] == pytest.approx((-2.5 - np.sqrt(4.25)) / 2, rel=1e-12)
+
+
+#: Scalar games whose GARE P = Q + a^2 P / (1 + s P) has no real solution
+#: (negative discriminant).  The first used to be this file's example of an
+#: indefinite P*; the second was found by hypothesis in the games() strategy
+#: (status "solved"!), the third in a broken variant of the Assumption 1
+#: property test.  scipy returns a P with relative residual ~0.3 on each.
+NO_REAL_SOLUTION = [
+    dict(A=[[1.0]], B=[[1.0]], C=[[1.0]], Q=[[1.0]], Ru=[[1.0]], Rv=[[0.5]]),
+    dict(A=[[0.8125]], B=[[1.0]], C=[[0.453125, 0.34375]], Q=[[0.31622777]],
+         Ru=[[0.45315836]], Rv=np.diag([0.1154782, 0.13335214])),
+    dict(A=[[1.0]], B=[[1.0]], C=[[0.1]], Q=[[1.0]], Ru=[[1.0]], Rv=[[0.005]]),
+]
+
+
+@pytest.mark.parametrize("data", NO_REAL_SOLUTION, ids=["s=-1", "games()-find", "Rv-scaled"])
+def test_no_real_GARE_solution_raises(data):
+    game = ZeroSumLQGame(**data)
+    a, b, q, ru = game.A[0, 0], game.B[0, 0], game.Q[0, 0], game.Ru[0, 0]
+    s = b * b / ru - float((game.C @ np.linalg.solve(game.Rv, game.C.T))[0, 0])
+    # s P^2 + (1 - q s - a^2) P - q = 0 has no real root:
+    assert (1 - q * s - a * a) ** 2 + 4 * s * q < 0
+    with pytest.raises(NoStabilizingSolutionError, match="found no solution"):
+        solve_gare(game)
+
+
+#: Badly scaled games (found by hypothesis before the strategies drew on a
+#: grid) on which scipy's DARE is wrong or gives up for the inner LQR at
+#: L = 0, while the LQR has a solution: solve_inner used to return relative
+#: residuals 3e-3, 5e-5, 7e-3 without complaint, or to raise.
+BADLY_SCALED = [
+    dict(A=[[1.0, 0, 0, 1.0], [0, 0, 0, 0], [0, 0, 0, 2.0**-126], [0, 0, 1.0, 0]],
+         B=[[1.0], [0], [0], [0]], C=np.zeros((4, 1)), Q=np.eye(4), Ru=[[1.0]], Rv=[[1.0]]),
+    dict(A=[[-6.57621048e-001, -3.28360877e-001, -2.48403756e-001],
+            [-1.40641528e-001, -3.91972690e-008, -2.54802095e-002],
+            [3.88571650e-218, 3.88571650e-218, 5.91858943e-001]],
+         B=[[1.0], [0], [0]], C=[[0.0], [0], [0.39433506]], Q=np.eye(3), Ru=[[1.0]], Rv=[[1.0]]),
+    dict(A=[[0.9, 0.9], [0, 0.9]], B=[[1.0], [8.4e-45]], C=np.zeros((2, 1)), Q=np.eye(2),
+         Ru=[[1.0]], Rv=[[1.0]]),
+    dict(A=[[0.5, 0], [2.5e10, 0.5]], B=[[1.0], [0]], C=[[1e-12], [0]], Q=np.eye(2),
+         Ru=[[1.0]], Rv=[[1.0]]),
+]
+
+
+@pytest.mark.filterwarnings("ignore::scipy.linalg.LinAlgWarning")
+@pytest.mark.parametrize("data", BADLY_SCALED, ids=["A~2^-126", "A~4e-218", "B~1e-45", "A~2.5e10"])
+def test_inner_problem_on_badly_scaled_games_is_solved(data):
+    game = ZeroSumLQGame(**data)
+    inner = solve_inner(game, np.zeros((game.m2, game.d)))
+    assert inner.residual <= 1e-13
+    assert inner.spectral_radius < 1
+
+
+def test_inner_refuses_a_non_solution():
+    # L far outside Omega_: the inner problem is unbounded, and it says so.
+    game = ZeroSumLQGame(A=[[1.0]], B=[[1.0]], C=[[1.0]], Q=[[1.0]], Ru=[[1.0]], Rv=[[1.0]])
+    with pytest.raises(InnerProblemError):
+        solve_inner(game, [[5.0]])
 
 
 def test_non_stabilizable_game_raises():
