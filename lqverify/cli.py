@@ -361,11 +361,12 @@ def _cmd_verify(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from .report import _as_json, run_report
+    from .report import DATA_DIR, _as_json, run_report
 
     md, summaries = run_report(args.out, profile=args.profile, overwrite=args.force,
                                reproduction=not args.no_reproduction)
-    (Path(args.out) / "theorem-checks.json").write_text(json.dumps(_as_json(summaries), indent=1))
+    (Path(args.out) / DATA_DIR / "theorem-checks.json").write_text(
+        json.dumps(_as_json(summaries), indent=1))
     ok = sum(s.ok for s in summaries)
     print(f"{ok} of {len(summaries)} results pass; wrote {md}")
     for s in summaries:

@@ -11,9 +11,13 @@ then write ``theorem-checks.md`` with per-result statistics and figures.
   is checked (from the test module's docstring), instances tried and passed,
   deliberately broken variants and whether each was rejected, the worst
   observed margin, the largest observed ratio, fitted rates;
-* ``figures/*.png`` -- worst margins, observed ratios, fitted rates, and the
-  reproduction's figures;
-* ``observations/*.jsonl`` -- the raw records.
+* ``figures/theorem-*.png`` -- instances per result, all observed margins,
+  worst margins, observed ratios, fitted rates;
+* ``theorem-checks-data/`` -- the raw records (``observations/*.jsonl``),
+  the pytest JUnit XML and the reproduction (results and figures).
+
+``lqverify report --out docs --profile thorough --force`` regenerates the
+committed ``docs/theorem-checks.md``.
 
 It needs the project checkout (the ``property_tests`` folder next to the
 package).
@@ -67,6 +71,8 @@ RESULTS: tuple[tuple[str, str, str], ...] = (
 )
 
 PROFILES = ("ci", "thorough")
+#: Sub-folder of the report's folder for its raw data.
+DATA_DIR = "theorem-checks-data"
 
 
 @dataclass
@@ -86,6 +92,8 @@ class ResultSummary:
     worst_margin: float | None = None
     max_ratio: float | None = None
     rates: list[float] = field(default_factory=list)
+    margins: list[float] = field(default_factory=list)
+    ratios: list[float] = field(default_factory=list)
     checks: dict[str, int] = field(default_factory=dict)
     failures: list[str] = field(default_factory=list)
 
@@ -113,6 +121,34 @@ def _module_docstring(path: Path) -> str:
         return ast.get_docstring(ast.parse(path.read_text(encoding="utf-8"))) or ""
     except (OSError, SyntaxError):
         return ""
+
+
+def _rst_to_md(text: str) -> str:
+    """The test modules' docstrings are reST; make their roles and math
+    blocks read as Markdown (GitHub renders ```` ```math ```` blocks)."""
+    import re
+
+    text = re.sub(r":(?:func|class|mod|meth|attr|data):`~?([^`]+)`", r"`\1`", text)
+    out: list[str] = []
+    lines = text.splitlines()
+    i = 0
+    while i < len(lines):
+        line = lines[i]
+        m = re.match(r"^(\s*)\.\. math::\s*(.*)$", line)
+        if not m:
+            out.append(line)
+            i += 1
+            continue
+        body = [m.group(2)] if m.group(2) else []
+        i += 1
+        while i < len(lines) and (not lines[i].strip() or lines[i].startswith(m.group(1) + " ")):
+            if lines[i].strip():
+                body.append(lines[i].strip())
+            elif body and i + 1 < len(lines) and not lines[i + 1].startswith(m.group(1) + " "):
+                break
+            i += 1
+        out += ["```math", *body, "```"]
+    return "\n".join(out)
 
 
 def _fmt(x: float | None) -> str:
@@ -154,9 +190,11 @@ def _summaries(tests_dir: Path, obs_dir: Path, junit: Path) -> list[ResultSummar
                 s.checks[row["check"]] = s.checks.get(row["check"], 0) + 1
                 if row.get("margin") is not None:
                     m = float(row["margin"])
+                    s.margins.append(m)
                     s.worst_margin = m if s.worst_margin is None else min(s.worst_margin, m)
                 if row.get("ratio") is not None:
                     r = float(row["ratio"])
+                    s.ratios.append(r)
                     s.max_ratio = r if s.max_ratio is None else max(s.max_ratio, r)
                 if row.get("rate") is not None:
                     s.rates.append(float(row["rate"]))
@@ -180,7 +218,7 @@ def _figures(summaries: list[ResultSummary], fig_dir: Path) -> list[Path]:
     ax.set_ylabel("instances checked")
     ax.set_title("Instances per result (green: all passed and every broken variant rejected)")
     ax.tick_params(axis="x", rotation=60)
-    p = fig_dir / "instances.png"
+    p = fig_dir / "theorem-instances.png"
     fig.savefig(p, dpi=110)
     plt.close(fig)
     paths.append(p)
@@ -195,7 +233,41 @@ def _figures(summaries: list[ResultSummary], fig_dir: Path) -> list[Path]:
         ax.set_title("Worst observed margin per result (how far inside its inequality the "
                      "tightest instance was)")
         ax.tick_params(axis="x", rotation=60)
-        p = fig_dir / "margins.png"
+        p = fig_dir / "theorem-worst-margins.png"
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        paths.append(p)
+        # Every observed margin, per result: where the instances sit
+        # relative to the boundary of each inequality.
+        fig, ax = plt.subplots(figsize=(11, 4.5), constrained_layout=True)
+        rng = np.random.default_rng(0)
+        for i, s in enumerate(with_m):
+            v = np.array(s.margins)
+            ax.scatter(i + rng.uniform(-0.25, 0.25, v.size), v, s=8, alpha=0.5,
+                       color=np.where(v >= 0, "tab:blue", "tab:red"))
+        ax.set_yscale("symlog", linthresh=1e-6)
+        ax.axhline(0.0, color="black", lw=0.8)
+        ax.set_xticks(range(len(with_m)), [s.result for s in with_m], rotation=60)
+        ax.set_ylabel("margin (symlog; < 0 would be a violation)")
+        ax.set_title("All observed margins per result")
+        p = fig_dir / "theorem-margins.png"
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        paths.append(p)
+    with_q = [s for s in summaries if any(np.isfinite(s.ratios)) and s.ratios]
+    if with_q:
+        fig, ax = plt.subplots(figsize=(11, 4.5), constrained_layout=True)
+        rng = np.random.default_rng(1)
+        for i, s in enumerate(with_q):
+            v = np.array([r for r in s.ratios if np.isfinite(r) and r > 0])
+            if v.size:
+                ax.scatter(i + rng.uniform(-0.25, 0.25, v.size), v, s=8, alpha=0.5)
+        ax.set_yscale("log")
+        ax.set_xticks(range(len(with_q)), [s.result for s in with_q], rotation=60)
+        ax.set_ylabel("observed ratio (log)")
+        ax.set_title("Observed ratios per result (Lipschitz quotient growth, bound / actual, "
+                     "residuals; see each result's checks)")
+        p = fig_dir / "theorem-ratios.png"
         fig.savefig(p, dpi=110)
         plt.close(fig)
         paths.append(p)
@@ -208,7 +280,7 @@ def _figures(summaries: list[ResultSummary], fig_dir: Path) -> list[Path]:
         ax.set_xticks(range(len(with_r)), [s.result for s in with_r])
         ax.set_ylabel("fitted rate per iteration")
         ax.set_title("Fitted linear rates (below 1: geometric convergence)")
-        p = fig_dir / "rates.png"
+        p = fig_dir / "theorem-rates.png"
         fig.savefig(p, dpi=110)
         plt.close(fig)
         paths.append(p)
@@ -247,7 +319,7 @@ def _markdown(summaries, profile, elapsed, repro, figs, pytest_tail) -> str:
     for s in summaries:
         lines += [f"### {s.result} (`{s.label}`)", ""]
         if s.docstring:
-            lines += [s.docstring.strip(), ""]
+            lines += [_rst_to_md(s.docstring.strip()), ""]
         else:
             lines += ["*No property-test module.*", ""]
         if s.checks:
@@ -264,19 +336,26 @@ def _markdown(summaries, profile, elapsed, repro, figs, pytest_tail) -> str:
     if repro is not None:
         lines += ["## Reproduction of Section 6 and Appendix C", "",
                   f"All 18 runs reached the NE: {'yes' if repro.all_reached_ne else 'NO'} "
-                  "(see `reproduction/summary.md`).", ""]
+                  f"(see `{DATA_DIR}/reproduction/summary.md`).", ""]
         for p in repro.figures:
-            lines.append(f"![{p.stem}](reproduction/{p.name})")
+            lines.append(f"![{p.stem}]({DATA_DIR}/reproduction/{p.name})")
         lines.append("")
     lines += ["## pytest", "", "```", pytest_tail.strip(), "```", ""]
     return "\n".join(lines)
 
 
 def run_report(out: str | os.PathLike[str], *, profile: str = "ci", overwrite: bool = False,
-               reproduction: bool = True) -> tuple[Path, list[ResultSummary]]:
+               reproduction: bool = True,
+               tests_dir: str | os.PathLike[str] | None = None) -> tuple[Path, list[ResultSummary]]:
     """Run the property checks (and the reproduction) and write the report.
 
+    Writes ``out/theorem-checks.md``, its figures ``out/figures/theorem-*.png``
+    and the raw data under ``out/theorem-checks-data/`` (observations,
+    the pytest JUnit XML, the reproduction's results and figures), so that
+    ``--out docs`` puts the report next to the other documentation.
+
     Returns the path of ``theorem-checks.md`` and the per-result summaries.
+    ``tests_dir`` defaults to the checkout's ``property_tests``.
 
     Raises
     ------
@@ -291,12 +370,13 @@ def run_report(out: str | os.PathLike[str], *, profile: str = "ci", overwrite: b
     md = out / "theorem-checks.md"
     if md.exists() and not overwrite:
         raise FileExistsError(f"refusing to overwrite {str(md)!r} (use --force)")
-    tests_dir = find_property_tests()
-    obs_dir = out / "observations"
+    tests_dir = find_property_tests() if tests_dir is None else Path(tests_dir)
+    data = out / DATA_DIR
+    obs_dir = data / "observations"
     if obs_dir.exists():
         shutil.rmtree(obs_dir)
     obs_dir.mkdir(parents=True)
-    junit = out / "property-tests.xml"
+    junit = data / "property-tests.xml"
     env = dict(os.environ, HYPOTHESIS_PROFILE=profile, LQVERIFY_REPORT_DIR=str(obs_dir))
     start = time.perf_counter()
     proc = subprocess.run(
@@ -308,7 +388,7 @@ def run_report(out: str | os.PathLike[str], *, profile: str = "ci", overwrite: b
     if reproduction:
         from .reproduce import reproduce
 
-        repro = reproduce(out / "reproduction", overwrite=True)
+        repro = reproduce(data / "reproduction", overwrite=True)
     elapsed = time.perf_counter() - start
     summaries = _summaries(tests_dir, obs_dir, junit)
     figs = _figures(summaries, out / "figures")

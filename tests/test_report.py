@@ -1,0 +1,115 @@
+"""The theorem-check report (lqverify.report, ``lqverify report``), run end
+to end on a small stand-in for ``property_tests``."""
+
+import json
+import textwrap
+
+import pytest
+
+from lqverify.cli import main
+from lqverify.report import DATA_DIR, RESULTS, _rst_to_md, run_report
+
+PASSING = '''
+r"""Lemma 3 stand-in: the gradient identity.
+
+.. math:: \\nabla C = 2 E \\Sigma
+
+How it is checked: :func:`lqverify.gradcheck.check_gradient`.
+"""
+import json, os
+from pathlib import Path
+
+
+def _rec(**row):
+    out = os.environ.get("LQVERIFY_REPORT_DIR")
+    if out:
+        row.setdefault("result", "Lemma 3")
+        with (Path(out) / "lemma_3.jsonl").open("a") as fh:
+            fh.write(json.dumps(row) + "\\n")
+
+
+def test_holds():
+    _rec(check="identity", passed=True, margin=0.5, ratio=2.0)
+    _rec(check="identity", passed=True, margin=1e-3, ratio=3.0, rate=0.9)
+
+
+def test_broken_is_rejected():
+    _rec(check="broken: wrong sign", passed=False, broken=True)
+'''
+
+FAILING = '''
+"""Lemma 6 stand-in whose check fails."""
+import json, os
+from pathlib import Path
+
+
+def test_fails():
+    out = os.environ.get("LQVERIFY_REPORT_DIR")
+    with (Path(out) / "lemma_6.jsonl").open("a") as fh:
+        fh.write(json.dumps({"check": "identity", "passed": False, "margin": -0.25}) + "\\n")
+        fh.write(json.dumps({"check": "broken", "passed": True, "broken": True}) + "\\n")
+    assert False, "the identity does not hold"
+'''
+
+
+@pytest.fixture
+def fake_tests(tmp_path):
+    d = tmp_path / "property_tests"
+    d.mkdir()
+    (d / "test_lemma03_policy_grad.py").write_text(textwrap.dedent(PASSING))
+    (d / "test_lemma06_cost_difference.py").write_text(textwrap.dedent(FAILING))
+    return d
+
+
+def test_report_summarizes_passing_failing_and_missing_modules(tmp_path, fake_tests):
+    md, summaries = run_report(tmp_path / "out", tests_dir=fake_tests, reproduction=False)
+    by = {s.result: s for s in summaries}
+    assert [s.result for s in summaries] == [r[0] for r in RESULTS]
+    l3, l6, l1 = by["Lemma 3"], by["Lemma 6"], by["Lemma 1"]
+    assert l3.ok and (l3.tests_passed, l3.instances, l3.broken, l3.broken_rejected) == (2, 2, 1, 1)
+    assert l3.worst_margin == pytest.approx(1e-3) and l3.max_ratio == 3.0 and l3.rates == [0.9]
+    # A failing test, a failed instance and an accepted broken variant each make it fail.
+    assert not l6.ok and l6.tests_failed == 1 and l6.instances_passed == 0
+    assert l6.broken == 1 and l6.broken_rejected == 0 and l6.worst_margin == -0.25
+    assert "the identity does not hold" in l6.failures[0]
+    assert not l1.ok and l1.tests_passed == 0  # no module: not a pass
+    text = md.read_text()
+    assert "**1 of 24 results pass**" in text
+    assert "```math" in text and ":func:" not in text  # the docstring rendered as Markdown
+    assert "*No property-test module.*" in text
+    for name in ("theorem-instances", "theorem-margins", "theorem-worst-margins", "theorem-rates"):
+        assert (tmp_path / "out" / "figures" / f"{name}.png").stat().st_size > 1000
+        assert f"(figures/{name}.png)" in text
+    assert (tmp_path / "out" / DATA_DIR / "observations" / "lemma_3.jsonl").exists()
+
+
+def test_report_refuses_to_overwrite(tmp_path, fake_tests):
+    run_report(tmp_path, tests_dir=fake_tests, reproduction=False)
+    with pytest.raises(FileExistsError, match="--force"):
+        run_report(tmp_path, tests_dir=fake_tests, reproduction=False)
+    run_report(tmp_path, tests_dir=fake_tests, reproduction=False, overwrite=True)
+
+
+def test_cli_report_refuses_existing_report_and_unknown_profile(tmp_path, capsys):
+    (tmp_path / "theorem-checks.md").write_text("mine")
+    assert main(["report", "--out", str(tmp_path)]) == 2
+    assert (tmp_path / "theorem-checks.md").read_text() == "mine"
+    assert "refusing to overwrite" in capsys.readouterr().err
+    assert main(["report", "--profile", "quick"]) == 2
+    assert "invalid choice: 'quick'" in capsys.readouterr().err
+
+
+def test_rst_math_block_becomes_fenced_math():
+    text = _rst_to_md("Intro :class:`X`\n\n.. math:: a \\le b\n          c\n\nAfter.")
+    assert text.splitlines() == ["Intro `X`", "", "```math", "a \\le b", "c", "```", "", "After."]
+
+
+def test_cli_report_json_lists_every_result(tmp_path, fake_tests, monkeypatch, capsys):
+    import lqverify.report as report
+
+    monkeypatch.setattr(report, "find_property_tests", lambda: fake_tests)
+    code = main(["report", "--out", str(tmp_path), "--no-reproduction"])
+    out, err = capsys.readouterr()
+    assert code == 1 and "1 of 24 results pass" in out and "Lemma 6" in out
+    rows = json.loads((tmp_path / DATA_DIR / "theorem-checks.json").read_text())
+    assert len(rows) == 24 and sum(r["ok"] for r in rows) == 1
