@@ -96,6 +96,9 @@ class ResultSummary:
     ratios: list[float] = field(default_factory=list)
     checks: dict[str, int] = field(default_factory=dict)
     failures: list[str] = field(default_factory=list)
+    #: Explicit counterexamples to the paper's statement: ``(check,
+    #: instance, whether the paper's statement failed there)``.
+    counterexamples: list[tuple[str, str, bool]] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -181,6 +184,10 @@ def _summaries(tests_dir: Path, obs_dir: Path, junit: Path) -> list[ResultSummar
         if obs.exists():
             for line in obs.read_text(encoding="utf-8").splitlines():
                 row = json.loads(line)
+                if row.get("counterexample"):
+                    s.counterexamples.append((row["check"], row.get("instance") or "",
+                                              not row["passed"]))
+                    continue
                 if row.get("broken"):
                     s.broken += 1
                     s.broken_rejected += 0 if row["passed"] else 1
@@ -301,9 +308,19 @@ def _markdown(summaries, profile, elapsed, repro, figs, pytest_tail) -> str:
         f"**{ok} of {len(summaries)} results pass** (all tests green, every instance passed, "
         "every broken variant rejected).",
         "",
+    ]
+    cex = [s for s in summaries if any(failed for _, _, failed in s.counterexamples)]
+    if cex:
+        lines += [
+            "**Counterexamples to the paper's statements** (kept as explicit examples; the "
+            "property tests check a corrected statement, see each result): "
+            + ", ".join(s.result for s in cex) + ".",
+            "",
+        ]
+    lines += [
         "| result | label | module | tests | instances (passed) | broken rejected | "
-        "worst margin | max ratio | fitted rates |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "worst margin | max ratio | fitted rates | counterexamples |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for s in summaries:
         rates = "—" if not s.rates else f"{min(s.rates):.3g} … {max(s.rates):.3g}"
@@ -311,7 +328,8 @@ def _markdown(summaries, profile, elapsed, repro, figs, pytest_tail) -> str:
         lines.append(
             f"| {s.result} | `{s.label}` | `{s.module}` | {tests} | {s.instances} "
             f"({s.instances_passed}) | {s.broken_rejected}/{s.broken} | {_fmt(s.worst_margin)} | "
-            f"{_fmt(s.max_ratio)} | {rates} |")
+            f"{_fmt(s.max_ratio)} | {rates} | "
+            f"{sum(f for _, _, f in s.counterexamples) or '—'} |")
     lines += ["", "## Figures", ""]
     for p in figs:
         lines.append(f"![{p.stem}](figures/{p.name})")
@@ -332,6 +350,9 @@ def _markdown(summaries, profile, elapsed, repro, figs, pytest_tail) -> str:
                      + ".")
         for f in s.failures:
             lines.append(f"- **failure**: {f}")
+        for check, inst, failed in s.counterexamples:
+            lines.append(f"- **counterexample to the paper** ({'statement fails' if failed else 'statement holds here'}): "
+                         f"{check} — {inst}")
         lines.append("")
     if repro is not None:
         lines += ["## Reproduction of Section 6 and Appendix C", "",

@@ -10,7 +10,10 @@ Fields: ``result`` (e.g. ``"Lemma 3"``), ``label`` (paper label),
 optionally ``margin`` (how far inside the inequality the instance was; the
 report shows the worst), ``ratio`` (observed constant, e.g. a Lipschitz
 ratio or bound/actual), ``rate`` (a fitted convergence rate), ``broken``
-(True for a deliberately broken variant, which is expected to fail), and
+(True for a deliberately broken variant, which is expected to fail),
+``counterexample`` (True for an explicit counterexample to a statement *of
+the paper*, kept as an example: ``passed=False`` there means the paper's
+statement fails on it, and the report lists it separately), and
 ``instance`` (a short description of the instance).
 """
 
@@ -39,14 +42,15 @@ def _clean(value: Any) -> Any:
 
 def record(result: str, label: str, check: str, *, passed: bool, margin: float | None = None,
            ratio: float | None = None, rate: float | None = None, broken: bool = False,
-           instance: str | None = None) -> None:
+           counterexample: bool = False, instance: str | None = None) -> None:
     """Append one observation (see the module docstring)."""
     out = os.environ.get("LQVERIFY_REPORT_DIR")
     if not out:
         return
     row = {"result": result, "label": label, "check": check, "passed": bool(passed),
            "margin": _clean(margin), "ratio": _clean(ratio), "rate": _clean(rate),
-           "broken": bool(broken), "instance": instance}
+           "broken": bool(broken), "counterexample": bool(counterexample),
+           "instance": instance}
     path = Path(out) / (result.replace(" ", "_").lower() + ".jsonl")
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("a", encoding="utf-8") as fh:
