@@ -99,6 +99,8 @@ class ResultSummary:
     #: Explicit counterexamples to the paper's statement: ``(check,
     #: instance, whether the paper's statement failed there)``.
     counterexamples: list[tuple[str, str, bool]] = field(default_factory=list)
+    #: Instances on which a check could not be made, per check.
+    unchecked: dict[str, int] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -184,6 +186,9 @@ def _summaries(tests_dir: Path, obs_dir: Path, junit: Path) -> list[ResultSummar
         if obs.exists():
             for line in obs.read_text(encoding="utf-8").splitlines():
                 row = json.loads(line)
+                if row.get("checked") is False:
+                    s.unchecked[row["check"]] = s.unchecked.get(row["check"], 0) + 1
+                    continue
                 if row.get("counterexample"):
                     s.counterexamples.append((row["check"], row.get("instance") or "",
                                               not row["passed"]))
@@ -348,6 +353,10 @@ def _markdown(summaries, profile, elapsed, repro, figs, pytest_tail) -> str:
                      f"{_fmt(s.worst_margin)}; max ratio {_fmt(s.max_ratio)}"
                      + (f"; fitted rates {min(s.rates):.4g} to {max(s.rates):.4g}" if s.rates else "")
                      + ".")
+        if s.unchecked:
+            lines.append("Not checked (the check could not be made on these instances): "
+                         + "; ".join(f"{k} ({v})" for k, v in s.unchecked.items()))
+            lines.append("")
         for f in s.failures:
             lines.append(f"- **failure**: {f}")
         for check, inst, failed in s.counterexamples:

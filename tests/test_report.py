@@ -37,6 +37,10 @@ def test_broken_is_rejected():
     _rec(check="broken: wrong sign", passed=False, broken=True)
 
 
+def test_not_checkable():
+    _rec(check="within the radius: not checked (radius 0)", passed=False, checked=False)
+
+
 def test_counterexample_to_the_paper():
     _rec(check="paper's constant as stated", passed=False, counterexample=True,
          instance="Sigma0 = 1e4")
@@ -71,7 +75,8 @@ def test_report_summarizes_passing_failing_and_missing_modules(tmp_path, fake_te
     by = {s.result: s for s in summaries}
     assert [s.result for s in summaries] == [r[0] for r in RESULTS]
     l3, l6, l1 = by["Lemma 3"], by["Lemma 6"], by["Lemma 1"]
-    assert l3.ok and (l3.tests_passed, l3.instances, l3.broken, l3.broken_rejected) == (3, 2, 1, 1)
+    assert l3.ok and (l3.tests_passed, l3.instances, l3.broken, l3.broken_rejected) == (4, 2, 1, 1)
+    assert l3.unchecked == {"within the radius: not checked (radius 0)": 1}
     assert l3.counterexamples == [("paper's constant as stated", "Sigma0 = 1e4", True)]
     assert l3.worst_margin == pytest.approx(1e-3) and l3.max_ratio == 3.0 and l3.rates == [0.9]
     # A failing test, a failed instance and an accepted broken variant each make it fail.
