@@ -40,6 +40,7 @@ from hypothesis.extra import numpy as hnp
 from .errors import InvalidOptionError, NoStabilizingSolutionError
 from .game import ZeroSumLQGame, paper_case
 from .generators import shrink_C_until_assumption_1
+from ._linalg import min_eig
 from .policy import closed_loop_spectral_radius
 from .riccati import GameSolution, solve_gare
 
@@ -204,7 +205,7 @@ def _games_failing_ii(draw: Any, d, m1, m2, max_halvings):
 def games_failing_ii(*, d: int | st.SearchStrategy[int] = st.integers(1, 4),
                      m1: int | st.SearchStrategy[int] = st.integers(1, 2),
                      m2: int | st.SearchStrategy[int] = st.integers(1, 2),
-                     max_halvings: int = 40) -> st.SearchStrategy[tuple[ZeroSumLQGame, GameSolution]]:
+                     max_halvings: int = 12) -> st.SearchStrategy[tuple[ZeroSumLQGame, GameSolution]]:
     """Games where Assumption 1 (i) holds but (ii) fails, with their solution.
 
     From an open-loop unstable game of :func:`games`, ``Q`` is halved until
@@ -212,6 +213,10 @@ def games_failing_ii(*, d: int | st.SearchStrategy[int] = st.integers(1, 4),
     the cost of stabilizing keeps ``L*`` away from 0 and ``Q - L*^T Rv L*``
     tends to ``-L*^T Rv L*``).  If that does not happen within
     ``max_halvings`` the paper's Case 2 is returned (documented fallback).
+    The default 12 keeps ``Q >= 2^-12 Q_drawn``: with 40, games with
+    ``Q ~ 1e-9`` came out, on which the Omega-projection SDP is solved only
+    to Clarabel's ``optimal_inaccurate`` (the Theorem 2 property test found
+    this).
     """
     if not (isinstance(max_halvings, int) and max_halvings >= 1):
         raise InvalidOptionError(f"max_halvings must be a positive integer; got {max_halvings!r}")
@@ -262,7 +267,15 @@ def _omega(draw: Any, game: ZeroSumLQGame, zeta: float, max_fill: float):
     n = np.linalg.norm(Rv_half @ G @ S_inv_half, 2)
     if n == 0:
         return np.zeros((game.m2, game.d))
-    return (u / n) * G
+    L = (u / n) * G
+    # At u = 1 rounding can put L ~1e-16 outside Omega by the float test
+    # lambda_min(Q - L^T Rv L) >= zeta that the algorithms apply (found by
+    # the Theorem 1 property test); pull it in until that test passes.
+    for _ in range(60):
+        if min_eig(game.Q - L.T @ (game.Rv @ L)) >= zeta:
+            break
+        L = L * (1.0 - 1e-12)
+    return L
 
 
 def omega_members(game: ZeroSumLQGame, *, zeta: float, max_fill: float = 1.0

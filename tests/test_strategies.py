@@ -6,6 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lqverify import InvalidOptionError, is_stabilizing
+from lqverify.projections import omega_margin
 from lqverify.strategies import (
     games,
     games_failing_ii,
@@ -53,6 +54,10 @@ def test_pairs_and_omega_members(data):
     L = data.draw(omega_members(game, zeta=zeta))
     lam = np.linalg.eigvalsh(game.Q - L.T @ game.Rv @ L)[0]
     assert lam >= zeta - 1e-12 * np.linalg.norm(game.Q)
+    # On the boundary (max_fill = 1) too, by the very float test the
+    # algorithms apply (rounding once put such an L 1e-16 outside).
+    L = data.draw(omega_members(game, zeta=zeta, max_fill=1.0))
+    assert omega_margin(game, L, zeta) >= 0
     L = data.draw(omega_underline_members(game))
     assert np.linalg.eigvalsh(game.Q - L.T @ game.Rv @ L)[0] > 0
 
