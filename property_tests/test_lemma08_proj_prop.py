@@ -34,7 +34,7 @@ Nothing of the "there exists a constant" kind here.
 """
 
 import numpy as np
-from hypothesis import given
+from hypothesis import event, given, reject
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
@@ -148,6 +148,12 @@ def test_broken_projection_onto_the_wrong_set_is_rejected(inst):
 def test_broken_scaling_map_is_rejected(inst):
     game, zeta, kind, Sigma, W, L1, L2 = inst
     M, S = _metric(kind, Sigma, W, game)
+    if not _ip(M, S, L1 - L2, L1 - L2) > 1e3 * np.finfo(float).tiny:
+        # (Nearly) equal points: both sides vanish, or underflow, for every
+        # map (the thorough profile drew L1 = 0, L2 = -3.5e-293); the broken
+        # map cannot be told apart there.
+        event("rejected: ||L1 - L2||^2 is 0 in floating point")
+        reject()
     passed, slack, member = firm_nonexpansive_check(game, zeta, M, S, L1, L2, 2 * L1, 2 * L2)
     scale = max(_norm(M, S, L1 - L2) ** 2, np.finfo(float).tiny)
     record(RESULT, LABEL, "broken: 'projection' L -> 2 L", passed=passed, broken=True,

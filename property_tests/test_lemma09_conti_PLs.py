@@ -92,9 +92,13 @@ def _quotients(f, L, D, r, *, jump=False):
 
 
 def _bounded(ts, q, scale):
-    """The check: ``q(t) <= GROWTH q(t_ref) + 2 NOISE_REL scale / t`` for all
-    ``t <= t_ref``; returns ``(passed, worst margin, q(t_min) / q(t_ref))``."""
-    allow = GROWTH * q[REF] + 2.0 * NOISE_REL * scale / ts[REF:]
+    """The check: ``q(t) <= GROWTH max_{t' >= t_ref} q(t') + 2 NOISE_REL scale / t``
+    for all ``t <= t_ref``; returns ``(passed, worst margin, q(t_min) / q(t_ref))``."""
+    # The reference is the largest quotient at t >= t_ref, not q(t_ref)
+    # alone: ||a + b t|| can pass near 0 at t_ref when the first- and
+    # second-order terms cancel (the thorough profile found such draws,
+    # ||L|| ~ 1e-37 with q dipping 40x at t_ref), which is no failure.
+    allow = GROWTH * np.max(q[:REF + 1]) + 2.0 * NOISE_REL * scale / ts[REF:]
     margins = (allow - q[REF:]) / np.maximum(allow, np.finfo(float).tiny)
     growth = q[-1] / q[REF] if q[REF] > 0 else float("nan")
     return bool(np.all(margins >= 0)), float(np.min(margins)), growth
