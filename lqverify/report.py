@@ -308,7 +308,12 @@ def _markdown(summaries, profile, elapsed, repro, figs, pytest_tail) -> str:
         "Zhang, Yang & Başar (NeurIPS 2019) has a hypothesis property-test module in "
         "`property_tests/`; the numbers below are what those tests observed (instances are "
         "recorded per checked instance; *broken* are deliberately wrong inputs that the same "
-        "check must reject).",
+        "check must reject). *Worst margin* is the smallest slack an instance had in its "
+        "inequality, in the units its module states (mostly relative); values of order "
+        "−1e−16 are rounding and lie inside the check's stated tolerance. *Max ratio* is the "
+        "largest observed ratio (Lipschitz-quotient growth, observed/bound, residual, …: see "
+        "the checks of each result). Seeds: hypothesis prints a reproduction blob on failure; "
+        "the settings of each profile are in `property_tests/conftest.py`.",
         "",
         f"**{ok} of {len(summaries)} results pass** (all tests green, every instance passed, "
         "every broken variant rejected).",

@@ -189,8 +189,10 @@ def test_paper_cases_report_as_in_the_paper():
         out, _ = check_assumption_1(paper_case(n))
         lam = out["margins"]["Q_minus_LtRvL_min_eig"]
         passed = out["report_matches"] and out["is_solution"] and out["i"] and out["ii"] == ii and abs(lam - target) < 5e-5
-        record(RESULT, LABEL, f"paper Case {n} margins", passed=passed, margin=lam,
-               instance=f"case{n}")
+        # The margin of this check is how close lambda_min(Q - L*^T Rv L*) is
+        # to the paper's printed value (the value itself is in the instance).
+        record(RESULT, LABEL, f"paper Case {n} margins", passed=passed,
+               margin=5e-5 - abs(lam - target), instance=f"case{n} (ii) margin {lam:.6g}")
         assert passed, (n, out)
 
 
