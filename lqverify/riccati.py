@@ -499,8 +499,8 @@ def _hewer(game, L, A_L, Q_L, K, *, max_iter):
 
     Each step solves ``equ:P_KL_Sol`` for ``(K, L)`` and sets ``K <- K(P)``
     (``equ:KL_def``); the iterates stay stabilizing and converge
-    quadratically.  Returns ``(P, K, A_cl, rho)`` for the best iterate (the
-    smallest residual).
+    quadratically.  Returns ``(P, K, A_cl, rho, residual)`` for the best
+    iterate (the smallest relative residual).
     """
     best = None
     for _ in range(max_iter):
@@ -519,12 +519,12 @@ def _hewer(game, L, A_L, Q_L, K, *, max_iter):
             break  # rounding level: the usual case after one step
     if best is None:  # pragma: no cover - K was checked stabilizing
         raise InnerProblemError("K(L) is not stabilizing")
-    _, P, K = best
+    residual, P, K = best
     A_cl = A_L - game.B @ K
     rho = spectral_radius(A_cl)
     if not rho < 1.0:  # pragma: no cover - only at the stability boundary
         raise InnerProblemError(f"K(L) is not stabilizing (rho = {rho:.6g})")
-    return P, K, A_cl, rho
+    return P, K, A_cl, rho, residual
 
 
 def solve_inner(game: ZeroSumLQGame, L: Any, *, max_newton: int = 50) -> InnerSolution:
@@ -582,8 +582,7 @@ def solve_inner(game: ZeroSumLQGame, L: Any, *, max_newton: int = 50) -> InnerSo
     # suffices from an accurate DARE solution; hypothesis found badly
     # scaled games (entries of A near 2^-126 beside 1) where scipy's answer
     # is off by 10% and several steps are needed.
-    P, K, A_cl, rho = _hewer(game, L, A_L, Q_L, K, max_iter=max_newton)
-    residual = inner_riccati_residual(game, L, P)
+    P, K, A_cl, rho, residual = _hewer(game, L, A_L, Q_L, K, max_iter=max_newton)
     if not residual <= NON_SOLUTION_RESIDUAL:
         raise InnerProblemError(
             f"the inner Riccati solver found no solution for this L (relative residual "
