@@ -45,6 +45,7 @@ from .policy import closed_loop_spectral_radius
 from .riccati import GameSolution, solve_gare
 
 __all__ = [
+    "grid_arrays",
     "spd_matrices",
     "games",
     "games_failing_ii",
@@ -70,6 +71,25 @@ def _entries(shape: tuple[int, ...]) -> st.SearchStrategy[np.ndarray]:
     k = int(BOUND * n)
     return hnp.arrays(np.float64, shape,
                       elements=st.integers(-k, k).map(lambda i: i / n))
+
+
+def grid_arrays(shape: int | tuple[int, ...], *, bound: float = 1.0
+                ) -> st.SearchStrategy[np.ndarray]:
+    """Float arrays of ``shape`` with entries in ``[-bound, bound]`` on the grid
+    of spacing ``bound 2^-GRID_BITS``: the raw draws of every strategy here.
+
+    Use it for directions, probes and perturbations in your own tests instead
+    of ``hypothesis.extra.numpy.arrays`` with unrestricted floats, which draws
+    subnormals such as ``2.2e-313`` (products of those lose all relative
+    precision, and a check with a relative tolerance fails on rounding, not on
+    the property under test).  Every nonzero entry has magnitude at least
+    ``bound 2^-20``; draws shrink towards zero."""
+    shape = (shape,) if isinstance(shape, int) else tuple(shape)
+    if not all(isinstance(n, int) and n >= 0 for n in shape):
+        raise InvalidOptionError(f"shape must be a tuple of non-negative integers; got {shape!r}")
+    if not (isinstance(bound, (int, float)) and np.isfinite(bound) and bound > 0):
+        raise InvalidOptionError(f"bound must be a finite number > 0; got {bound!r}")
+    return _entries(shape).map(lambda a: a * float(bound)) if bound != 1.0 else _entries(shape)
 
 
 def _dim(name: str, value: int | st.SearchStrategy[int]) -> st.SearchStrategy[int]:

@@ -12,12 +12,11 @@ from typing import NamedTuple
 import numpy as np
 from hypothesis import settings
 from hypothesis import strategies as st
-from hypothesis.extra import numpy as hnp
 
 from lqverify.game import ZeroSumLQGame
 from lqverify.projections import default_zeta
 from lqverify.riccati import solve_inner
-from lqverify.strategies import games, omega_members
+from lqverify.strategies import games, omega_members, grid_arrays
 
 from ._record import record
 
@@ -260,7 +259,7 @@ def instances(draw, *, sigma0_scale=False):
     game, sol = draw(games())
     zeta = default_zeta(game, solution=sol)
     L = draw(omega_members(game, zeta=zeta, max_fill=0.95))
-    D = direction(draw(hnp.arrays(np.float64, L.shape, elements=st.floats(-1, 1))))
+    D = direction(draw(grid_arrays(L.shape)))
     if sigma0_scale:
         game = game.replace(Sigma0=10.0 ** draw(st.floats(-2.0, 4.0)) * game.Sigma0)
     return game, zeta, L, D

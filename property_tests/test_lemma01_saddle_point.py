@@ -33,11 +33,10 @@ non-stabilizing ``K`` cost ``+inf`` rather than ``-inf``.)
 import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
-from hypothesis.extra import numpy as hnp
 
 from lqverify import cost
 from lqverify.policy import closed_loop_spectral_radius
-from lqverify.strategies import games, stabilizing_pairs
+from lqverify.strategies import games, stabilizing_pairs, grid_arrays
 
 from ._record import record
 
@@ -110,7 +109,7 @@ def _fake_nash_K(game, sol, D):
 @given(games(), st.data())
 def test_broken_perturbed_nash_K_is_rejected(pair, data):
     game, sol = pair
-    D = data.draw(hnp.arrays(np.float64, sol.K.shape, elements=st.floats(-1, 1, allow_subnormal=False)), label="D")
+    D = data.draw(grid_arrays(sol.K.shape), label="D")
     Kf = _fake_nash_K(game, sol, D)
     lower, upper = saddle_check(game, Kf, sol.L, sol.K, sol.L)
     passed = lower >= -COST_RTOL and upper >= -COST_RTOL

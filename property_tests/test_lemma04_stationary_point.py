@@ -40,13 +40,12 @@ import scipy.linalg
 import scipy.optimize
 from hypothesis import event, given, reject
 from hypothesis import strategies as st
-from hypothesis.extra import numpy as hnp
 
 from lqverify import evaluate
 from lqverify.algorithms import nested_gradient
 from lqverify.policy import closed_loop_spectral_radius
 from lqverify.riccati import solve_inner
-from lqverify.strategies import games, omega_underline_members, stabilizing_pairs
+from lqverify.strategies import games, omega_underline_members, stabilizing_pairs, grid_arrays
 
 from ._record import record
 
@@ -205,7 +204,7 @@ def test_root_finder_stationary_points_with_hypotheses_are_nash(pair, data):
 @given(games(), st.data())
 def test_broken_non_stationary_pair_is_rejected(pair, data):
     game, sol = pair
-    D = data.draw(hnp.arrays(np.float64, sol.K.shape, elements=st.floats(-1, 1, allow_subnormal=False)), label="D")
+    D = data.draw(grid_arrays(sol.K.shape), label="D")
     if not np.linalg.norm(D) > 1e-6:  # (near) zero draw: a fixed direction
         D = np.ones_like(D)
     D = D / np.linalg.norm(D)

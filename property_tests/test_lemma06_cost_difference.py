@@ -46,11 +46,10 @@ import numpy as np
 import scipy.linalg
 from hypothesis import assume, given
 from hypothesis import strategies as st
-from hypothesis.extra import numpy as hnp
 
 from lqverify import evaluate
 from lqverify.policy import closed_loop_spectral_radius
-from lqverify.strategies import games, stabilizing_pairs
+from lqverify.strategies import games, stabilizing_pairs, grid_arrays
 
 from ._record import record
 
@@ -116,7 +115,7 @@ def test_advantage_formula_matches_definition(inst, data):
     game, (K, L), (K2, L2) = inst
     ev = evaluate(game, K, L)
     M = advantage_matrix(game, ev, K2, L2)
-    x = data.draw(hnp.arrays(np.float64, (game.d,), elements=st.floats(-1, 1, allow_subnormal=False)), label="x")
+    x = data.draw(grid_arrays((game.d,)), label="x")
     a_def, scale = advantage_by_definition(game, ev, K2, L2, x)
     err = abs(a_def - x @ M @ x) / scale if scale > 0 else 0.0
     record(RESULT, LABEL, "advantage formula (equ:Advantage_Diff) = definition", passed=err <= ADV_RTOL,
@@ -146,8 +145,8 @@ def test_cost_difference_is_the_sum_of_advantages(inst):
 def test_broken_old_state_distribution_is_rejected(pair, data):
     game, sol = pair
     K, L = data.draw(stabilizing_pairs(game, radius=0.5), label="K, L")
-    DK = data.draw(hnp.arrays(np.float64, K.shape, elements=st.floats(-1, 1, allow_subnormal=False)), label="DK")
-    DL = data.draw(hnp.arrays(np.float64, L.shape, elements=st.floats(-1, 1, allow_subnormal=False)), label="DL")
+    DK = data.draw(grid_arrays(K.shape), label="DK")
+    DL = data.draw(grid_arrays(L.shape), label="DL")
     if not np.sqrt(np.sum(DK**2) + np.sum(DL**2)) > 1e-6:  # (near) zero: fixed direction
         DK = np.ones_like(DK)
     n = float(np.sqrt(np.sum(DK**2) + np.sum(DL**2)))

@@ -36,10 +36,9 @@ Nothing of the "there exists a constant" kind here.
 import numpy as np
 from hypothesis import event, given, reject
 from hypothesis import strategies as st
-from hypothesis.extra import numpy as hnp
 
 from lqverify.projections import omega_margin, project
-from lqverify.strategies import games, spd_matrices
+from lqverify.strategies import games, spd_matrices, grid_arrays
 
 from ._record import record
 
@@ -102,7 +101,7 @@ def instances(draw, s_range=(0.0, 3.0), zeta_factor=1.0):
     E = np.eye(game.m2, game.d)
     Ls = []
     for i in range(2):
-        G = draw(hnp.arrays(np.float64, (game.m2, game.d), elements=st.floats(-1, 1, allow_subnormal=False)))
+        G = draw(grid_arrays((game.m2, game.d)))
         if not np.linalg.norm(G) > 1e-6:
             G = E if i == 0 else -np.ones_like(E)  # distinct fixed directions
         Ls.append(_scale_to(game, zeta_factor * zeta, G, draw(st.floats(*s_range))))

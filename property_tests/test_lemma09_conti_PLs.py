@@ -39,11 +39,10 @@ uniformity in ``L``, directions other than the drawn ones.
 import numpy as np
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from hypothesis.extra import numpy as hnp
 
 from lqverify._linalg import solve_stein
 from lqverify.riccati import solve_inner
-from lqverify.strategies import games, omega_underline_members
+from lqverify.strategies import games, omega_underline_members, grid_arrays
 
 from ._record import record
 
@@ -139,7 +138,7 @@ def _derivative_check(game, L, inn, D, r, *, with_dA=True):
 def instances(draw):
     game, sol = draw(games())
     L = draw(omega_underline_members(game, max_fill=0.95))
-    D = _direction(draw(hnp.arrays(np.float64, L.shape, elements=st.floats(-1, 1))))
+    D = _direction(draw(grid_arrays(L.shape)))
     return game, L, D
 
 

@@ -37,11 +37,10 @@ import numpy as np
 import scipy.linalg
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from hypothesis.extra import numpy as hnp
 
 from lqverify._linalg import solve_stein
 from lqverify.policy import closed_loop_spectral_radius, evaluate
-from lqverify.strategies import games, stabilizing_pairs
+from lqverify.strategies import games, stabilizing_pairs, grid_arrays
 
 from ._record import record
 
@@ -145,8 +144,8 @@ def _derivative_checks(game, ev0, DK, DL, r, *, full_sigma=True):
 def instances(draw):
     game, sol = draw(games())
     K, L = draw(stabilizing_pairs(game))
-    DK, DL = _direction(draw(hnp.arrays(np.float64, K.shape, elements=st.floats(-1, 1))),
-                        draw(hnp.arrays(np.float64, L.shape, elements=st.floats(-1, 1))))
+    DK, DL = _direction(draw(grid_arrays(K.shape)),
+                        draw(grid_arrays(L.shape)))
     return game, K, L, DK, DL
 
 

@@ -43,12 +43,11 @@ spectral one).
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from hypothesis.extra import numpy as hnp
 
 from lqverify._linalg import solve_stein
 from lqverify.projections import default_zeta
 from lqverify.riccati import solve_inner
-from lqverify.strategies import games, omega_members
+from lqverify.strategies import games, omega_members, grid_arrays
 
 from ._record import record
 
@@ -83,7 +82,7 @@ def instances(draw):
     game, sol = draw(games())
     zeta = default_zeta(game, solution=sol)
     L = draw(omega_members(game, zeta=zeta))
-    raw = draw(hnp.arrays(np.float64, (3, game.d, game.d), elements=st.floats(-1, 1)))
+    raw = draw(grid_arrays((3, game.d, game.d)))
     return game, zeta, L, raw
 
 

@@ -66,12 +66,11 @@ import numpy as np
 import scipy.optimize
 from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
-from hypothesis.extra import numpy as hnp
 
 from lqverify.game import ZeroSumLQGame
 from lqverify.projections import default_zeta, omega_margin
 from lqverify.riccati import solve_gare, solve_inner
-from lqverify.strategies import games, omega_members
+from lqverify.strategies import games, omega_members, grid_arrays
 
 from ._record import record
 
@@ -177,7 +176,7 @@ def instances(draw, game_strategy=None):
     L = draw(omega_members(game, zeta=zeta))
     L1 = distinct_second_member(game, zeta, L, draw(omega_members(game, zeta=zeta)))
     s = draw(st.floats(2.0**-20, 1.0))
-    raw = draw(hnp.arrays(np.float64, (3, game.d, game.d), elements=st.floats(-1, 1)))
+    raw = draw(grid_arrays((3, game.d, game.d)))
     return game, L, L + s * (L1 - L), s, raw
 
 

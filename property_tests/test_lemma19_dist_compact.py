@@ -77,12 +77,11 @@ import numpy as np
 import scipy.optimize
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from hypothesis.extra import numpy as hnp
 
 from lqverify.errors import InnerProblemError
 from lqverify.projections import default_zeta, omega_margin
 from lqverify.riccati import solve_inner
-from lqverify.strategies import games, omega_members
+from lqverify.strategies import games, omega_members, grid_arrays
 
 from ._record import record
 
@@ -214,9 +213,9 @@ def instances(draw):
     game, sol = draw(games())
     zeta = default_zeta(game, solution=sol)
     a = draw(omega_members(game, zeta=zeta))
-    G = _direction(draw(hnp.arrays(np.float64, a.shape, elements=st.floats(-1, 1))))
+    G = _direction(draw(grid_arrays(a.shape)))
     u = draw(st.floats(1.0, 3.0))
-    DK = _direction(draw(hnp.arrays(np.float64, (game.m1, game.d), elements=st.floats(-1, 1))))
+    DK = _direction(draw(grid_arrays((game.m1, game.d))))
     return game, zeta, a, G, u, DK
 
 

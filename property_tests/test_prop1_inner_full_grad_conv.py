@@ -33,13 +33,12 @@ compared with the fitted rate.
 import numpy as np
 from hypothesis import given, reject
 from hypothesis import strategies as st
-from hypothesis.extra import numpy as hnp
 
 from lqverify.algorithms import run_inner
 from lqverify.algorithms.inner import default_alpha
 from lqverify.policy import closed_loop_spectral_radius, evaluate
 from lqverify.riccati import solve_inner
-from lqverify.strategies import games, omega_underline_members
+from lqverify.strategies import games, omega_underline_members, grid_arrays
 
 from ._record import record
 
@@ -63,7 +62,7 @@ def inner_instances(draw):
     game, sol = draw(games())
     L = draw(omega_underline_members(game))
     inn = solve_inner(game, L)
-    D = draw(hnp.arrays(np.float64, inn.K.shape, elements=st.floats(-1, 1, allow_subnormal=False)))
+    D = draw(grid_arrays(inn.K.shape))
     if not np.linalg.norm(D) > 1e-6:  # (near) zero draw: a fixed direction
         D = np.ones_like(D)
     D = D / np.linalg.norm(D)

@@ -10,6 +10,7 @@ from lqverify.projections import omega_margin
 from lqverify.strategies import (
     games,
     games_failing_ii,
+    grid_arrays,
     omega_members,
     omega_underline_members,
     spd_matrices,
@@ -25,6 +26,16 @@ def test_spd_condition_bound(M):
     w = np.linalg.eigvalsh(M)
     assert np.array_equal(M, M.T)
     assert w[0] >= 3.0 / 50.0 * (1 - 1e-12) and w[-1] <= 3.0 * (1 + 1e-12)
+
+
+@FAST
+@given(grid_arrays((3, 2), bound=0.5))
+def test_grid_arrays_are_on_the_grid(X):
+    assert X.shape == (3, 2) and np.all(np.abs(X) <= 0.5)
+    k = X / 0.5 * 2.0**20
+    assert np.array_equal(k, np.round(k))                  # multiples of bound 2^-20
+    nonzero = np.abs(X[X != 0])
+    assert np.all(nonzero >= 0.5 * 2.0**-20)                # so no subnormals
 
 
 @FAST
@@ -64,6 +75,8 @@ def test_pairs_and_omega_members(data):
 
 @pytest.mark.parametrize("call, message", [
     (lambda: spd_matrices(0), "n must be a positive integer"),
+    (lambda: grid_arrays((2, -1)), "shape must be"),
+    (lambda: grid_arrays(2, bound=float("inf")), "bound must be"),
     (lambda: spd_matrices(2, cond=0.5), "cond must be >= 1"),
     (lambda: games(margin_i=1.5), "margin_i must lie in"),
     (lambda: games(d=0), "d must be an integer in"),
