@@ -5,10 +5,15 @@ r"""Lemma 3 (``lemma:policy_grad``): the policy gradients of ``C(K, L)`` are
     \nabla_K C = 2[(R^u + B^T P_{K,L} B) K - B^T P_{K,L}(A - C L)]\Sigma_{K,L},\\
     \nabla_L C = 2[(-R^v + C^T P_{K,L} C) L - C^T P_{K,L}(A - B K)]\Sigma_{K,L}.
 
-Checked against central finite differences of ``C(K, L)`` at random
-stabilizing pairs of random games satisfying Assumption 1 (relative error
-``<= 1e-6``; a central difference with step ``eps^(1/3)`` is accurate to
-about ``1e-10`` relative on these well-conditioned instances).  The broken
+Checked against finite differences of ``C(K, L)`` at random stabilizing
+pairs of random games satisfying Assumption 1 (:mod:`lqverify.generators`,
+drawn by seed), relative error ``<= 1e-6``.  The five-point stencil
+(``order=4`` of :func:`lqverify.gradcheck.check_gradient`, truncation error
+``O(h^4)``, step ``h = eps^(1/3) max(1, max |X|)``) is used: pairs near the
+boundary of the stabilizing set make the cost steep, and there the
+second-order central difference's truncation error ``h^2 C^(3) / 6`` reaches
+the tolerance (seed 97152022, ``d = 2``, ``rho = 0.9935``: ``1.3e-6`` with the
+three-point stencil, ``4.8e-12`` with the five-point one).  The broken
 variant (the sign of ``nabla_L`` flipped, as a descent-for-both bug would
 have it) must fail the same check.
 """
@@ -47,8 +52,8 @@ def _instance(args):
 @given(instances)
 def test_lemma3_gradients_match_finite_differences(args):
     game, K, L, ev = _instance(args)
-    ck = check_gradient(lambda X: cost(game, X, L), K, ev.grad_K, rtol=RTOL)
-    cl = check_gradient(lambda X: cost(game, K, X), L, ev.grad_L, rtol=RTOL)
+    ck = check_gradient(lambda X: cost(game, X, L), K, ev.grad_K, rtol=RTOL, order=4)
+    cl = check_gradient(lambda X: cost(game, K, X), L, ev.grad_L, rtol=RTOL, order=4)
     err = max(ck.relative_error, cl.relative_error)
     record(RESULT, LABEL, "gradients = central differences", passed=ck.passed and cl.passed,
            margin=RTOL - err, ratio=err, instance=f"d={game.d} m1={game.m1} m2={game.m2}")
@@ -60,7 +65,7 @@ def test_lemma3_gradients_match_finite_differences(args):
 def test_broken_variant_is_rejected(args):
     game, K, L, ev = _instance(args)
     assume(np.linalg.norm(ev.grad_L) > 0)  # a random pair is not stationary a.s.
-    bad = check_gradient(lambda X: cost(game, K, X), L, -ev.grad_L, rtol=RTOL)
+    bad = check_gradient(lambda X: cost(game, K, X), L, -ev.grad_L, rtol=RTOL, order=4)
     record(RESULT, LABEL, "broken: sign of grad_L flipped", passed=bad.passed, broken=True,
            ratio=bad.relative_error)
     assert not bad.passed

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from lqverify import InvalidPolicyError, NotStabilizingError, cost, evaluate, is_stabilizing
+from lqverify import InvalidOptionError, InvalidPolicyError, NotStabilizingError, cost, evaluate, is_stabilizing
 from lqverify.generators import random_game, random_stabilizing_pair
 from lqverify.gradcheck import check_gradient
 from lqverify.policy import P_KL, Sigma_KL, W_matrix, closed_loop
@@ -123,3 +123,17 @@ def test_W_matrix_matches_definition(case1, sol1):
     P, B, C = sol1.P, case1.B, case1.C
     expected = case1.Rv - C.T @ (P - P @ B @ np.linalg.inv(case1.Ru + B.T @ P @ B) @ B.T @ P) @ C
     np.testing.assert_allclose(W, expected, rtol=1e-14)
+
+
+def test_five_point_stencil_where_the_three_point_one_is_too_coarse():
+    # f = exp(a x): third derivative a^3 e^(ax); at a = 50 the three-point
+    # stencil's truncation error a^2 h^2 / 6 ~ 1e-8 relative, the five-point
+    # one's a^4 h^4 / 30 ~ 1e-16 (rounding then dominates, ~1e-11).
+    f = lambda X: float(np.exp(50.0 * X[0, 0]))
+    X = np.array([[0.1]])
+    G = np.array([[50.0 * np.exp(5.0)]])
+    e2 = check_gradient(f, X, G, order=2).relative_error
+    e4 = check_gradient(f, X, G, order=4).relative_error
+    assert 1e-9 < e2 < 1e-7 and e4 < 1e-10, (e2, e4)
+    with pytest.raises(InvalidOptionError, match="order must be 2 or 4"):
+        check_gradient(f, X, G, order=3)
