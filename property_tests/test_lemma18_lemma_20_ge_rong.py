@@ -37,7 +37,9 @@ is rejected with that reason (no pair to test; it would otherwise leave
 
 Broken variant, rejected by the identity check: ``T_L*`` in place of the
 outer ``T_{L'}*`` (``T' - T = T (F' - F) T``, a first-order mistake), at pairs
-with ``T_{L'}* != T_L*``.
+where the dropped second-order term ``(T' - T)(F' - F)T(Sigma0)`` is above
+``1e3`` times the identity's tolerance (below it no check at that tolerance
+can see the mistake; such draws are rejected with that reason).
 
 Not tested: pairs violating the hypothesis (the lemma says nothing there).
 """
@@ -45,11 +47,10 @@ Not tested: pairs violating the hypothesis (the lemma says nothing there).
 import numpy as np
 from hypothesis import assume, event, given, reject, settings
 from hypothesis import strategies as st
-from hypothesis.extra import numpy as hnp
 
 from lqverify.projections import default_zeta
 from lqverify.riccati import solve_inner
-from lqverify.strategies import games, omega_members
+from lqverify.strategies import games, omega_members, grid_arrays
 
 from ._record import record
 from .test_lemma16_T_L_norm_bnd import T_apply, T_norm
@@ -71,7 +72,7 @@ def instances(draw):
     zeta = default_zeta(game, solution=sol)
     L = draw(omega_members(game, zeta=zeta))
     L1 = distinct_second_member(game, zeta, L, draw(omega_members(game, zeta=zeta)))
-    raw = draw(hnp.arrays(np.float64, (game.d, game.d), elements=st.floats(-1, 1)))
+    raw = draw(grid_arrays((game.d, game.d)))
     shift = draw(st.floats(-1.0, 1.0))
     S = (raw + raw.T) / 2.0 + shift * np.eye(game.d)
     if not np.any(S):
@@ -151,9 +152,12 @@ def test_lemma18_holds(inst):
 def test_broken_identity_is_rejected(inst):
     game, L, L1, S = inst
     A, Ap, s = _pair_or_reject(game, L, L1)
-    diff = n2(T_apply(Ap, game.Sigma0) - T_apply(A, game.Sigma0)) / n2(T_apply(A, game.Sigma0))
-    # The mistake is second order in T' - T: visible once that is above ~1e-4.
-    assume(diff > 1e-4)
+    # The broken right-hand side differs from the true one by the second-order
+    # term (T' - T)((F' - F)(T(Sigma))); it is visible to the identity check
+    # only when that term is well above RTOL relative to the check's scale.
+    TS = T_apply(A, game.Sigma0)
+    dropped = T_apply(Ap, Ap @ TS @ Ap.T - A @ TS @ A.T) - T_apply(A, Ap @ TS @ Ap.T - A @ TS @ A.T)
+    assume(n2(dropped) > 1e3 * RTOL * (n2(T_apply(Ap, game.Sigma0)) + n2(TS)))
     ok, err = _identity(A, Ap, game.Sigma0, outer_new=False)
     record(RESULT, LABEL, "broken: T'-T = T(F'-F)T (outer T' replaced by T)", passed=ok,
            broken=True, margin=RTOL - err, ratio=err,
