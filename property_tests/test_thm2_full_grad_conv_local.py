@@ -32,10 +32,23 @@ iterations.  The check, with its two parts recorded separately:
 * otherwise, on the *tail* -- the second half of the iterates above the
   floor (all but the first when there are fewer than 8) -- least squares
   fits ``log gap_t ~ a + t log rho`` and ``log ||grad_t||^2 ~ b + t log rho_g``;
-  each rate must be ``<= RATE_MAX = 1 - 1e-3`` and its quantity must fall
-  across the window by at least ``min(10, RATE_MAX^{-(n-1)})`` for a window
-  of ``n`` iterates (scaled to the window, so a slow linear run that hits
-  ``MAX_ITER`` is not failed for its slowness).
+  each rate must be ``<= r_max`` and its quantity must fall across the
+  window by at least ``min(10, r_max^{-(n-1)})`` for a window of ``n``
+  iterates (scaled to the window, so a slow linear run that hits
+  ``MAX_ITER`` is not failed for its slowness).  ``r_max = RATE_MAX = 1 - 1e-3``,
+  unless the update itself is slower near ``L*``: ``rho_lin = rho(J)^2``
+  for the Jacobian ``J`` of the unprojected update ``L -> L + eta d(L)`` at
+  ``L*`` (central differences, :func:`linearized_rate`) is the rate at which
+  the gap and ``||grad||^2`` (both quadratic in ``L - L*``) fall near ``L*``,
+  and then ``r_max = rho_lin^0.9`` (the run must fall at least 90% as fast,
+  in ``log``, as the linearization's slowest mode).  This is the case of
+  plain gradient steps on games with an ill-conditioned ``Sigma_L*``: the
+  default ``eta = 1 / (4 ||W|| ||Sigma||)`` gives ``rho_lin ~ 1 - 1/(2
+  kappa(Sigma))``, e.g. ``0.99906`` on a ``d = 2`` game with
+  ``A = [[0, 0], [32.6, 1.1]]``, ``C = 0``, found by the thorough profile,
+  where the fitted tail rate agrees with ``rho_lin`` to ``1e-14`` -- linear
+  convergence, slower than ``RATE_MAX``.  A run slower than its
+  linearization (a plateau, or sublinear decay) still fails.
 
 The fitted rates are recorded (``rate``), and for Gauss-Newton and natural
 updates also whether the gap's rate beats the proof's with ``vartheta = 0``
@@ -64,20 +77,20 @@ plateau could be told apart from the floor.
 
 Not tested: the size of the neighbourhood (``omega_1``, ``omega_2`` of the
 proof are not computable), ``vartheta`` itself, convergence from far away
-(Theorem 1), and rates slower than ``RATE_MAX``.
+(Theorem 1), and the rates themselves against a constant of the paper
+(``vartheta`` is unknown; the ``ratio`` recorded above is informative only).
 """
 
 import numpy as np
 from hypothesis import event, given, reject, settings
 from hypothesis import strategies as st
-from hypothesis.extra import numpy as hnp
 
 from lqverify.algorithms import nested_gradient
 from lqverify.algorithms.nested import default_eta_nested
 from lqverify.policy import W_matrix, evaluate
 from lqverify.projections import default_zeta, omega_margin
 from lqverify.riccati import solve_inner
-from lqverify.strategies import games, games_failing_ii
+from lqverify.strategies import games, games_failing_ii, grid_arrays
 
 from ._record import record
 
@@ -92,6 +105,7 @@ MAX_ITER = 300
 ETA = {"pg": None, "npg": None, "gn": 0.25}
 FLOOR = 1e5 * float(np.finfo(float).eps)
 RATE_MAX = 1.0 - 1e-3
+LIN_SHARE = 0.9
 MIN_DECREASE = 10.0
 MIN_POINTS = 4
 STALL_RATE, STALL_MIN = 1.0 - 1e-4, 12
@@ -141,26 +155,66 @@ def run_until_floor(game, sol, update, zeta, L0):
     return status, np.array(gaps), np.array(g2), eta
 
 
-def _window_rate(y, window, need):
+def outer_direction(game, L, update):
+    """Player 2's ascent direction of the nested update at ``(K(L), L)``
+    (``L' = L + eta d``): ``2 F Sigma`` (pg), ``2 F`` (npg), ``2 W_L^{-1} F`` (gn)."""
+    inn = solve_inner(game, L)
+    ev = evaluate(game, inn.K, L)
+    if update == "pg":
+        return ev.grad_L
+    if update == "npg":
+        return 2.0 * ev.F
+    return 2.0 * np.linalg.solve(inn.W, ev.F)
+
+
+def linearized_rate(game, L_star, update, eta):
+    """``rho(J)^2`` for the Jacobian ``J`` of the unprojected update
+    ``L -> L + eta d(L)`` at ``L*`` (central differences, step
+    ``1e-5 max(1, ||L*||)``): the rate at which the gap and ``||grad||^2``,
+    both quadratic in ``L - L*``, fall near ``L*`` (generic start)."""
+    h = 1e-5 * max(1.0, n2(L_star))
+    n = L_star.size
+    J = np.eye(n)
+    for j in range(n):
+        E = np.zeros(n)
+        E[j] = h
+        E = E.reshape(L_star.shape)
+        dp = outer_direction(game, L_star + E, update)
+        dm = outer_direction(game, L_star - E, update)
+        J[:, j] += eta * (dp - dm).ravel() / (2.0 * h)
+    return float(np.max(np.abs(np.linalg.eigvals(J)))) ** 2
+
+
+def rate_threshold(rho_lin):
+    """The largest fitted rate the check accepts: ``RATE_MAX``, or for a run
+    whose linearization is slower, ``rho_lin^LIN_SHARE`` (the run must fall
+    at least ``LIN_SHARE`` as fast, in ``log``, as the slowest linear mode)."""
+    if not (np.isfinite(rho_lin) and rho_lin < 1.0):
+        return RATE_MAX
+    return max(RATE_MAX, rho_lin ** LIN_SHARE)
+
+
+def _window_rate(y, window, need, rate_max):
     """Fitted rate and decrease of ``y`` on ``window``, and whether both pass."""
     yw = y[window]
     if not np.all(yw > 0):
         return float("nan"), 0.0, False
     rho, dec = fit_rate(yw), float(yw[0] / yw[-1])
-    return rho, dec, bool(rho <= RATE_MAX and dec >= need)
+    return rho, dec, bool(rho <= rate_max and dec >= need)
 
 
-def check(status, gap, g2, c_star):
+def check(status, gap, g2, c_star, rho_lin=float("nan")):
     """Theorem 2's check on a run; a dict with each part's outcome
     (``gap_ok``, ``grad_ok``), the rates, the window and ``fitted`` (the
-    tail could be fitted)."""
+    tail could be fitted).  ``rho_lin`` is :func:`linearized_rate`."""
+    rate_max = rate_threshold(rho_lin)
     floor = FLOOR * abs(c_star)
     ends_well = status in GOOD_ENDS
     nonneg = bool(np.all(gap >= -floor))
     low = np.nonzero(gap <= floor)[0]
     k = int(low[0]) if low.size else len(gap)          # leading iterates above the floor
     out = dict(status=status, ends_well=ends_well, nonneg=nonneg, k=k, fitted=False,
-               fast=False, n=0, decrease=None, decrease_g=None)
+               rho_lin=rho_lin, rate_max=rate_max, fast=False, n=0, decrease=None, decrease_g=None)
     if status == "reached_floor" and 1 <= k < MIN_POINTS:
         out.update(fast=True, n=k + 1,
                    rho=float((max(gap[k], floor) / gap[0]) ** (1.0 / k)),
@@ -168,9 +222,9 @@ def check(status, gap, g2, c_star):
         gap_fit_ok = grad_fit_ok = True
     elif k >= MIN_POINTS:
         window = np.arange(k // 2, k) if k >= 8 else np.arange(1, k)
-        need = min(MIN_DECREASE, RATE_MAX ** -(len(window) - 1))
-        rho, dec, gap_fit_ok = _window_rate(gap, window, need)
-        rho_g, dec_g, grad_fit_ok = _window_rate(g2, window, need)
+        need = min(MIN_DECREASE, rate_max ** -(len(window) - 1))
+        rho, dec, gap_fit_ok = _window_rate(gap, window, need, rate_max)
+        rho_g, dec_g, grad_fit_ok = _window_rate(g2, window, need, rate_max)
         out.update(fitted=True, n=len(window), rho=rho, rho_g=rho_g, decrease=dec,
                    decrease_g=dec_g, need=need)
     else:
@@ -189,14 +243,15 @@ def _describe(game, update, eta, res, gap, c_star):
     dec = "" if res["decrease"] is None else f" decrease={res['decrease']:.3g}"
     return (f"d={game.d} m1={game.m1} m2={game.m2} {update} eta={eta:.3g} "
             f"status={res['status']} iterates={len(gap)} window={res['n']}"
-            f"{' (fast)' if res['fast'] else ''}{dec} final gap/C*={gap[-1] / c_star:.3g}")
+            f"{' (fast)' if res['fast'] else ''}{dec} final gap/C*={gap[-1] / c_star:.3g} "
+            f"rho(J)^2={res['rho_lin']:.6g} accepted rate<={res['rate_max']:.6g}")
 
 
 @st.composite
 def instances(draw):
     game, sol = draw(games())
     zeta = default_zeta(game, solution=sol)
-    raw = draw(hnp.arrays(np.float64, sol.L.shape, elements=st.floats(-1, 1)))
+    raw = draw(grid_arrays(sol.L.shape))
     if not np.any(raw):
         raw = np.ones_like(raw)
     D = raw / n2(raw)
@@ -216,19 +271,21 @@ def test_thm2_local_linear_rate(inst):
         event("rejected: the start's gap is already at the rounding floor (degenerate game)")
         reject()
     status, gap, g2, eta = run_until_floor(game, sol, update, zeta, L0)
-    res = check(status, gap, g2, sol.value)
+    res = check(status, gap, g2, sol.value, linearized_rate(game, sol.L, update, eta))
     rho, rho_g = res["rho"], res["rho_g"]
     mu = float(np.linalg.eigvalsh(game.Sigma0)[0])
     c = {"gn": 1.0, "npg": float(np.linalg.eigvalsh(W_matrix(game, sol.P))[0]), "pg": None}[update]
     vs_proof = (None if c is None or not np.isfinite(rho)
                 else (1.0 - rho) / (2 * eta * mu * zeta * c / sol.value))
     where = _describe(game, update, eta, res, gap, sol.value)
+    rate_max = res["rate_max"]
     record(RESULT, LABEL, "fitted rate of C* - C(K(L_t),L_t) on the tail < 1",
-           passed=res["gap_ok"], margin=_finite(RATE_MAX - rho), rate=_finite(rho),
+           passed=res["gap_ok"], margin=_finite(rate_max - rho), rate=_finite(rho),
            ratio=vs_proof, instance=where)
     record(RESULT, LABEL, "fitted rate of ||grad C~(L_t)||^2 on the tail < 1",
-           passed=res["grad_ok"], margin=_finite(RATE_MAX - rho_g), rate=_finite(rho_g),
+           passed=res["grad_ok"], margin=_finite(rate_max - rho_g), rate=_finite(rho_g),
            instance=where)
+
     assert res["gap_ok"] and res["grad_ok"], res
 
 
@@ -254,7 +311,7 @@ def test_broken_game_failing_ii_is_rejected(pair, update):
     zeta = BROKEN_ZETA * float(np.linalg.eigvalsh(game.Q)[0])
     L0 = _boundary_start(game, sol.L, zeta)
     status, gap, g2, eta = run_until_floor(game, sol, update, zeta, L0)
-    res = check(status, gap, g2, sol.value)
+    res = check(status, gap, g2, sol.value, linearized_rate(game, sol.L, update, eta))
     where = _describe(game, update, eta, res, gap, sol.value)
     record(RESULT, LABEL, "broken: Assumption 1 (ii) fails, L* outside Omega",
            passed=res["gap_ok"], broken=True, rate=_finite(res["rho"]), instance=where)
