@@ -16,36 +16,7 @@ from .errors import InvalidOptionError
 __all__ = ["central_difference_gradient", "GradientCheck", "check_gradient"]
 
 
-def central_difference_gradient(
-    f: Callable[[np.ndarray], float], X: np.ndarray, *, step: float | None = None,
-    order: int = 2,
-) -> np.ndarray:
-    """The gradient of the scalar ``f`` at ``X`` by central differences.
-
-    Parameters
-    ----------
-    f : callable
-        ``f(X) -> float`` for arrays of ``X``'s shape.
-    X : ndarray
-    step : float, optional
-        Absolute step; default ``eps**(1/3) * max(1, max|X|)``, which balances
-        the ``O(h^2)`` truncation error against the ``O(eps/h)`` rounding
-        error of a central difference.
-    order : {2, 4}, default 2
-        Order of the stencil: ``(f(X + h) - f(X - h)) / 2h`` (truncation
-        error ``h^2 f^(3) / 6``), or the five-point
-        ``(8 [f(X + h) - f(X - h)] - [f(X + 2h) - f(X - 2h)]) / 12h``
-        (truncation ``h^4 f^(5) / 30``), for functions steep enough that the
-        second-order truncation error shows (costs near the boundary of the
-        stabilizing set).  The default step is the same for both, so the
-        stencil stays close to ``X`` (``X +- 2h`` must be in ``f``'s domain).
-    """
-    X = np.asarray(X, dtype=float)
-    h = float(np.finfo(float).eps ** (1.0 / 3.0) * max(1.0, np.max(np.abs(X)))) if step is None else step
-    if not h > 0:
-        raise InvalidOptionError(f"step must be > 0; got {step!r}")
-    if order not in (2, 4):
-        raise InvalidOptionError(f"order must be 2 or 4; got {order!r}")
+def _stencil(f: Callable[[np.ndarray], float], X: np.ndarray, h: float, order: int) -> np.ndarray:
     G = np.empty_like(X)
     for idx in np.ndindex(X.shape):
         Xp = X.copy()
@@ -60,6 +31,78 @@ def central_difference_gradient(
         Xm[idx] -= h
         G[idx] = (8.0 * d1 - (f(Xp) - f(Xm))) / (12.0 * h)
     return G
+
+
+#: Steps of the adaptive rule: ``eps^(1/5) max(1, max|X|) 4^-k``, ``k = 0..ADAPTIVE_STEPS - 1``.
+ADAPTIVE_STEPS = 6
+
+
+def central_difference_gradient(
+    f: Callable[[np.ndarray], float], X: np.ndarray, *, step: float | str | None = None,
+    order: int = 2,
+) -> np.ndarray:
+    """The gradient of the scalar ``f`` at ``X`` by central differences.
+
+    Parameters
+    ----------
+    f : callable
+        ``f(X) -> float`` for arrays of ``X``'s shape.
+    X : ndarray
+    step : float or "adaptive", optional
+        Absolute step.  Default ``eps**(1/(order+1)) * max(1, max|X|)``,
+        which balances the ``O(h^order)`` truncation error against the
+        ``O(noise/h)`` rounding error for ``f`` accurate to ``eps``
+        (``eps^(1/3) ~ 6e-6``, ``eps^(1/5) ~ 7e-4``).  ``"adaptive"`` (with
+        ``order=4``): the five-point stencil at the steps
+        ``eps^(1/5) max(1, max|X|) 4^-k``, ``k = 0, ..., 5``, and the
+        estimate at the step ``h_k`` whose difference from the next,
+        ``||G_k - G_{k+1}||``, is smallest (that difference bounds the error
+        of ``G_k`` up to a factor near 1 whichever of truncation or noise
+        dominates); steps whose stencil leaves ``f``'s domain (``f``
+        raises :class:`ArithmeticError` or :class:`ValueError`, or returns a
+        non-finite value) are skipped.  For functions computed to less than
+        full precision *and* steep: an LQ cost from a Stein solve is
+        accurate to ~1e-12 relative with a gradient that can be small beside
+        ``|f| / |X|`` (wants a large step), and near the boundary of the
+        stabilizing set it is steep (wants a small one).
+    order : {2, 4}, default 2
+        Order of the stencil: ``(f(X + h) - f(X - h)) / 2h`` (truncation
+        error ``h^2 f^(3) / 6``), or the five-point
+        ``(8 [f(X + h) - f(X - h)] - [f(X + 2h) - f(X - 2h)]) / 12h``
+        (truncation ``h^4 f^(5) / 30``; ``X +- 2h`` must lie in ``f``'s
+        domain).
+    """
+    X = np.asarray(X, dtype=float)
+    if order not in (2, 4):
+        raise InvalidOptionError(f"order must be 2 or 4; got {order!r}")
+    scale = max(1.0, float(np.max(np.abs(X)))) if X.size else 1.0
+    if isinstance(step, str):
+        if step != "adaptive" or order != 4:
+            raise InvalidOptionError(f"step must be a number > 0, None, or 'adaptive' (with "
+                                     f"order=4); got {step!r} with order={order!r}")
+        return _adaptive(f, X, float(np.finfo(float).eps ** 0.2 * scale))
+    h = float(np.finfo(float).eps ** (1.0 / (order + 1)) * scale) if step is None else step
+    if not h > 0:
+        raise InvalidOptionError(f"step must be > 0; got {step!r}")
+    return _stencil(f, X, h, order)
+
+
+def _adaptive(f: Callable[[np.ndarray], float], X: np.ndarray, h0: float) -> np.ndarray:
+    estimates = []
+    for k in range(ADAPTIVE_STEPS):
+        try:
+            G = _stencil(f, X, h0 * 4.0**-k, 4)
+        except (ArithmeticError, ValueError):
+            G = None
+        estimates.append(G if G is not None and np.all(np.isfinite(G)) else None)
+    pairs = [(float(np.linalg.norm(a - b)), k) for k, (a, b) in enumerate(zip(estimates, estimates[1:]))
+             if a is not None and b is not None]
+    if not pairs:
+        last = estimates[-1]
+        if last is None:
+            raise InvalidOptionError("every adaptive step left f's domain; give a smaller step")
+        return last
+    return estimates[min(pairs)[1]]
 
 
 @dataclass(frozen=True)
@@ -88,7 +131,7 @@ def check_gradient(
     G: np.ndarray,
     *,
     rtol: float = 1e-6,
-    step: float | None = None,
+    step: float | str | None = None,
     order: int = 2,
 ) -> GradientCheck:
     """Compare an analytic gradient ``G`` of ``f`` at ``X`` with central

@@ -7,19 +7,23 @@ r"""Lemma 3 (``lemma:policy_grad``): the policy gradients of ``C(K, L)`` are
 
 Checked against finite differences of ``C(K, L)`` at random stabilizing
 pairs of random games satisfying Assumption 1 (:mod:`lqverify.generators`,
-drawn by seed), relative error ``<= 1e-6``.  The five-point stencil
-(``order=4`` of :func:`lqverify.gradcheck.check_gradient`, truncation error
-``O(h^4)``, step ``h = eps^(1/3) max(1, max |X|)``) is used: pairs near the
-boundary of the stabilizing set make the cost steep, and there the
-second-order central difference's truncation error ``h^2 C^(3) / 6`` reaches
-the tolerance (seed 97152022, ``d = 2``, ``rho = 0.9935``: ``1.3e-6`` with the
-three-point stencil, ``4.8e-12`` with the five-point one).  The broken
+drawn by seed), relative error ``<= 1e-6``, with the five-point stencil at an
+adaptive step (``order=4, step="adaptive"`` of
+:func:`lqverify.gradcheck.check_gradient`).  A fixed step fails on some
+draws for a reason that is not the lemma's: pairs near the boundary of the
+stabilizing set make the cost steep (seed 97152022, ``d = 2``,
+``rho = 0.9935``: the three-point stencil at ``h = eps^(1/3)`` has
+truncation error ``1.3e-6``), and elsewhere the cost, from a Stein solve
+accurate to ~1e-12 relative, has a gradient small beside ``C / ||X||``
+(seed 80728098: rounding error ``1.9e-6`` at that step, ``9e-9`` at
+``h = 7e-4``).  The adaptive rule picks, per draw, the step whose
+estimate agrees best with the next smaller one.  The broken
 variant (the sign of ``nabla_L`` flipped, as a descent-for-both bug would
 have it) must fail the same check.
 """
 
 import numpy as np
-from hypothesis import assume, given
+from hypothesis import assume, example, given
 from hypothesis import strategies as st
 
 from lqverify import cost, evaluate
@@ -50,10 +54,12 @@ def _instance(args):
 
 
 @given(instances)
+@example((97152022, 2, 1, 1, 0.5))       # steep: a fixed three-point step fails here
+@example((80728098, 2, 1, 2, 0.0625))    # small gradient: a fixed small step fails here
 def test_lemma3_gradients_match_finite_differences(args):
     game, K, L, ev = _instance(args)
-    ck = check_gradient(lambda X: cost(game, X, L), K, ev.grad_K, rtol=RTOL, order=4)
-    cl = check_gradient(lambda X: cost(game, K, X), L, ev.grad_L, rtol=RTOL, order=4)
+    ck = check_gradient(lambda X: cost(game, X, L), K, ev.grad_K, rtol=RTOL, order=4, step="adaptive")
+    cl = check_gradient(lambda X: cost(game, K, X), L, ev.grad_L, rtol=RTOL, order=4, step="adaptive")
     err = max(ck.relative_error, cl.relative_error)
     record(RESULT, LABEL, "gradients = central differences", passed=ck.passed and cl.passed,
            margin=RTOL - err, ratio=err, instance=f"d={game.d} m1={game.m1} m2={game.m2}")
@@ -65,7 +71,7 @@ def test_lemma3_gradients_match_finite_differences(args):
 def test_broken_variant_is_rejected(args):
     game, K, L, ev = _instance(args)
     assume(np.linalg.norm(ev.grad_L) > 0)  # a random pair is not stationary a.s.
-    bad = check_gradient(lambda X: cost(game, K, X), L, -ev.grad_L, rtol=RTOL, order=4)
+    bad = check_gradient(lambda X: cost(game, K, X), L, -ev.grad_L, rtol=RTOL, order=4, step="adaptive")
     record(RESULT, LABEL, "broken: sign of grad_L flipped", passed=bad.passed, broken=True,
            ratio=bad.relative_error)
     assert not bad.passed

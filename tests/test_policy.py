@@ -126,14 +126,37 @@ def test_W_matrix_matches_definition(case1, sol1):
 
 
 def test_five_point_stencil_where_the_three_point_one_is_too_coarse():
-    # f = exp(a x): third derivative a^3 e^(ax); at a = 50 the three-point
-    # stencil's truncation error a^2 h^2 / 6 ~ 1e-8 relative, the five-point
-    # one's a^4 h^4 / 30 ~ 1e-16 (rounding then dominates, ~1e-11).
+    # f = exp(a x): at a = 50 the three-point stencil's truncation error
+    # a^2 h^2 / 6 ~ 1e-8 relative; the five-point one's a^4 h^4 / 30 is
+    # ~1e-16 at the same step, and the adaptive rule finds such a step.
     f = lambda X: float(np.exp(50.0 * X[0, 0]))
     X = np.array([[0.1]])
     G = np.array([[50.0 * np.exp(5.0)]])
+    h = float(np.finfo(float).eps ** (1 / 3))
     e2 = check_gradient(f, X, G, order=2).relative_error
-    e4 = check_gradient(f, X, G, order=4).relative_error
-    assert 1e-9 < e2 < 1e-7 and e4 < 1e-10, (e2, e4)
+    e4 = check_gradient(f, X, G, order=4, step=h).relative_error
+    ea = check_gradient(f, X, G, order=4, step="adaptive").relative_error
+    assert 1e-9 < e2 < 1e-7 and e4 < 1e-10 and ea < 1e-10, (e2, e4, ea)
     with pytest.raises(InvalidOptionError, match="order must be 2 or 4"):
         check_gradient(f, X, G, order=3)
+    with pytest.raises(InvalidOptionError, match="'adaptive'"):
+        check_gradient(f, X, G, order=2, step="adaptive")
+
+
+def test_adaptive_step_handles_noise_and_a_small_domain():
+    # A function computed to ~1e-12 relative (like a cost from a Stein
+    # solve) with a small gradient: the noise over a 6e-6 step swamps it,
+    # the adaptive rule picks a larger step.  And a domain |x| < 1e-3 that
+    # the largest adaptive steps leave: those are skipped.
+    rng = np.random.default_rng(0)
+    noisy = lambda X: 1e3 + 0.01 * X[0, 0] ** 2 + 1e-9 * rng.uniform(-1, 1)
+    X, G = np.array([[1.0]]), np.array([[0.02]])
+    assert check_gradient(noisy, X, G, order=2, rtol=1e-3).relative_error > 1e-3
+    assert check_gradient(noisy, X, G, order=4, step="adaptive", rtol=1e-3).passed
+
+    def small_domain(X):
+        if abs(X[0, 0]) >= 1e-3:
+            raise ValueError("outside the domain")
+        return float(np.sin(X[0, 0]))
+    chk = check_gradient(small_domain, np.zeros((1, 1)), np.ones((1, 1)), order=4, step="adaptive")
+    assert chk.relative_error < 1e-10, chk.relative_error
