@@ -156,18 +156,37 @@ def _raw_game(draw: Any, d: int, m1: int, m2: int, radius: tuple[float, float], 
     return A, B, C, Q, Ru, Rv, Sigma0
 
 
+def _assumption_1_game(A, B, C, Q, Ru, Rv, Sigma0, margin_i, margin_ii, max_P_norm):
+    """:func:`shrink_C_until_assumption_1`, with ``||P*||_2 <= max_P_norm ||Q||_2``.
+
+    If ``(A, B)`` is not stabilizable, or only barely (an unstable mode that
+    ``B`` hardly reaches makes ``P*`` huge: ``A = diag(0, 1.125)``,
+    ``B = [1, -2^-20]^T`` gives ``||P*|| = 5.8e11``), ``A`` is scaled to
+    spectral norm ``0.9, 0.45, ...`` (then ``K = 0`` stabilizes and, as
+    ``C -> 0``, ``||P*|| <= ||Q|| / (1 - ||A||^2)``), and as a last resort
+    ``C`` is set to 0: so this always returns, for ``max_P_norm >= 2``.
+    """
+    nQ = float(np.linalg.norm(Q, 2))
+    for k in range(9):
+        if k:
+            A = A * (0.9 * 2.0 ** -(k - 1) / max(float(np.linalg.norm(A, 2)), 1e-300))
+        if k == 8:
+            C = np.zeros_like(C)
+        try:
+            game, sol = shrink_C_until_assumption_1(A, B, C, Q, Ru, Rv, Sigma0,
+                                                    margin_i=margin_i, margin_ii=margin_ii)
+        except NoStabilizingSolutionError:
+            continue
+        if float(np.linalg.norm(sol.P, 2)) <= max_P_norm * nQ:
+            return game, sol
+    raise AssertionError("unreachable: ||A|| <= 0.9 / 2^6 and C = 0 bound ||P*||")  # pragma: no cover
+
+
 @st.composite
-def _games(draw: Any, d, m1, m2, margin_i, margin_ii, radius, cond):
+def _games(draw: Any, d, m1, m2, margin_i, margin_ii, radius, cond, max_P_norm=np.inf):
     dims = draw(d), draw(m1), draw(m2)
     A, B, C, Q, Ru, Rv, Sigma0 = draw(_raw_game(*dims, radius, cond))
-    try:
-        return shrink_C_until_assumption_1(A, B, C, Q, Ru, Rv, Sigma0, margin_i=margin_i,
-                                           margin_ii=margin_ii)
-    except NoStabilizingSolutionError:
-        # (A, B) not stabilizable even with the lift: make A stable (K = 0 works).
-        A = A * (0.9 / max(np.max(np.abs(np.linalg.eigvals(A))), 1e-12))
-        return shrink_C_until_assumption_1(A, B, C, Q, Ru, Rv, Sigma0, margin_i=margin_i,
-                                           margin_ii=margin_ii)
+    return _assumption_1_game(A, B, C, Q, Ru, Rv, Sigma0, margin_i, margin_ii, max_P_norm)
 
 
 def games(*, d: int | st.SearchStrategy[int] = st.integers(1, 4),
@@ -175,6 +194,7 @@ def games(*, d: int | st.SearchStrategy[int] = st.integers(1, 4),
           m2: int | st.SearchStrategy[int] = st.integers(1, 2),
           margin_i: float = 0.1, margin_ii: float = 0.1,
           open_loop_radius: tuple[float, float] = (0.5, 1.2), cond: float = 10.0,
+          max_P_norm: float = 1e4,
           ) -> st.SearchStrategy[tuple[ZeroSumLQGame, GameSolution]]:
     """Games satisfying Assumption 1, with their exact solution.
 
@@ -185,8 +205,12 @@ def games(*, d: int | st.SearchStrategy[int] = st.integers(1, 4),
     ``lambda_min(Rv - C^T P* C) >= margin_i lambda_min(Rv)``,
     ``lambda_min(Q - L*^T Rv L*) >= margin_ii lambda_min(Q)`` and ``P* > 0``
     (:func:`lqverify.generators.shrink_C_until_assumption_1`); small margins
-    give games near the boundary of Assumption 1.  If ``(A, B)`` is not
-    stabilizable ``A`` is rescaled to radius 0.9.
+    give games near the boundary of Assumption 1.  ``||P*||_2 <=
+    max_P_norm ||Q||_2``: if ``(A, B)`` is not stabilizable, or so barely
+    that ``P*`` exceeds that (an unstable mode ``B`` hardly reaches), ``A``
+    is scaled to spectral norm ``0.9`` (then ``0.45, ...``) and ``C`` shrunk
+    again (documented fallback; the thorough profile found a game with
+    ``||P*|| = 5.8e11`` before it existed).
 
     Yields ``(game, solution)``.
     """
@@ -196,8 +220,10 @@ def games(*, d: int | st.SearchStrategy[int] = st.integers(1, 4),
     if not 0 < lo <= hi:
         raise InvalidOptionError(f"open_loop_radius must be (low, high) with 0 < low <= high; "
                                  f"got {open_loop_radius!r}")
+    if not (isinstance(max_P_norm, (int, float)) and max_P_norm >= 2):
+        raise InvalidOptionError(f"max_P_norm must be a number >= 2; got {max_P_norm!r}")
     return _games(_dim("d", d), _dim("m1", m1), _dim("m2", m2), margin_i, margin_ii,
-                  (float(lo), float(hi)), float(cond))
+                  (float(lo), float(hi)), float(cond), float(max_P_norm))
 
 
 @st.composite

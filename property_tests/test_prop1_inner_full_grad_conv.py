@@ -13,7 +13,9 @@ relative size in ``[0.05, 0.5]``, halved until ``rho <= 0.99``: ``K0`` must
 differ from ``K(L)`` for a rate to be measurable) and run with the
 library's default step (:func:`lqverify.algorithms.inner.default_alpha`:
 ``1/2`` for gn, ``1/(2 ||Ru + B^T P_0 B||)`` for npg, that over
-``||Sigma_0||`` for pg) for at most ``MAX_ITER`` steps.  The check on a run:
+``||Sigma_0||`` for pg) for at most ``MAX_ITER`` steps; if that run fails the
+check, the default halved, up to ``MAX_HALVINGS = 10`` times (the claim is
+for *some* constant step; the number of halvings is recorded).  The check on a run:
 (i) ``P_L* > 0`` and ``rho(A - B K(L) - C L) < 1``; (ii) the run never left
 the stabilizing set; (iii) the gap ``g_tau = C(K_tau, L) - C(K(L), L)``
 never increases (beyond rounding) and the rate fitted by least squares to
@@ -24,9 +26,16 @@ Broken input, rejected by the same check: 100 times the default step,
 which (in 200 of 200 trial draws) leaves the stabilizing set at once.
 
 Not tested: the existence claim in ii) and iii) is for *some* small enough
-constant step; the paper gives no value, so the test uses the library's
-defaults -- a failure there would not contradict the paper (none was
-observed).  The rate constant itself (from Fazel et al., Theorem 7) is not
+constant step; the paper gives no value, so the test tries the library's
+default and ``2^-10`` times it -- a failure would mean no step in that
+range works, not that none exists (none was observed).  The thorough
+profile once found a game on which inner pg at the default step left the
+stabilizing set (the default is a heuristic, not the paper's constant):
+``A = diag(0, 1.125)``, ``B = [1, -2^-20]^T``, ``C = 0``, identity weights,
+``L = 0``, ``K0 = [0, -185685.3]`` (``||P|| = 5.8e11``: ``B`` barely reaches
+the unstable mode); one halving of the step passed there (fitted rate
+0.99985).  :func:`lqverify.strategies.games` now bounds ``||P*||`` and no
+longer draws such games.  The rate constant itself (from Fazel et al., Theorem 7) is not
 compared with the fitted rate.
 """
 
@@ -51,6 +60,9 @@ GAP_FLOOR = 1e-10
 #: Enough for the slowest default-step pg run seen (rate ~0.96) to show its
 #: rate; gn and npg stop after a few to ~100 steps.
 MAX_ITER = 300
+#: Halvings of the default step tried before the check fails (the
+#: proposition claims *some* constant step works; 2^-10 of the default).
+MAX_HALVINGS = 10
 #: The broken variant's step multiplier.
 BROKEN_FACTOR = 100.0
 
@@ -110,14 +122,26 @@ def _desc(game, update, info):
             f"iterations={info['iterations']} status={info['status']}")
 
 
+def constant_step_search(game, L, inn, K0, update):
+    """Proposition 1 ii)-iii) for the constant steps ``alpha_0 2^-j``,
+    ``j = 0..MAX_HALVINGS`` (``alpha_0`` the library default), smallest ``j``
+    first: ``(passed, info, j)`` for the first step that passes, or the last
+    one tried."""
+    alpha0 = default_alpha(game, evaluate(game, K0, L), update)
+    for j in range(MAX_HALVINGS + 1):
+        passed, info = inner_convergence_check(game, L, inn, K0, update, alpha0 * 2.0**-j)
+        if passed:
+            break
+    return passed, info, j
+
+
 @given(inner_instances())
 def test_inner_updates_stay_stabilizing_and_converge_linearly(inst):
     game, L, inn, K0, update = inst
-    alpha = default_alpha(game, evaluate(game, K0, L), update)
-    passed, info = inner_convergence_check(game, L, inn, K0, update, alpha)
-    record(RESULT, LABEL, f"inner {update}: stabilizing, monotone, fitted rate < 1", passed=passed,
-           margin=1 - info["rate"], rate=info["rate"], ratio=info["max_rise"],
-           instance=_desc(game, update, info))
+    passed, info, halvings = constant_step_search(game, L, inn, K0, update)
+    record(RESULT, LABEL, f"inner {update}: a constant step keeps it stabilizing, monotone, "
+           "fitted rate < 1", passed=passed, margin=1 - info["rate"], rate=info["rate"],
+           ratio=info["max_rise"], instance=f"{_desc(game, update, info)} halvings={halvings}")
     assert passed, info
 
 

@@ -7,6 +7,7 @@ from hypothesis import strategies as st
 
 from lqverify import InvalidOptionError, is_stabilizing
 from lqverify.projections import omega_margin
+from lqverify.strategies import _assumption_1_game  # the fallback, tested on its own
 from lqverify.strategies import (
     games,
     games_failing_ii,
@@ -38,6 +39,18 @@ def test_grid_arrays_are_on_the_grid(X):
     assert np.all(nonzero >= 0.5 * 2.0**-20)                # so no subnormals
 
 
+def test_barely_stabilizable_draw_is_rescaled_to_bound_P():
+    # Found by the thorough profile (Proposition 1): an unstable mode that B
+    # hardly reaches gives ||P*|| = 5.8e11; the strategy rescales A instead.
+    A, B, C, I = np.diag([0.0, 1.125]), np.array([[1.0], [-2.0**-20]]), np.zeros((2, 1)), np.eye(2)
+    raw = (A, B, C, I, np.eye(1), np.eye(1), I, 0.1, 0.1)
+    _, sol = _assumption_1_game(*raw, np.inf)
+    assert np.linalg.norm(sol.P, 2) > 1e11
+    game, sol = _assumption_1_game(*raw, 1e4)
+    assert np.linalg.norm(sol.P, 2) <= 1e4 and np.linalg.norm(game.A, 2) <= 0.9 + 1e-15
+    assert sol.assumption.i and sol.assumption.ii
+
+
 @FAST
 @given(games(margin_i=0.2, margin_ii=0.3))
 def test_games_satisfy_assumption_1_with_margins(pair):
@@ -46,6 +59,7 @@ def test_games_satisfy_assumption_1_with_margins(pair):
     assert rep.i and rep.ii and sol.status == "solved"
     assert rep.Rv_minus_CtPC_min_eig >= 0.2 * np.linalg.eigvalsh(game.Rv)[0] * (1 - 1e-12)
     assert rep.Q_minus_LtRvL_min_eig >= 0.3 * np.linalg.eigvalsh(game.Q)[0] * (1 - 1e-12)
+    assert np.linalg.norm(sol.P, 2) <= 1e4 * np.linalg.norm(game.Q, 2)
 
 
 @settings(max_examples=8, deadline=None)
@@ -81,6 +95,7 @@ def test_pairs_and_omega_members(data):
     (lambda: games(margin_i=1.5), "margin_i must lie in"),
     (lambda: games(d=0), "d must be an integer in"),
     (lambda: games(open_loop_radius=(2.0, 1.0)), "open_loop_radius"),
+    (lambda: games(max_P_norm=1.0), "max_P_norm must be"),
     (lambda: games_failing_ii(max_halvings=0), "max_halvings"),
 ])
 def test_bad_options(call, message):
