@@ -22,8 +22,11 @@ never increases (beyond rounding) and the rate fitted by least squares to
 ``log g_tau`` (over the ``g_tau`` above the rounding floor ``GAP_FLOOR``
 relative) is ``< 1``.  The fitted rate is recorded.
 
-Broken input, rejected by the same check: 100 times the default step,
-which (in 200 of 200 trial draws) leaves the stabilizing set at once.
+Broken input, rejected by the same per-run check (:func:`inner_convergence_check`):
+100 times the default step, run once, without halvings (the claim is that
+*small* steps work; halving 100 x the default would walk back into the range
+the property tries), which (in 200 of 200 trial draws) leaves the
+stabilizing set at once.
 
 Not tested: the existence claim in ii) and iii) is for *some* small enough
 constant step; the paper gives no value, so the test tries the library's
