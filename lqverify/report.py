@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import ast
 import json
+import math
 import os
 import shutil
 import subprocess
@@ -214,6 +215,13 @@ def _summaries(tests_dir: Path, obs_dir: Path, junit: Path) -> list[ResultSummar
     return out
 
 
+def _fmt_rate(r: float) -> str:
+    """A rate with enough digits to tell it from 1 (``0.99998``, not ``1``)."""
+    if 0.0 < r < 1.0 and 1.0 - r < 1e-3:
+        return f"{r:.{int(-math.log10(1.0 - r)) + 2}g}"
+    return f"{r:.3g}"
+
+
 def _figures(summaries: list[ResultSummary], fig_dir: Path) -> list[Path]:
     import matplotlib
 
@@ -333,7 +341,7 @@ def _markdown(summaries, profile, elapsed, repro, figs, pytest_tail) -> str:
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for s in summaries:
-        rates = "—" if not s.rates else f"{min(s.rates):.3g} … {max(s.rates):.3g}"
+        rates = "—" if not s.rates else f"{_fmt_rate(min(s.rates))} … {_fmt_rate(max(s.rates))}"
         tests = f"{s.tests_passed} passed" + (f", **{s.tests_failed} failed**" if s.tests_failed else "")
         lines.append(
             f"| {s.result} | `{s.label}` | `{s.module}` | {tests} | {s.instances} "
@@ -356,7 +364,8 @@ def _markdown(summaries, profile, elapsed, repro, figs, pytest_tail) -> str:
         lines.append(f"Instances: {s.instances} ({s.instances_passed} passed); broken variants "
                      f"rejected: {s.broken_rejected}/{s.broken}; worst margin "
                      f"{_fmt(s.worst_margin)}; max ratio {_fmt(s.max_ratio)}"
-                     + (f"; fitted rates {min(s.rates):.4g} to {max(s.rates):.4g}" if s.rates else "")
+                     + (f"; fitted rates {_fmt_rate(min(s.rates))} to {_fmt_rate(max(s.rates))}"
+                        if s.rates else "")
                      + ".")
         if s.unchecked:
             lines.append("Not checked (the check could not be made on these instances): "
