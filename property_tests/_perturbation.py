@@ -10,7 +10,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from hypothesis import settings
+from hypothesis import assume, settings
 from hypothesis import strategies as st
 
 from lqverify.game import ZeroSumLQGame
@@ -18,6 +18,7 @@ from lqverify.projections import default_zeta
 from lqverify.riccati import solve_inner
 from lqverify.strategies import games, omega_members, grid_arrays
 
+from ._operators import n2
 from ._record import record
 
 __all__ = ["T_FRACTIONS", "REF", "GROWTH", "NOISE_REL", "LIMIT_RTOL", "CURV_FACTOR",
@@ -25,7 +26,9 @@ __all__ = ["T_FRACTIONS", "REF", "GROWTH", "NOISE_REL", "LIMIT_RTOL", "CURV_FACT
            "direction", "omega_radius", "lipschitz_profile", "bounded", "against_constant",
            "instances", "describe", "sign_change_instance", "not_checked_reason",
            "record_comparison", "broken_scaling_decidable",
-           "constant_not_finite_reason", "zero_B_instance"]
+           "constant_not_finite_reason", "zero_B_instance", "LipschitzCheck",
+           "lipschitz_check", "assert_lipschitz", "check_broken_scaling",
+           "check_broken_zero_constant", "DER_RTOL", "central_difference_allowance"]
 
 T_FRACTIONS = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6)
 REF = 2            # t_ref = r 1e-4
@@ -59,14 +62,15 @@ LIMIT_RTOL = 1e-6
 CURV_FACTOR = 2.0
 #: Finite-t comparison (the bound is claimed exactly there): rounding only.
 BOUND_RTOL = 1e-9
+#: Tolerance of a central difference against an analytic directional
+#: derivative (Lemmas 9 and 10), relative, before the allowances of
+#: :func:`central_difference_allowance`.
+DER_RTOL = 1e-4
 
 #: The broken variant needs fewer examples than the property (a third of
 #: the profile's, at least 5).
 BROKEN_SETTINGS = settings(max_examples=max(5, settings().max_examples // 3))
 
-
-def n2(M) -> float:
-    return float(np.linalg.norm(M, 2))
 
 
 def _commutation(n: int) -> np.ndarray:
@@ -131,6 +135,16 @@ def paper_constants(game, L, inn=None) -> dict:
     return dict(f=f, g=g, phi=phi, theta=theta, psi=psi, ell=ell, p=p, B_P=B_P,
                 r_L=float(min(radii)), B_K=B_K, r_K=r_K, B_Sigma=2.0 * lin,
                 r_Sigma=_safe_div(lin, quad))
+
+
+def central_difference_allowance(dX, nX, t, r):
+    """Error allowed to a central difference with step ``t`` against the
+    analytic derivative ``dX`` of a map ``X`` (``nX = ||X||``): relative
+    ``DER_RTOL``, plus truncation ``(t^2 / 6) ||X^(3)||`` with ``X`` varying on
+    the scale ``r`` (``||X^(3)|| <~ 60 ||X|| / r^3``, so ``<= 10 (t / r)^2 ||X|| / r``;
+    this term matters where the directional derivative vanishes, e.g. at a
+    stationary point), plus rounding ``2 NOISE_REL ||X|| / t``."""
+    return (DER_RTOL * n2(dX) + 10.0 * (t / r) ** 2 * nX / r + 2.0 * NOISE_REL * nX / t)
 
 
 def direction(raw):
@@ -335,3 +349,72 @@ def zero_B_instance():
     game = ZeroSumLQGame(A=M(0.9), B=M(0.0), C=M(2.0**-20), Q=M(1.0), Ru=M(1.0), Rv=M(1.0),
                          Sigma0=M(1.0), name="B = 0 regression")
     return game, default_zeta(game), np.zeros((1, 1)), np.ones((1, 1))
+
+
+class LipschitzCheck(NamedTuple):
+    """What :func:`lipschitz_check` measured: the profile, ``Omega``'s radius
+    ``r`` at ``L``, the local reading (:func:`bounded`), the comparison with the
+    constant and the instance description."""
+    prof: Profile
+    r: float
+    ok: bool
+    cmp: Comparison
+    where: str
+
+
+def lipschitz_check(result, label, f, game, zeta, L, D, *, quantity, const, radius,
+                    constant_name) -> LipschitzCheck:
+    """The shared property check of the perturbation results: the profile of
+    ``f`` at ``L`` along ``D``, its local reading (recorded as ``"{quantity}
+    bounded as t -> 0"``) and its comparison with ``const`` within ``radius``
+    (recorded by :func:`record_comparison` under ``constant_name``).  Asserts
+    nothing: :func:`assert_lipschitz` does, so a caller can record more first."""
+    r = omega_radius(game, L, zeta)
+    where = describe(game, L, r, const, radius)
+    prof = lipschitz_profile(f, L, D, r)
+    ok, margin, growth = bounded(prof)
+    record(result, label, f"{quantity} bounded as t -> 0", passed=ok, margin=margin,
+           ratio=growth, instance=where)
+    cmp = against_constant(prof, const, radius)
+    record_comparison(result, label, constant_name, cmp, game=game, L=L, radius=radius,
+                      ts=prof.ts, where=where, const=const)
+    return LipschitzCheck(prof, r, ok, cmp, where)
+
+
+def assert_lipschitz(chk: LipschitzCheck, constants) -> None:
+    """The local reading passed and neither comparison failed (a comparison
+    that could not be made, ``None``, is recorded as not checked)."""
+    assert chk.ok, chk.prof
+    assert chk.cmp.limit_ok is not False, (chk.prof, constants)
+    assert chk.cmp.finite_ok is not False, (chk.prof, constants)
+
+
+def check_broken_scaling(result, label, f, game, zeta, L, D) -> None:
+    """The broken variant shared by the perturbation results: the perturbation
+    ``sqrt(t r) D`` divided by ``t`` (a quotient growing like ``t^-1/2``), on
+    draws where that is decidable (:func:`broken_scaling_decidable`); the
+    local reading must reject it."""
+    r = omega_radius(game, L, zeta)
+    prof = lipschitz_profile(f, L, D, r)
+    # Only where the broken scaling is decidable: derivative visible above
+    # rounding, f first-order linear up to h = r 1e-2 (see the helper).
+    assume(broken_scaling_decidable(prof))
+    prof = lipschitz_profile(f, L, D, r, wrong_scale=True)
+    ok, margin, growth = bounded(prof)
+    record(result, label, "broken: perturbation sqrt(t r) D divided by t", passed=ok,
+           broken=True, margin=margin, ratio=growth,
+           instance=f"d={game.d} m1={game.m1} m2={game.m2} r={r:.2e}")
+    assert not ok
+
+
+def check_broken_zero_constant(result, label, f, game, zeta, D, *, name) -> None:
+    """The broken constant ``0`` (a constant without its ``||C||`` terms, which
+    is ``0`` at ``L = 0``), at ``L = 0``: the limit comparison must reject it.
+    The caller restricts to draws where the first-order term is sizable."""
+    L = np.zeros((game.m2, game.d))
+    r = omega_radius(game, L, zeta)
+    prof = lipschitz_profile(f, L, D, r)
+    cmp = against_constant(prof, 0.0, 0.0)
+    record(result, label, name, passed=cmp.limit_ok, broken=True, margin=cmp.limit_margin,
+           instance=f"d={game.d} m1={game.m1} m2={game.m2} ||C D||={n2(game.C @ D):.3g}")
+    assert not cmp.limit_ok, prof

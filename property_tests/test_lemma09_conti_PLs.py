@@ -44,33 +44,20 @@ from lqverify._linalg import solve_stein
 from lqverify.riccati import solve_inner
 from lqverify.strategies import games, omega_underline_members, grid_arrays
 
+from ._perturbation import (NOISE_REL, T_FRACTIONS, Profile, bounded, central_difference_allowance,
+                            direction)
 from ._record import record
 
 RESULT, LABEL = "Lemma 9", "lemma:conti_PLs"
 
-#: Perturbation sizes, as fractions of the admissible radius ``r``.
-T_FRACTIONS = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6)
-#: Index of ``t = r 1e-4``, the reference quotient.
-REF = 2
-#: Growth of the quotient allowed below the reference (a C^1 map has
-#: ``q(t) -> ||dP||``, so the quotients agree to ``O(t)``; 2 is generous).
-GROWTH = 2.0
-#: Relative rounding error allowed in one evaluation of ``P_L*``.
-NOISE_REL = 1e-11
-#: Tolerance of the central difference against the analytic derivative.
-DER_RTOL = 1e-4
+# The perturbation sizes T_FRACTIONS (fractions of the admissible radius r),
+# the rounding allowance NOISE_REL, the local reading `bounded` (with its
+# reference index REF and GROWTH) and the central-difference allowance are
+# those of the perturbation results (property_tests/_perturbation.py).
 
 #: The broken variants need fewer examples than the property (a third of
 #: the profile's, at least 5).
 BROKEN_SETTINGS = settings(max_examples=max(5, settings().max_examples // 3))
-
-def _direction(raw):
-    """``raw`` scaled to spectral norm 1 (``e_11`` if ``raw`` is zero)."""
-    if not np.any(raw):
-        raw = np.zeros_like(raw)
-        raw[0, 0] = 1.0
-    return raw / np.linalg.norm(raw, 2)
-
 
 def _radius(game, L, fraction=0.5):
     """Largest ``t <= 1`` with ``lambda_min(Q - (L+tD)^T Rv (L+tD)) >= (1 - fraction) m``
@@ -91,16 +78,9 @@ def _quotients(f, L, D, r, *, jump=False):
 
 
 def _bounded(ts, q, scale):
-    """The check: ``q(t) <= GROWTH max_{t' >= t_ref} q(t') + 2 NOISE_REL scale / t``
-    for all ``t <= t_ref``; returns ``(passed, worst margin, q(t_min) / q(t_ref))``."""
-    # The reference is the largest quotient at t >= t_ref, not q(t_ref)
-    # alone: ||a + b t|| can pass near 0 at t_ref when the first- and
-    # second-order terms cancel (the thorough profile found such draws,
-    # ||L|| ~ 1e-37 with q dipping 40x at t_ref), which is no failure.
-    allow = GROWTH * np.max(q[:REF + 1]) + 2.0 * NOISE_REL * scale / ts[REF:]
-    margins = (allow - q[REF:]) / np.maximum(allow, np.finfo(float).tiny)
-    growth = q[-1] / q[REF] if q[REF] > 0 else float("nan")
-    return bool(np.all(margins >= 0)), float(np.min(margins)), growth
+    """:func:`bounded` of ``property_tests/_perturbation.py`` on these quotients:
+    ``(passed, worst margin, q(t_min) / reference)``."""
+    return bounded(Profile(ts, q, scale, 0.0))
 
 
 def _dP(game, L, inn, D, *, with_dA=True):
@@ -115,22 +95,12 @@ def _dP(game, L, inn, D, *, with_dA=True):
     return solve_stein(A_cl.T, (G + G.T) / 2.0)
 
 
-def _allowance(dP, nP, t, r):
-    """Error of a central difference with step ``t``: relative ``DER_RTOL``,
-    plus truncation ``(t^2 / 6) ||P'''||`` with ``P`` varying on the scale ``r``
-    (``||P'''|| <~ 60 ||P|| / r^3``, so ``<= 10 (t / r)^2 ||P|| / r``; this
-    term matters where the directional derivative vanishes, e.g. at a
-    stationary point), plus rounding ``2 NOISE_REL ||P|| / t``."""
-    return (DER_RTOL * float(np.linalg.norm(dP, 2)) + 10.0 * (t / r) ** 2 * nP / r
-            + 2.0 * NOISE_REL * nP / t)
-
-
 def _derivative_check(game, L, inn, D, r, *, with_dA=True):
     t = r * 1e-3
     fd = (solve_inner(game, L + t * D).P - solve_inner(game, L - t * D).P) / (2.0 * t)
     dP = _dP(game, L, inn, D, with_dA=with_dA)
     err = float(np.linalg.norm(fd - dP, 2))
-    allow = _allowance(dP, float(np.linalg.norm(inn.P, 2)), t, r)
+    allow = central_difference_allowance(dP, float(np.linalg.norm(inn.P, 2)), t, r)
     return err <= allow, (allow - err) / allow, err
 
 
@@ -138,7 +108,7 @@ def _derivative_check(game, L, inn, D, r, *, with_dA=True):
 def instances(draw):
     game, sol = draw(games())
     L = draw(omega_underline_members(game, max_fill=0.95))
-    D = _direction(draw(grid_arrays(L.shape)))
+    D = direction(draw(grid_arrays(L.shape)))
     return game, L, D
 
 
@@ -177,7 +147,7 @@ def test_broken_variants_are_rejected(inst):
     jump_counts = q[0] * ts[0] > 1e3 * NOISE_REL * scale
     full, part = _dP(game, L, inn, D), _dP(game, L, inn, D, with_dA=False)
     dA_counts = (np.linalg.norm(full - part, 2)
-                 > 10.0 * _allowance(full, np.linalg.norm(inn.P, 2), r * 1e-3, r))
+                 > 10.0 * central_difference_allowance(full, np.linalg.norm(inn.P, 2), r * 1e-3, r))
     assume(jump_counts or dA_counts)
     if jump_counts:
         passed, margin, growth = _bounded(ts, q, scale)

@@ -42,19 +42,19 @@ from lqverify._linalg import solve_stein
 from lqverify.policy import closed_loop_spectral_radius, evaluate
 from lqverify.strategies import games, stabilizing_pairs, grid_arrays
 
+from ._perturbation import NOISE_REL, T_FRACTIONS, Profile, bounded, central_difference_allowance
 from ._record import record
 
 RESULT, LABEL = "Lemma 10", "lemma:conti_Sigma"
 
-T_FRACTIONS = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6)
-REF = 2          # t = r 1e-4
-GROWTH = 2.0     # quotients of a C^1 map agree to O(t); 2 is generous
-NOISE_REL = 1e-11
-DER_RTOL = 1e-4
+# T_FRACTIONS, NOISE_REL, the local reading `bounded` (with REF, t = r 1e-4,
+# and GROWTH) and the central-difference allowance are those of the
+# perturbation results (property_tests/_perturbation.py).
 
 #: The broken variants need fewer examples than the property (a third of
 #: the profile's, at least 5).
 BROKEN_SETTINGS = settings(max_examples=max(5, settings().max_examples // 3))
+
 
 def _direction(rawK, rawL):
     if not (np.any(rawK) or np.any(rawL)):
@@ -85,14 +85,8 @@ def _evaluations(game, K, L, DK, DL, r, *, jump=False):
 
 
 def _bounded(ts, q, scale):
-    # The reference is the largest quotient at t >= t_ref, not q(t_ref)
-    # alone: ||a + b t|| can pass near 0 at t_ref when the first- and
-    # second-order terms cancel (the thorough profile found such draws,
-    # ||L|| ~ 1e-37 with q dipping 40x at t_ref), which is no failure.
-    allow = GROWTH * np.max(q[:REF + 1]) + 2.0 * NOISE_REL * scale / ts[REF:]
-    margins = (allow - q[REF:]) / np.maximum(allow, np.finfo(float).tiny)
-    growth = q[-1] / q[REF] if q[REF] > 0 else float("nan")
-    return bool(np.all(margins >= 0)), float(np.min(margins)), growth
+    """:func:`bounded` of ``property_tests/_perturbation.py`` on these quotients."""
+    return bounded(Profile(ts, q, scale, 0.0))
 
 
 def _quotient_checks(ts, ev0, evs):
@@ -116,16 +110,6 @@ def _derivatives(game, ev, DK, DL, *, full_sigma=True):
     return {"Sigma": dS, "P": solve_stein(A_cl.T, (GP + GP.T) / 2.0)}
 
 
-def _allowance(dX, nX, t, r):
-    """Error of a central difference with step ``t``: relative ``DER_RTOL``,
-    plus truncation ``(t^2 / 6) ||X'''||`` with ``X`` varying on the scale ``r``
-    (``||X'''|| <~ 60 ||X|| / r^3``, so ``<= 10 (t / r)^2 ||X|| / r``; this
-    term matters where the directional derivative vanishes, e.g. at a
-    stationary point), plus rounding ``2 NOISE_REL ||X|| / t``."""
-    return (DER_RTOL * float(np.linalg.norm(dX, 2)) + 10.0 * (t / r) ** 2 * nX / r
-            + 2.0 * NOISE_REL * nX / t)
-
-
 def _derivative_checks(game, ev0, DK, DL, r, *, full_sigma=True):
     t = r * 1e-3
     K, L = ev0.K, ev0.L
@@ -135,7 +119,7 @@ def _derivative_checks(game, ev0, DK, DL, r, *, full_sigma=True):
     for name in ("Sigma", "P"):
         fd = (getattr(ep, name) - getattr(em, name)) / (2.0 * t)
         err = float(np.linalg.norm(fd - an[name], 2))
-        allow = _allowance(an[name], float(np.linalg.norm(getattr(ev0, name), 2)), t, r)
+        allow = central_difference_allowance(an[name], float(np.linalg.norm(getattr(ev0, name), 2)), t, r)
         out[name] = (err <= allow, (allow - err) / allow, err, allow)
     return out
 
@@ -185,7 +169,7 @@ def test_broken_variants_are_rejected(inst):
     jump_counts = quot["Sigma"][0][0] * ts[0] > 1e3 * NOISE_REL * nS
     full = _derivatives(game, ev0, DK, DL)["Sigma"]
     part = _derivatives(game, ev0, DK, DL, full_sigma=False)["Sigma"]
-    drop_counts = np.linalg.norm(full - part, 2) > 10.0 * _allowance(full, nS, r * 1e-3, r)
+    drop_counts = np.linalg.norm(full - part, 2) > 10.0 * central_difference_allowance(full, nS, r * 1e-3, r)
     assume(jump_counts or drop_counts)
     if jump_counts:
         _, _, ok, margin, growth = quot["Sigma"]

@@ -47,6 +47,7 @@ from lqverify.projections import default_zeta
 from lqverify.riccati import solve_inner
 from lqverify.strategies import games, omega_members, stabilizing_pairs
 
+from ._operators import n2
 from ._record import record
 
 RESULT, LABEL = "Lemma 11", "lemma:bound_P_L_Sigma_L"
@@ -54,9 +55,6 @@ RESULT, LABEL = "Lemma 11", "lemma:bound_P_L_Sigma_L"
 RTOL = 1e-10
 BROKEN_SETTINGS = settings(max_examples=max(5, settings().max_examples // 3))
 
-
-def n2(M):
-    return float(np.linalg.norm(M, 2))
 
 
 @st.composite

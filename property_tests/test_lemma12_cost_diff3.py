@@ -58,6 +58,7 @@ from lqverify.projections import default_zeta
 from lqverify.riccati import solve_inner
 from lqverify.strategies import games, omega_members
 
+from ._operators import n2
 from ._record import record
 
 RESULT, LABEL = "Lemma 12", "lemma:Cost_Diff3"
@@ -65,9 +66,6 @@ RESULT, LABEL = "Lemma 12", "lemma:Cost_Diff3"
 RTOL = 1e-10
 BROKEN_SETTINGS = settings(max_examples=max(5, settings().max_examples // 3))
 
-
-def n2(M):
-    return float(np.linalg.norm(M, 2))
 
 
 def sym(M):

@@ -78,7 +78,7 @@ uniform (``Omega``-wide) form of the corrected constant.
 """
 
 import numpy as np
-from hypothesis import assume, example, given
+from hypothesis import example, given
 
 from lqverify.game import ZeroSumLQGame
 from lqverify.projections import default_zeta
@@ -88,21 +88,21 @@ from ._perturbation import (
     BROKEN_SETTINGS,
     REF,
     against_constant,
-    bounded,
+    assert_lipschitz,
+    check_broken_scaling,
     constant_not_finite_reason,
-    broken_scaling_decidable,
     describe,
     instances,
+    lipschitz_check,
     lipschitz_profile,
     n2,
     omega_radius,
     paper_constants,
-    record_comparison,
     sign_change_instance,
     zero_B_instance,
 )
 from ._record import record
-from .test_lemma16_T_L_norm_bnd import T_norm
+from ._operators import T_norm
 
 RESULT, LABEL = "Lemma 13", "lemma:perturb_Sigma_L"
 PAPER = "paper's constant as stated (counterexamples expected: Sigma0-dependence)"
@@ -141,15 +141,10 @@ def _constants(game, L):
 def test_lemma13_holds(inst):
     game, zeta, L, D = inst
     c = _constants(game, L)
-    r = omega_radius(game, L, zeta)
-    where = describe(game, L, r, c["B_corr"], c["radius_corr"])
-    prof = lipschitz_profile(_Sigma(game), L, D, r)
-    ok, margin, growth = bounded(prof)
-    record(RESULT, LABEL, "||Sigma_{L+tD}* - Sigma_L*|| / t bounded as t -> 0", passed=ok,
-           margin=margin, ratio=growth, instance=where)
-    cmp = against_constant(prof, c["B_corr"], c["radius_corr"])
-    record_comparison(RESULT, LABEL, CORRECTED, cmp, game=game, L=L, radius=c["radius_corr"],
-                      ts=prof.ts, where=where, const=c["B_corr"])
+    chk = lipschitz_check(RESULT, LABEL, _Sigma(game), game, zeta, L, D,
+                          quantity="||Sigma_{L+tD}* - Sigma_L*|| / t", const=c["B_corr"],
+                          radius=c["radius_corr"], constant_name=CORRECTED)
+    prof, r = chk.prof, chk.r
     # The paper's constant as stated: recorded, not asserted (it is false).
     paper = against_constant(prof, c["B_Sigma"], c["radius"])
     paper_where = describe(game, L, r, c["B_Sigma"], c["radius"])
@@ -164,9 +159,7 @@ def test_lemma13_holds(inst):
                counterexample=not held,
                instance=paper_where + ("" if paper.finite_ok is not None
                                        else " (finite-t part not checked)"))
-    assert ok, prof
-    assert cmp.limit_ok is not False, (prof, c)
-    assert cmp.finite_ok is not False, (prof, c)
+    assert_lipschitz(chk, c)
 
 
 def test_lemma13_paper_constant_counterexample():
@@ -206,14 +199,4 @@ def test_lemma13_paper_constant_counterexample():
 @given(instances(sigma0_scale=True))
 def test_broken_scaling_is_rejected(inst):
     game, zeta, L, D = inst
-    r = omega_radius(game, L, zeta)
-    prof = lipschitz_profile(_Sigma(game), L, D, r)
-    # Only where the broken scaling is decidable: derivative visible above
-    # rounding, f first-order linear up to h = r 1e-2 (see the helper).
-    assume(broken_scaling_decidable(prof))
-    prof = lipschitz_profile(_Sigma(game), L, D, r, wrong_scale=True)
-    ok, margin, growth = bounded(prof)
-    record(RESULT, LABEL, "broken: perturbation sqrt(t r) D divided by t", passed=ok,
-           broken=True, margin=margin, ratio=growth,
-           instance=f"d={game.d} m1={game.m1} m2={game.m2} r={r:.2e}")
-    assert not ok
+    check_broken_scaling(RESULT, LABEL, _Sigma(game), game, zeta, L, D)

@@ -55,6 +55,7 @@ from lqverify.projections import default_zeta, omega_margin, project
 from lqverify.riccati import solve_inner
 from lqverify.strategies import games, omega_members
 
+from ._operators import n2
 from ._record import record
 
 RESULT, LABEL = "Lemma 14", "lemma:bnd_gradient_mapping_norm"
@@ -67,9 +68,6 @@ BROKEN_SETTINGS = settings(max_examples=max(5, settings().max_examples // 3))
 def fro(M):
     return float(np.linalg.norm(M))
 
-
-def n2(M):
-    return float(np.linalg.norm(M, 2))
 
 
 @st.composite

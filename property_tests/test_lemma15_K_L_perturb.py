@@ -53,27 +53,22 @@ the constant checks are recorded as not checked (``K`` is then constant,
 and the local Lipschitz check is still made).
 """
 
-import numpy as np
 from hypothesis import assume, example, given
 
 from lqverify.riccati import solve_inner
 
 from ._perturbation import (
     BROKEN_SETTINGS,
-    against_constant,
-    bounded,
-    broken_scaling_decidable,
-    describe,
+    assert_lipschitz,
+    check_broken_scaling,
+    check_broken_zero_constant,
     instances,
-    lipschitz_profile,
+    lipschitz_check,
     n2,
-    omega_radius,
     paper_constants,
-    record_comparison,
     sign_change_instance,
     zero_B_instance,
 )
-from ._record import record
 
 RESULT, LABEL = "Lemma 15", "lemma:K_L_Perturb"
 
@@ -88,36 +83,17 @@ def _K(game):
 def test_lemma15_holds(inst):
     game, zeta, L, D = inst
     c = paper_constants(game, L)
-    r = omega_radius(game, L, zeta)
-    radius = min(c["r_L"], c["r_K"])
-    where = describe(game, L, r, c["B_K"], radius)
-    prof = lipschitz_profile(_K(game), L, D, r)
-    ok, margin, growth = bounded(prof)
-    record(RESULT, LABEL, "||K(L+tD) - K(L)|| / t bounded as t -> 0", passed=ok, margin=margin,
-           ratio=growth, instance=where)
-    cmp = against_constant(prof, c["B_K"], radius)
-    record_comparison(RESULT, LABEL, "B^K of the proof", cmp, game=game, L=L, radius=radius,
-                      ts=prof.ts, where=where, const=c["B_K"])
-    assert ok, prof
-    assert cmp.limit_ok is not False, (prof, c)
-    assert cmp.finite_ok is not False, (prof, c)
+    chk = lipschitz_check(RESULT, LABEL, _K(game), game, zeta, L, D,
+                          quantity="||K(L+tD) - K(L)|| / t", const=c["B_K"],
+                          radius=min(c["r_L"], c["r_K"]), constant_name="B^K of the proof")
+    assert_lipschitz(chk, c)
 
 
 @BROKEN_SETTINGS
 @given(instances())
 def test_broken_scaling_is_rejected(inst):
     game, zeta, L, D = inst
-    r = omega_radius(game, L, zeta)
-    prof = lipschitz_profile(_K(game), L, D, r)
-    # Only where the broken scaling is decidable: derivative visible above
-    # rounding, f first-order linear up to h = r 1e-2 (see the helper).
-    assume(broken_scaling_decidable(prof))
-    prof = lipschitz_profile(_K(game), L, D, r, wrong_scale=True)
-    ok, margin, growth = bounded(prof)
-    record(RESULT, LABEL, "broken: perturbation sqrt(t r) D divided by t", passed=ok,
-           broken=True, margin=margin, ratio=growth,
-           instance=f"d={game.d} m1={game.m1} m2={game.m2} r={r:.2e}")
-    assert not ok
+    check_broken_scaling(RESULT, LABEL, _K(game), game, zeta, L, D)
 
 
 @BROKEN_SETTINGS
@@ -132,11 +108,5 @@ def test_broken_constant_is_rejected(inst):
     # ... and only with a sizable B: K(L) = (Ru + B^T P B)^-1 B^T P A_L is 0
     # for every L when B = 0 (then the constant 0 is right).
     assume(n2(game.B) >= 0.05)
-    L = np.zeros((game.m2, game.d))
-    r = omega_radius(game, L, zeta)
-    prof = lipschitz_profile(_K(game), L, D, r)
-    cmp = against_constant(prof, 0.0, 0.0)
-    record(RESULT, LABEL, "broken: B^K without the ||C|| terms (= 0 at L = 0), limit check",
-           passed=cmp.limit_ok, broken=True, margin=cmp.limit_margin,
-           instance=f"d={game.d} m1={game.m1} m2={game.m2} ||C D||={n2(game.C @ D):.3g}")
-    assert not cmp.limit_ok, prof
+    check_broken_zero_constant(RESULT, LABEL, _K(game), game, zeta, D,
+                               name="broken: B^K without the ||C|| terms (= 0 at L = 0), limit check")

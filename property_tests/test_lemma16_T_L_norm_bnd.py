@@ -44,11 +44,11 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lqverify._linalg import solve_stein
 from lqverify.projections import default_zeta
 from lqverify.riccati import solve_inner
 from lqverify.strategies import games, omega_members, grid_arrays
 
+from ._operators import T_apply, T_norm, n2
 from ._record import record
 
 RESULT, LABEL = "Lemma 16", "lemma:T_L_norm_bnd"
@@ -56,19 +56,6 @@ RESULT, LABEL = "Lemma 16", "lemma:T_L_norm_bnd"
 RTOL = 1e-10
 BROKEN_SETTINGS = settings(max_examples=max(5, settings().max_examples // 3))
 
-
-def n2(M):
-    return float(np.linalg.norm(M, 2))
-
-
-def T_apply(A_cl, X):
-    """``T(X) = sum_t A_cl^t X (A_cl^t)^T``: the solution of ``Y = A_cl Y A_cl^T + X``."""
-    return solve_stein(A_cl, (X + X.T) / 2.0)
-
-
-def T_norm(A_cl):
-    """The induced spectral norm of ``T``: ``||T(I)||_2`` (``T`` is a positive map)."""
-    return n2(T_apply(A_cl, np.eye(A_cl.shape[0])))
 
 
 def _T_kron(A_cl, X):

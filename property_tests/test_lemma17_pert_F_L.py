@@ -56,14 +56,13 @@ Broken variants, each rejected by the same check as the statement it breaks:
   ``0.99``) is checked too: the lemma holds there and the broken bound is
   rejected.
 
-:func:`F_diff_norm`, :func:`F_diff_lower` and :func:`F_diff_apply` are shared
-with the test of Lemma 18.
+:func:`F_diff_norm`, :func:`F_diff_lower` and :func:`F_diff_apply` live in
+``property_tests/_operators.py``, shared with the test of Lemma 18.
 
 Not tested: non-symmetric ``X`` (the operator is defined on symmetric ones).
 """
 
 import numpy as np
-import scipy.optimize
 from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
@@ -72,6 +71,7 @@ from lqverify.projections import default_zeta, omega_margin
 from lqverify.riccati import solve_gare, solve_inner
 from lqverify.strategies import games, omega_members, grid_arrays
 
+from ._operators import F_diff_lower, boundary_point, distinct_second_member, n2
 from ._record import record
 
 RESULT, LABEL = "Lemma 17", "lemma:pert_F_L"
@@ -83,90 +83,6 @@ ATTAIN_RTOL = 1e-9
 TIGHT = 0.9
 BROKEN_SETTINGS = settings(max_examples=max(5, settings().max_examples // 3))
 
-
-def n2(M):
-    return float(np.linalg.norm(M, 2))
-
-
-def F_diff_apply(Dm, S, X):
-    """``A1 X A1^T - A2 X A2^T = (Dm X S^T + S X Dm^T) / 2`` with ``Dm = A1 - A2``,
-    ``S = A1 + A2`` (no cancellation when ``A1`` and ``A2`` are close)."""
-    return (Dm @ X @ S.T + S @ X @ Dm.T) / 2.0
-
-
-def _h_grad(u, Dm, S):
-    # h(u) = |Dm^T u|^2 |S^T u|^2 / |u|^4  (= (|a|^2 + |b|^2)^2 - 4 (a.b)^2 at unit u,
-    # a = A1^T u, b = A2^T u) and its gradient.
-    e, f = Dm.T @ u, S.T @ u
-    n, p, q = float(u @ u), float(e @ e), float(f @ f)
-    h = p * q / n**2
-    g = 2.0 * ((Dm @ e) * q + p * (S @ f)) / n**2 - 4.0 * h * u / n
-    return h, g
-
-
-def F_diff_norm(A1, A2, *, diff=None, starts=8, seed=0):
-    """``sup_{X sym, ||X||_2 <= 1} ||A1 X A1^T - A2 X A2^T||_2`` (from below) and ``X*``.
-
-    Maximizes ``|(A1 - A2)^T u| |(A1 + A2)^T u|`` (which equals
-    ``sqrt((|a|^2 + |b|^2)^2 - 4 (a.b)^2)``) over unit ``u`` by BFGS with the
-    analytic gradient, on ``Dm / ||Dm||`` and ``S / ||S||`` (so that the
-    stopping rule does not depend on the scale of ``Dm = A1 - A2``,
-    ``S = A1 + A2``), from the eigenvectors of ``Dm Dm^T``, ``S S^T`` and
-    ``starts`` random directions (a fixed ``seed``: the same matrices give
-    the same answer).  ``diff``, if given, is ``A1 - A2`` computed without
-    cancellation by the caller.  Returns ``(value, X*)`` with
-    ``X* = sign(a a^T - b b^T)`` at the best ``u``, which attains the value;
-    ``value`` is the objective at that ``u``, so a lower bound of the norm.
-    """
-    d = A1.shape[0]
-    Dm = A1 - A2 if diff is None else diff
-    S = A1 + A2
-    cD, cS = n2(Dm), n2(S)
-    if cD == 0.0 or cS == 0.0:
-        return 0.0, np.eye(d)
-    Dn, Sn = Dm / cD, S / cS
-    rng = np.random.default_rng(seed)
-    cands = [np.linalg.eigh(M)[1].T for M in (Dn @ Dn.T, Sn @ Sn.T)]
-    cands = list(np.vstack(cands)) + list(rng.standard_normal((starts, d)))
-    best, best_u = -1.0, np.ones(d) / np.sqrt(d)
-    for u0 in cands:
-        if d == 1:
-            u = np.ones(1)
-        else:
-            res = scipy.optimize.minimize(lambda u: tuple(-t for t in _h_grad(u, Dn, Sn)), u0,
-                                          jac=True, method="BFGS", options={"gtol": 1e-10})
-            u = res.x if np.all(np.isfinite(res.x)) and np.any(res.x) else u0
-        val = _h_grad(u, Dn, Sn)[0]
-        if val > best:
-            best, best_u = val, u / np.linalg.norm(u)
-    e, s_ = Dm.T @ best_u, S.T @ best_u
-    w, U = np.linalg.eigh((np.outer(e, s_) + np.outer(s_, e)) / 2.0)   # a a^T - b b^T
-    X = (U * np.sign(w)) @ U.T
-    return float(np.sqrt(max(best, 0.0)) * cD * cS), X
-
-
-def F_diff_lower(A1, A2, *, diff=None):
-    """``(max(value, attained), value, attained)``: :func:`F_diff_norm`'s value and
-    ``||(F_1 - F_2)(X*)||_2`` at its feasible ``X*``, both lower bounds of the norm."""
-    Dm = A1 - A2 if diff is None else diff
-    value, X = F_diff_norm(A1, A2, diff=Dm)
-    attained = n2(F_diff_apply(Dm, A1 + A2, X))
-    return max(value, attained), value, attained
-
-
-def _boundary_point(game, zeta, G):
-    """The point of ``Omega``'s boundary along ``G`` (``omega_members`` with ``u = 1``)."""
-    S = game.Q - zeta * np.eye(game.d)
-    n = n2(np.linalg.cholesky(game.Rv).T @ G @ np.linalg.inv(np.linalg.cholesky(S).T))
-    return G / n
-
-
-def distinct_second_member(game, zeta, L, L1):
-    """``L1``, or if it equals ``L`` a boundary point of ``Omega`` different from ``L``."""
-    if not np.array_equal(L1, L):
-        return L1
-    L1 = _boundary_point(game, zeta, np.ones_like(L))
-    return -L1 if np.array_equal(L1, L) else L1
 
 
 @st.composite
@@ -191,7 +107,7 @@ def tight_instance():
                          name="Lemma 17 near-tight")
     zeta = default_zeta(game, solution=solve_gare(game))
     L = np.zeros((1, 1))
-    Lp = -0.5 * _boundary_point(game, zeta, np.ones((1, 1)))
+    Lp = -0.5 * boundary_point(game, zeta, np.ones((1, 1)))
     assert omega_margin(game, Lp, zeta) > 0
     return game, L, Lp, 0.5, np.array([[[0.5]], [[-1.0]], [[0.25]]])
 

@@ -53,17 +53,12 @@ from lqverify.riccati import solve_inner
 from lqverify.strategies import games, omega_members, grid_arrays
 
 from ._record import record
-from .test_lemma16_T_L_norm_bnd import T_apply, T_norm
-from .test_lemma17_pert_F_L import F_diff_lower, distinct_second_member
+from ._operators import F_diff_lower, T_apply, T_norm, distinct_second_member, n2
 
 RESULT, LABEL = "Lemma 18", "lemma:lemma_20_ge_rong"
 
 RTOL = 1e-9
 BROKEN_SETTINGS = settings(max_examples=max(5, settings().max_examples // 3))
-
-
-def n2(M):
-    return float(np.linalg.norm(M, 2))
 
 
 @st.composite

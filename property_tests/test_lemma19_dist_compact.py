@@ -83,6 +83,7 @@ from lqverify.projections import default_zeta, omega_margin
 from lqverify.riccati import solve_inner
 from lqverify.strategies import games, omega_members, grid_arrays
 
+from ._operators import n2
 from ._record import record
 
 RESULT, LABEL = "Lemma 19", "lemma:dist_compact"
@@ -98,9 +99,6 @@ NUDGE = 1e-12
 OVERSTATE = 1.01
 BROKEN_SETTINGS = settings(max_examples=max(5, settings().max_examples // 3))
 
-
-def n2(M):
-    return float(np.linalg.norm(M, 2))
 
 
 def omega_to_complement(game, zeta):

@@ -63,27 +63,22 @@ and Lemma 15, whose constants are built from ``B^P``.
 
 from __future__ import annotations
 
-import numpy as np
 from hypothesis import assume, example, given
 
 from lqverify.riccati import solve_inner
 
 from ._perturbation import (
     BROKEN_SETTINGS,
-    against_constant,
-    bounded,
-    broken_scaling_decidable,
-    describe,
+    assert_lipschitz,
+    check_broken_scaling,
+    check_broken_zero_constant,
     instances,
-    lipschitz_profile,
+    lipschitz_check,
     n2,
-    omega_radius,
     paper_constants,
-    record_comparison,
     sign_change_instance,
     zero_B_instance,
 )
-from ._record import record
 
 RESULT, LABEL = "Proposition 2", "prop:P_L_Perturb"
 
@@ -97,37 +92,18 @@ def _P(game):
 @example(zero_B_instance())
 def test_prop2_holds(inst):
     game, zeta, L, D = inst
-    inn = solve_inner(game, L)
-    c = paper_constants(game, L, inn)
-    r = omega_radius(game, L, zeta)
-    where = describe(game, L, r, c["B_P"], c["r_L"])
-    prof = lipschitz_profile(_P(game), L, D, r)
-    ok, margin, growth = bounded(prof)
-    record(RESULT, LABEL, "||P_{L+tD}* - P_L*|| / t bounded as t -> 0", passed=ok,
-           margin=margin, ratio=growth, instance=where)
-    cmp = against_constant(prof, c["B_P"], c["r_L"])
-    record_comparison(RESULT, LABEL, "B^P of the proof", cmp, game=game, L=L, radius=c["r_L"],
-                      ts=prof.ts, where=where, const=c["B_P"])
-    assert ok, prof
-    assert cmp.limit_ok is not False, (prof, c)
-    assert cmp.finite_ok is not False, (prof, c)
+    c = paper_constants(game, L)
+    chk = lipschitz_check(RESULT, LABEL, _P(game), game, zeta, L, D,
+                          quantity="||P_{L+tD}* - P_L*|| / t", const=c["B_P"], radius=c["r_L"],
+                          constant_name="B^P of the proof")
+    assert_lipschitz(chk, c)
 
 
 @BROKEN_SETTINGS
 @given(instances())
 def test_broken_scaling_is_rejected(inst):
     game, zeta, L, D = inst
-    r = omega_radius(game, L, zeta)
-    prof = lipschitz_profile(_P(game), L, D, r)
-    # Only where the broken scaling is decidable: derivative visible above
-    # rounding, f first-order linear up to h = r 1e-2 (see the helper).
-    assume(broken_scaling_decidable(prof))
-    prof = lipschitz_profile(_P(game), L, D, r, wrong_scale=True)
-    ok, margin, growth = bounded(prof)
-    record(RESULT, LABEL, "broken: perturbation sqrt(t r) D divided by t", passed=ok,
-           broken=True, margin=margin, ratio=growth,
-           instance=f"d={game.d} m1={game.m1} m2={game.m2} r={r:.2e}")
-    assert not ok
+    check_broken_scaling(RESULT, LABEL, _P(game), game, zeta, L, D)
 
 
 @BROKEN_SETTINGS
@@ -139,11 +115,5 @@ def test_broken_constant_is_rejected(inst):
     # (Q - L^T Rv L is stationary there); for ||C D|| small the broken
     # constant 0 is nearly right.
     assume(n2(game.C @ D) >= 0.05)
-    L = np.zeros((game.m2, game.d))
-    r = omega_radius(game, L, zeta)
-    prof = lipschitz_profile(_P(game), L, D, r)
-    cmp = against_constant(prof, 0.0, 0.0)
-    record(RESULT, LABEL, "broken: B^P without its ||C|| terms (= 0 at L = 0), limit check",
-           passed=cmp.limit_ok, broken=True, margin=cmp.limit_margin,
-           instance=f"d={game.d} m1={game.m1} m2={game.m2} ||C D||={n2(game.C @ D):.3g}")
-    assert not cmp.limit_ok, prof
+    check_broken_zero_constant(RESULT, LABEL, _P(game), game, zeta, D,
+                               name="broken: B^P without its ||C|| terms (= 0 at L = 0), limit check")

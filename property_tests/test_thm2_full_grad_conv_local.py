@@ -92,6 +92,7 @@ from lqverify.projections import default_zeta, omega_margin
 from lqverify.riccati import solve_inner
 from lqverify.strategies import games, games_failing_ii, grid_arrays
 
+from ._operators import n2
 from ._record import record
 
 RESULT, LABEL = "Theorem 2", "thm:full_grad_conv_local"
@@ -114,9 +115,6 @@ GOOD_ENDS = ("reached_floor", "stalled", "max_iterations", "converged")
 #: the least effect of L on the cost, in units of FLOOR * C*.
 BROKEN_HALVINGS, BROKEN_ZETA, PLATEAU_MIN, BROKEN_RANGE_MIN = 12, 0.95, 1e3, 1e5
 
-
-def n2(M):
-    return float(np.linalg.norm(M, 2))
 
 
 def fit_rate(y):

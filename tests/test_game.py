@@ -8,7 +8,7 @@ import pytest
 
 from lqverify import InvalidGameError, ZeroSumLQGame, load_game, paper_case, save_game
 from lqverify.errors import GameFileError, LQVerifyError
-from lqverify.game import game_from_dict, game_to_dict
+from lqverify.game import game_from_dict
 
 from tests.bad_games import BAD_GAME_FILES, case1_dict
 

@@ -425,3 +425,15 @@ def test_docstrings_document_every_parameter(func):
             documented.update(m.group(1).split(", "))
     params = set(inspect.signature(func).parameters)
     assert params <= documented, f"{func.__name__} does not document {params - documented}"
+
+
+def test_model_free_nested_projection_needs_L0_in_omega(case1, sol1):
+    # The same Omega-start check as the exact nested runs (algorithms._runner.omega_start).
+    from lqverify.errors import AlgorithmError
+    from lqverify.projections import default_zeta
+
+    zeta = default_zeta(case1, solution=sol1)
+    L_out = 10.0 * np.ones((case1.m2, case1.d))
+    with pytest.raises(AlgorithmError, match="L0 is not in Omega"):
+        model_free_nested(case1, projection=True, zeta=zeta, K0=sol1.K, L0=L_out, iterations=1,
+                          seed=0, solution=sol1)

@@ -49,6 +49,39 @@ def initial_pair(
     return K0, L0, ev
 
 
+def omega_start(game: ZeroSumLQGame, L0: np.ndarray, zeta: float | None,
+                solution: GameSolution | None) -> float:
+    """``zeta`` for a projected run from ``L0``: as given, or the default of
+    :func:`lqverify.projections.default_zeta` (which needs the GARE solution);
+    ``L0`` must lie in ``Omega`` for it (``equ:def_Omega``).
+
+    Raises
+    ------
+    AlgorithmError
+        No default ``zeta`` (no solution, or Assumption 1 fails), or ``L0``
+        outside ``Omega``; the message names the remedy.
+    """
+    from ..errors import AssumptionError
+    from ..projections import default_zeta, omega_margin
+
+    if zeta is None:
+        if solution is None:
+            raise AlgorithmError("no default zeta: the game has no GARE solution; "
+                                 "pass zeta explicitly")
+        try:
+            zeta = default_zeta(game, solution=solution)
+        except AssumptionError as exc:
+            raise AlgorithmError(f"no default zeta: {exc}; pass zeta explicitly") from None
+    zeta = float(zeta)
+    margin = omega_margin(game, L0, zeta)
+    if margin < 0:
+        raise AlgorithmError(
+            f"L0 is not in Omega for zeta = {zeta:.6g}: lambda_min(Q - L0^T Rv L0) - zeta "
+            f"= {margin:.6g} < 0; choose a smaller zeta or another L0"
+        )
+    return zeta
+
+
 class Recorder:
     """Collects the history and builds the :class:`RunResult`."""
 

@@ -65,19 +65,13 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import (
-    AlgorithmError,
-    AssumptionError,
-    InnerProblemError,
-    InvalidOptionError,
-    NotStabilizingError,
-)
+from ..errors import InnerProblemError, InvalidOptionError, NotStabilizingError
 from ..game import ZeroSumLQGame
 from ..generators import as_generator
 from ..policy import cost as exact_cost
 from ..policy import evaluate, is_stabilizing, validate_policy
 from ..riccati import GameSolution, solve_inner
-from ._runner import Callback, Recorder, exact_solution, initial_pair
+from ._runner import Callback, Recorder, exact_solution, initial_pair, omega_start
 from ._steps import check_choice, check_count, check_positive, lambda_min_QL
 from .records import RunResult
 
@@ -943,24 +937,9 @@ def model_free_nested(
 
     project = None
     if projection:
-        from ..projections import default_zeta, omega_margin
         from ..projections import project as _project
 
-        if zeta is None:
-            if sol is None:
-                raise AlgorithmError("no default zeta: the game has no GARE solution; "
-                                     "pass zeta explicitly")
-            try:
-                zeta = default_zeta(game, solution=sol)
-            except AssumptionError as exc:
-                raise AlgorithmError(f"no default zeta: {exc}; pass zeta explicitly") from None
-        zeta = float(zeta)
-        margin = omega_margin(game, L0, zeta)
-        if margin < 0:
-            raise AlgorithmError(
-                f"L0 is not in Omega for zeta = {zeta:.6g}: lambda_min(Q - L0^T Rv L0) - zeta "
-                f"= {margin:.6g} < 0; choose a smaller zeta or another L0"
-            )
+        zeta = omega_start(game, L0, zeta, sol)
         project = _project
 
     options: dict[str, Any] = dict(

@@ -23,11 +23,11 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import AlgorithmError, AssumptionError, InnerProblemError, NotStabilizingError
+from ..errors import AlgorithmError, InnerProblemError, NotStabilizingError
 from ..game import ZeroSumLQGame
 from ..policy import PolicyEvaluation, W_matrix, evaluate, evaluation_from_solutions
 from ..riccati import GameSolution, solve_inner
-from ._runner import Callback, Recorder, exact_solution, initial_pair
+from ._runner import Callback, Recorder, exact_solution, initial_pair, omega_start
 from ._steps import (
     UPDATES,
     L_direction,
@@ -180,23 +180,9 @@ def nested_gradient(
     K0, L0, _ = initial_pair(game, K0, L0, seed)
     proj = None
     if projection:
-        from ..projections import default_zeta, omega_margin, project
+        from ..projections import project
 
-        if zeta is None:
-            if sol is None:
-                raise AlgorithmError("no default zeta: the game has no GARE solution; "
-                                     "pass zeta explicitly")
-            try:
-                zeta = default_zeta(game, solution=sol)
-            except AssumptionError as exc:
-                raise AlgorithmError(f"no default zeta: {exc}; pass zeta explicitly") from None
-        zeta = float(zeta)
-        margin = omega_margin(game, L0, zeta)
-        if margin < 0:
-            raise AlgorithmError(
-                f"L0 is not in Omega for zeta = {zeta:.6g}: lambda_min(Q - L0^T Rv L0) - zeta "
-                f"= {margin:.6g} < 0; choose a smaller zeta or another L0"
-            )
+        zeta = omega_start(game, L0, zeta, sol)
         proj = project
     solve = _Inner(game, inner, inner_alpha, inner_tol, inner_max_iter)
     rec = Recorder(game, "nested", update, sol, callback)

@@ -424,7 +424,7 @@ def _verify_nash(cert: Certificate, out: _Checks, derived: dict) -> str:
     out.definite("Rv_minus_CPuC_pd",
                  "Rv - C^T P_upper C > 0 (then Rv - C^T P* C > 0 since P* <= P_upper)",
                  g["Rv"] - _T(g["C"]) * Pu * g["C"], "pd", informational=True)
-    bound_text = f" <= eps_bound" if "eps_bound" in p else ""
+    bound_text = " <= eps_bound" if "eps_bound" in p else ""
     return (
         f"(K, L) is stabilizing and an eps-Nash equilibrium with eps = {to_float(eps):.6g}{bound_text} "
         f"over all causal opponent policies: C(u, L) >= lower for every causal u and C(K, v) <= upper "
