@@ -364,7 +364,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
     from .report import DATA_DIR, _as_json, run_report
 
     md, summaries = run_report(args.out, profile=args.profile, overwrite=args.force,
-                               reproduction=not args.no_reproduction)
+                               reproduction=not args.no_reproduction, progress=sys.stderr)
     (Path(args.out) / DATA_DIR / "theorem-checks.json").write_text(
         json.dumps(_as_json(summaries), indent=1))
     ok = sum(s.ok for s in summaries)

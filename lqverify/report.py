@@ -29,6 +29,7 @@ import ast
 import json
 import math
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -36,7 +37,7 @@ import time
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 from .errors import InvalidOptionError
 
@@ -388,9 +389,38 @@ def _markdown(summaries, profile, elapsed, repro, figs, pytest_tail) -> str:
     return "\n".join(lines)
 
 
+#: A pytest ``-v`` line that reports one finished test.
+_TEST_LINE = re.compile(r"^(\S+::\S+)\s+(PASSED|FAILED|ERROR|SKIPPED|XFAIL|XPASS)\b.*?(\[\s*\d+%\])?\s*$")
+
+
+def _run_pytest(tests_dir: Path, junit: Path, env: dict[str, str],
+                progress: TextIO | None) -> list[str]:
+    """Run pytest on ``tests_dir``; echo each finished test to ``progress``.
+
+    Returns pytest's output lines (the report quotes its summary).
+    """
+    cmd = [sys.executable, "-m", "pytest", "-v", "-p", "no:cacheprovider", str(tests_dir),
+           f"--junitxml={junit}"]
+    lines: list[str] = []
+    start = time.perf_counter()
+    with subprocess.Popen(cmd, cwd=tests_dir.parent, env=env, stdout=subprocess.PIPE,
+                          stderr=subprocess.STDOUT, text=True, bufsize=1) as proc:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            lines.append(line)
+            m = _TEST_LINE.match(line)
+            if progress is not None and m:
+                pct = (m.group(3) or "").strip()
+                progress.write(f"lqverify report: {pct} {m.group(1)} {m.group(2)} "
+                               f"({time.perf_counter() - start:.0f} s)\n")
+                progress.flush()
+    return lines
+
+
 def run_report(out: str | os.PathLike[str], *, profile: str = "ci", overwrite: bool = False,
                reproduction: bool = True,
-               tests_dir: str | os.PathLike[str] | None = None) -> tuple[Path, list[ResultSummary]]:
+               tests_dir: str | os.PathLike[str] | None = None,
+               progress: TextIO | None = None) -> tuple[Path, list[ResultSummary]]:
     """Run the property checks (and the reproduction) and write the report.
 
     Writes ``out/theorem-checks.md``, its figures ``out/figures/theorem-*.png``
@@ -399,7 +429,10 @@ def run_report(out: str | os.PathLike[str], *, profile: str = "ci", overwrite: b
     ``--out docs`` puts the report next to the other documentation.
 
     Returns the path of ``theorem-checks.md`` and the per-result summaries.
-    ``tests_dir`` defaults to the checkout's ``property_tests``.
+    ``tests_dir`` defaults to the checkout's ``property_tests``.  With a
+    ``progress`` stream (the CLI passes stderr), each finished test and each
+    reproduction run is announced on it as one line: the thorough profile
+    takes about 20 minutes.
 
     Raises
     ------
@@ -423,16 +456,19 @@ def run_report(out: str | os.PathLike[str], *, profile: str = "ci", overwrite: b
     junit = data / "property-tests.xml"
     env = dict(os.environ, HYPOTHESIS_PROFILE=profile, LQVERIFY_REPORT_DIR=str(obs_dir))
     start = time.perf_counter()
-    proc = subprocess.run(
-        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(tests_dir),
-         f"--junitxml={junit}"],
-        cwd=tests_dir.parent, env=env, capture_output=True, text=True)
-    tail = "\n".join(proc.stdout.strip().splitlines()[-15:])
+    lines = _run_pytest(tests_dir, junit, env, progress)
+    tail = "\n".join("".join(lines).strip().splitlines()[-15:])
     repro = None
     if reproduction:
         from .reproduce import reproduce
 
-        repro = reproduce(data / "reproduction", overwrite=True)
+        def announce(label: str) -> None:
+            if progress is not None:
+                progress.write(f"lqverify report: reproduction {label} "
+                               f"({time.perf_counter() - start:.0f} s)\n")
+                progress.flush()
+
+        repro = reproduce(data / "reproduction", overwrite=True, progress=announce)
     elapsed = time.perf_counter() - start
     summaries = _summaries(tests_dir, obs_dir, junit)
     figs = _figures(summaries, out / "figures")

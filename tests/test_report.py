@@ -1,6 +1,7 @@
 """The theorem-check report (lqverify.report, ``lqverify report``), run end
 to end on a small stand-in for ``property_tests``."""
 
+import io
 import json
 import textwrap
 
@@ -93,6 +94,16 @@ def test_report_summarizes_passing_failing_and_missing_modules(tmp_path, fake_te
         assert (tmp_path / "out" / "figures" / f"{name}.png").stat().st_size > 1000
         assert f"(figures/{name}.png)" in text
     assert (tmp_path / "out" / DATA_DIR / "observations" / "lemma_3.jsonl").exists()
+
+
+def test_report_announces_each_finished_test(tmp_path, fake_tests):
+    stream = io.StringIO()
+    run_report(tmp_path, tests_dir=fake_tests, reproduction=False, progress=stream)
+    lines = stream.getvalue().splitlines()
+    assert len(lines) == 5  # the four Lemma 3 tests and the one Lemma 6 test
+    assert all(line.startswith("lqverify report: [") for line in lines)
+    assert sum("test_lemma06_cost_difference.py::test_fails FAILED" in line for line in lines) == 1
+    assert sum(" PASSED (" in line for line in lines) == 4
 
 
 def test_report_refuses_to_overwrite(tmp_path, fake_tests):
