@@ -78,6 +78,29 @@ DATA_DIR = "theorem-checks-data"
 
 
 @dataclass
+class CheckSummary:
+    """The instances of one check of a result (one ``check`` name in its
+    observations): margins and ratios are in that check's own units."""
+
+    instances: int = 0
+    instances_passed: int = 0
+    worst_margin: float | None = None
+    max_ratio: float | None = None
+    rates: list[float] = field(default_factory=list)
+
+    def add(self, passed: bool, margin: float | None, ratio: float | None,
+            rate: float | None) -> None:
+        self.instances += 1
+        self.instances_passed += 1 if passed else 0
+        if margin is not None:
+            self.worst_margin = margin if self.worst_margin is None else min(self.worst_margin, margin)
+        if ratio is not None:
+            self.max_ratio = ratio if self.max_ratio is None else max(self.max_ratio, ratio)
+        if rate is not None:
+            self.rates.append(rate)
+
+
+@dataclass
 class ResultSummary:
     """What the report says about one result of the paper."""
 
@@ -97,6 +120,9 @@ class ResultSummary:
     margins: list[float] = field(default_factory=list)
     ratios: list[float] = field(default_factory=list)
     checks: dict[str, int] = field(default_factory=dict)
+    #: The same per check: the top-level margin and ratio mix the units of
+    #: different checks, these do not.
+    per_check: dict[str, CheckSummary] = field(default_factory=dict)
     failures: list[str] = field(default_factory=list)
     #: Explicit counterexamples to the paper's statement: ``(check,
     #: instance, whether the paper's statement failed there)``.
@@ -202,16 +228,19 @@ def _summaries(tests_dir: Path, obs_dir: Path, junit: Path) -> list[ResultSummar
                 s.instances += 1
                 s.instances_passed += 1 if row["passed"] else 0
                 s.checks[row["check"]] = s.checks.get(row["check"], 0) + 1
-                if row.get("margin") is not None:
-                    m = float(row["margin"])
+                m = None if row.get("margin") is None else float(row["margin"])
+                r = None if row.get("ratio") is None else float(row["ratio"])
+                rate = None if row.get("rate") is None else float(row["rate"])
+                s.per_check.setdefault(row["check"], CheckSummary()).add(
+                    bool(row["passed"]), m, r, rate)
+                if m is not None:
                     s.margins.append(m)
                     s.worst_margin = m if s.worst_margin is None else min(s.worst_margin, m)
-                if row.get("ratio") is not None:
-                    r = float(row["ratio"])
+                if r is not None:
                     s.ratios.append(r)
                     s.max_ratio = r if s.max_ratio is None else max(s.max_ratio, r)
-                if row.get("rate") is not None:
-                    s.rates.append(float(row["rate"]))
+                if rate is not None:
+                    s.rates.append(rate)
         out.append(s)
     return out
 
@@ -221,6 +250,16 @@ def _fmt_rate(r: float) -> str:
     if 0.0 < r < 1.0 and 1.0 - r < 1e-3:
         return f"{r:.{int(-math.log10(1.0 - r)) + 2}g}"
     return f"{r:.3g}"
+
+
+def _fmt_rates(rates: list[float]) -> str:
+    """The range of fitted rates, or a dash."""
+    return "—" if not rates else f"{_fmt_rate(min(rates))} … {_fmt_rate(max(rates))}"
+
+
+def _md_cell(text: str) -> str:
+    """Text safe inside a Markdown table cell."""
+    return text.replace("|", "\\|").replace("\n", " ")
 
 
 def _figures(summaries: list[ResultSummary], fig_dir: Path) -> list[Path]:
@@ -320,8 +359,9 @@ def _markdown(summaries, profile, elapsed, repro, figs, pytest_tail) -> str:
         "check must reject). *Worst margin* is the smallest slack an instance had in its "
         "inequality, in the units its module states (mostly relative); values of order "
         "−1e−16 are rounding and lie inside the check's stated tolerance. *Max ratio* is the "
-        "largest observed ratio (Lipschitz-quotient growth, observed/bound, residual, …: see "
-        "the checks of each result). Seeds: hypothesis prints a reproduction blob on failure; "
+        "largest observed ratio (Lipschitz-quotient growth, observed/bound, residual, …). "
+        "This table takes both over all checks of a result; the section of each result "
+        "breaks them down per check, where each has one meaning. Seeds: hypothesis prints a reproduction blob on failure; "
         "the settings of each profile are in `property_tests/conftest.py`.",
         "",
         f"**{ok} of {len(summaries)} results pass** (all tests green, every instance passed, "
@@ -342,7 +382,7 @@ def _markdown(summaries, profile, elapsed, repro, figs, pytest_tail) -> str:
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for s in summaries:
-        rates = "—" if not s.rates else f"{_fmt_rate(min(s.rates))} … {_fmt_rate(max(s.rates))}"
+        rates = _fmt_rates(s.rates)
         tests = f"{s.tests_passed} passed" + (f", **{s.tests_failed} failed**" if s.tests_failed else "")
         lines.append(
             f"| {s.result} | `{s.label}` | `{s.module}` | {tests} | {s.instances} "
@@ -359,8 +399,12 @@ def _markdown(summaries, profile, elapsed, repro, figs, pytest_tail) -> str:
             lines += [_rst_to_md(s.docstring.strip()), ""]
         else:
             lines += ["*No property-test module.*", ""]
-        if s.checks:
-            lines.append("Checks and instances: " + "; ".join(f"{k} ({v})" for k, v in s.checks.items()))
+        if s.per_check:
+            lines += ["| check | instances (passed) | worst margin | max ratio | fitted rates |",
+                      "|---|---|---|---|---|"]
+            for name, c in s.per_check.items():
+                lines.append(f"| {_md_cell(name)} | {c.instances} ({c.instances_passed}) | "
+                             f"{_fmt(c.worst_margin)} | {_fmt(c.max_ratio)} | {_fmt_rates(c.rates)} |")
             lines.append("")
         lines.append(f"Instances: {s.instances} ({s.instances_passed} passed); broken variants "
                      f"rejected: {s.broken_rejected}/{s.broken}; worst margin "
@@ -480,4 +524,8 @@ def _as_json(summaries: list[ResultSummary]) -> list[dict[str, Any]]:
     return [dict(result=s.result, label=s.label, module=s.module, ok=s.ok,
                  instances=s.instances, instances_passed=s.instances_passed, broken=s.broken,
                  broken_rejected=s.broken_rejected, worst_margin=s.worst_margin,
-                 max_ratio=s.max_ratio, rates=s.rates) for s in summaries]
+                 max_ratio=s.max_ratio, rates=s.rates,
+                 checks={name: dict(instances=c.instances, instances_passed=c.instances_passed,
+                                    worst_margin=c.worst_margin, max_ratio=c.max_ratio,
+                                    rates=c.rates) for name, c in s.per_check.items()})
+            for s in summaries]

@@ -32,6 +32,7 @@ def _rec(**row):
 def test_holds():
     _rec(check="identity", passed=True, margin=0.5, ratio=2.0)
     _rec(check="identity", passed=True, margin=1e-3, ratio=3.0, rate=0.9)
+    _rec(check="step factor", passed=True, margin=0.2, ratio=1e6)
 
 
 def test_broken_is_rejected():
@@ -76,10 +77,14 @@ def test_report_summarizes_passing_failing_and_missing_modules(tmp_path, fake_te
     by = {s.result: s for s in summaries}
     assert [s.result for s in summaries] == [r[0] for r in RESULTS]
     l3, l6, l1 = by["Lemma 3"], by["Lemma 6"], by["Lemma 1"]
-    assert l3.ok and (l3.tests_passed, l3.instances, l3.broken, l3.broken_rejected) == (4, 2, 1, 1)
+    assert l3.ok and (l3.tests_passed, l3.instances, l3.broken, l3.broken_rejected) == (4, 3, 1, 1)
     assert l3.unchecked == {"within the radius: not checked (radius 0)": 1}
     assert l3.counterexamples == [("paper's constant as stated", "Sigma0 = 1e4", True)]
-    assert l3.worst_margin == pytest.approx(1e-3) and l3.max_ratio == 3.0 and l3.rates == [0.9]
+    assert l3.worst_margin == pytest.approx(1e-3) and l3.max_ratio == 1e6 and l3.rates == [0.9]
+    # Per check, the margins and ratios are not mixed across checks.
+    ident, step = l3.per_check["identity"], l3.per_check["step factor"]
+    assert (ident.instances, ident.worst_margin, ident.max_ratio, ident.rates) == (2, 1e-3, 3.0, [0.9])
+    assert (step.instances, step.worst_margin, step.max_ratio, step.rates) == (1, 0.2, 1e6, [])
     # A failing test, a failed instance and an accepted broken variant each make it fail.
     assert not l6.ok and l6.tests_failed == 1 and l6.instances_passed == 0
     assert l6.broken == 1 and l6.broken_rejected == 0 and l6.worst_margin == -0.25
@@ -89,6 +94,8 @@ def test_report_summarizes_passing_failing_and_missing_modules(tmp_path, fake_te
     assert "**1 of 24 results pass**" in text
     assert "```math" in text and ":func:" not in text  # the docstring rendered as Markdown
     assert "*No property-test module.*" in text
+    assert "| identity | 2 (2) | 0.001 | 3 | 0.9 … 0.9 |" in text
+    assert "| step factor | 1 (1) | 0.2 | 1e+06 | — |" in text
     assert "**Counterexamples to the paper's statements**" in text and "Sigma0 = 1e4" in text
     for name in ("theorem-instances", "theorem-margins", "theorem-worst-margins", "theorem-rates"):
         assert (tmp_path / "out" / "figures" / f"{name}.png").stat().st_size > 1000
@@ -136,3 +143,7 @@ def test_cli_report_json_lists_every_result(tmp_path, fake_tests, monkeypatch, c
     assert code == 1 and "1 of 24 results pass" in out and "Lemma 6" in out
     rows = json.loads((tmp_path / DATA_DIR / "theorem-checks.json").read_text())
     assert len(rows) == 24 and sum(r["ok"] for r in rows) == 1
+    lemma3 = next(r for r in rows if r["result"] == "Lemma 3")
+    assert lemma3["checks"]["step factor"] == dict(instances=1, instances_passed=1,
+                                                   worst_margin=0.2, max_ratio=1e6, rates=[])
+    assert "lqverify report: [" in err  # progress goes to stderr, the summary to stdout
