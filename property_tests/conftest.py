@@ -7,9 +7,11 @@ Profiles:
 * ``thorough``: many more examples, for runs on demand:
   ``HYPOTHESIS_PROFILE=thorough .venv/bin/python -m pytest property_tests``.
 
-The example database lives in ``.hypothesis/`` at the project root (git
-ignores it); failing examples are replayed from it first, and hypothesis
-prints the seed and the minimal failing example on failure.
+``ci`` is derandomized (every run draws the same examples), and hypothesis
+then keeps no example database.  Under ``thorough`` the database lives in
+``.hypothesis/examples/`` at the project root (git ignores it) and failing
+examples are replayed from it first.  On a failure both print the minimal
+failing example and a ``@reproduce_failure`` blob (``print_blob=True``).
 """
 
 import os
