@@ -498,7 +498,9 @@ def run_report(out: str | os.PathLike[str], *, profile: str = "ci", overwrite: b
         shutil.rmtree(obs_dir)
     obs_dir.mkdir(parents=True)
     junit = data / "property-tests.xml"
-    env = dict(os.environ, HYPOTHESIS_PROFILE=profile, LQVERIFY_REPORT_DIR=str(obs_dir))
+    # Unbuffered, so that each finished test reaches the progress stream at once.
+    env = dict(os.environ, HYPOTHESIS_PROFILE=profile, LQVERIFY_REPORT_DIR=str(obs_dir),
+               PYTHONUNBUFFERED="1")
     start = time.perf_counter()
     lines = _run_pytest(tests_dir, junit, env, progress)
     tail = "\n".join("".join(lines).strip().splitlines()[-15:])
