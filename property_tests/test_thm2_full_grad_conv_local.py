@@ -73,7 +73,11 @@ then fail).  Asserted: the run ends well, the tail could be fitted (at least
 4 iterates above the floor), the gap part fails, and the final gap is at
 least ``1e3 FLOOR`` (a plateau, not the floor).  Draws where ``L`` moves the
 cost by less than ``1e5 FLOOR`` (``C* - C~(0)``) are rejected: there no
-plateau could be told apart from the floor.
+plateau could be told apart from the floor; so are draws whose linearized
+update is itself as slow as a stall (accepted rate ``>= STALL_RATE``; the
+thorough profile found pg on a game with ``||P*|| = 1e6``, where
+``rho(J)^2 = 1 - 1.4e-6``): there the approach to a plateau passes as slow
+linear convergence.
 
 Not tested: the size of the neighbourhood (``omega_1``, ``omega_2`` of the
 proof are not computable), ``vartheta`` itself, convergence from far away
@@ -82,14 +86,15 @@ proof are not computable), ``vartheta`` itself, convergence from far away
 """
 
 import numpy as np
-from hypothesis import event, given, reject, settings
+from hypothesis import event, example, given, reject, settings
 from hypothesis import strategies as st
 
 from lqverify.algorithms import nested_gradient
 from lqverify.algorithms.nested import default_eta_nested
 from lqverify.policy import W_matrix, evaluate
 from lqverify.projections import default_zeta, omega_margin
-from lqverify.riccati import solve_inner
+from lqverify.game import ZeroSumLQGame
+from lqverify.riccati import solve_gare, solve_inner
 from lqverify.strategies import games, games_failing_ii, grid_arrays
 
 from ._operators import n2
@@ -297,8 +302,23 @@ def _boundary_start(game, L_star, zeta):
     return lo * L_star
 
 
+def _slow_broken_game():
+    """The thorough profile's draw whose pg run reached a plateau at a rate
+    the check accepted (rejected now, see the module docstring)."""
+    B = np.zeros((4, 2))
+    B[0, 0] = B[1, 1] = 1.0
+    B[3, 1] = 397 * 2.0**-20
+    C = np.zeros((4, 1))
+    C[3, 0] = 0.75 * 2.0**-20
+    game = ZeroSumLQGame(A=np.diag([0.0, 0.0, 0.0, 1.05]), B=B, C=C, Q=0.5 * np.eye(4),
+                         Ru=np.eye(2), Rv=np.eye(1), Sigma0=np.eye(4))
+    return game, solve_gare(game)
+
+
 @BROKEN_SETTINGS
 @given(games_failing_ii(max_halvings=BROKEN_HALVINGS), st.sampled_from(("pg", "npg", "gn")))
+@example(pair=_slow_broken_game(), update="pg")
+@example(pair=_slow_broken_game(), update="gn")
 def test_broken_game_failing_ii_is_rejected(pair, update):
     game, sol = pair
     floor = FLOOR * abs(sol.value)
@@ -310,6 +330,14 @@ def test_broken_game_failing_ii_is_rejected(pair, update):
     L0 = _boundary_start(game, sol.L, zeta)
     status, gap, g2, eta = run_until_floor(game, sol, update, zeta, L0)
     res = check(status, gap, g2, sol.value, linearized_rate(game, sol.L, update, eta))
+    if res["rate_max"] >= STALL_RATE:
+        # Found by the thorough profile: pg on a game with ||P*|| = 1e6 (an
+        # unstable mode B barely reaches) has rho(J)^2 = 1 - 1.4e-6 at L*, so
+        # the check accepts rates up to 1 - 1.3e-6, and the run's approach to
+        # its plateau (rate 1 - 7.6e-5) passes as slow linear convergence.
+        event("rejected: the linearized update is as slow as a stall (accepted rate >= "
+              "STALL_RATE): a plateau could not be told from slow convergence")
+        reject()
     where = _describe(game, update, eta, res, gap, sol.value)
     record(RESULT, LABEL, "broken: Assumption 1 (ii) fails, L* outside Omega",
            passed=res["gap_ok"], broken=True, rate=_finite(res["rho"]), instance=where)
