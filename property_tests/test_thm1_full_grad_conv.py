@@ -33,7 +33,9 @@ it in).
   solved at every iterate and :func:`solve_inner` rejects a non-stabilizing
   ``K(L_t)``) and the final pair is stabilizing.  For the factors 1e3 and
   1e6 the projection must have been active at least once (asserted), so
-  large steps are really exercised.
+  large steps are really exercised.  Both parts record the factor as their
+  ratio (so a max ratio of 1e6 says the largest step was tried) and
+  membership records its worst eigenvalue slack as the margin.
 * *O(1/t)*: at the default ``eta`` (moderate: conservative relative to
   Gauss-Newton), 40 iterations; ``S_t = t * avg_t = sum_{tau < t} ||G_tau||_F^2``
   must stay below the proof's constant for every ``t``, so ``avg_t`` falls
