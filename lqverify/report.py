@@ -429,7 +429,9 @@ def _markdown(summaries, profile, elapsed, repro, figs, pytest_tail) -> str:
         for p in repro.figures:
             lines.append(f"![{p.stem}]({DATA_DIR}/reproduction/{p.name})")
         lines.append("")
-    lines += ["## pytest", "", "```", pytest_tail.strip(), "```", ""]
+    lines += ["## pytest", "", "Outcome of the run (every test is in the JUnit XML "
+              f"`{DATA_DIR}/property-tests.xml` that the run writes; git ignores it):", "",
+              "```", pytest_tail.strip(), "```", ""]
     return "\n".join(lines)
 
 
@@ -459,6 +461,18 @@ def _run_pytest(tests_dir: Path, junit: Path, env: dict[str, str],
                                f"({time.perf_counter() - start:.0f} s)\n")
                 progress.flush()
     return lines
+
+
+def _pytest_outcome(lines: list[str], *, max_lines: int = 40) -> str:
+    """pytest's outcome: the short summary of failures (if any) and the
+    final count line, without the warnings summary that precedes them."""
+    text = [line.rstrip("\n") for line in lines if line.strip()]
+    start = next((i for i in range(len(text) - 1, -1, -1)
+                  if "short test summary info" in text[i]), len(text) - 1)
+    out = text[max(start, 0):]
+    if len(out) > max_lines:  # keep the final count line
+        out = out[:max_lines - 2] + ["..."] + out[-1:]
+    return "\n".join(out)
 
 
 def run_report(out: str | os.PathLike[str], *, profile: str = "ci", overwrite: bool = False,
@@ -503,7 +517,7 @@ def run_report(out: str | os.PathLike[str], *, profile: str = "ci", overwrite: b
                PYTHONUNBUFFERED="1")
     start = time.perf_counter()
     lines = _run_pytest(tests_dir, junit, env, progress)
-    tail = "\n".join("".join(lines).strip().splitlines()[-15:])
+    tail = _pytest_outcome(lines)
     repro = None
     if reproduction:
         from .reproduce import reproduce

@@ -8,7 +8,7 @@ import textwrap
 import pytest
 
 from lqverify.cli import main
-from lqverify.report import DATA_DIR, RESULTS, _rst_to_md, run_report
+from lqverify.report import DATA_DIR, RESULTS, _pytest_outcome, _rst_to_md, run_report
 
 PASSING = '''
 r"""Lemma 3 stand-in: the gradient identity.
@@ -94,6 +94,10 @@ def test_report_summarizes_passing_failing_and_missing_modules(tmp_path, fake_te
     assert "**1 of 24 results pass**" in text
     assert "```math" in text and ":func:" not in text  # the docstring rendered as Markdown
     assert "*No property-test module.*" in text
+    # The pytest section shows the outcome: the failed test and the count line.
+    outcome = text.split("## pytest", 1)[1]
+    assert "short test summary info" in outcome and "FAILED" in outcome
+    assert "1 failed, 4 passed" in outcome
     assert "| identity | 2 (2) | 0.001 | 3 | 0.9 … 0.9 |" in text
     assert "| step factor | 1 (1) | 0.2 | 1e+06 | — |" in text
     assert "**Counterexamples to the paper's statements**" in text and "Sigma0 = 1e4" in text
@@ -127,6 +131,14 @@ def test_cli_report_refuses_existing_report_and_unknown_profile(tmp_path, capsys
     assert "refusing to overwrite" in capsys.readouterr().err
     assert main(["report", "--profile", "quick"]) == 2
     assert "invalid choice: 'quick'" in capsys.readouterr().err
+
+
+def test_pytest_outcome_drops_warnings_and_keeps_the_count_line():
+    lines = ["== warnings summary ==\n", "x.py: LinAlgWarning\n", "\n", "== 3 passed in 1s ==\n"]
+    assert _pytest_outcome(lines) == "== 3 passed in 1s =="
+    long = ["== short test summary info ==\n"] + [f"FAILED t{i}\n" for i in range(50)] + ["== 50 failed ==\n"]
+    out = _pytest_outcome(long).splitlines()
+    assert len(out) == 40 and out[0].startswith("== short") and out[-2:] == ["...", "== 50 failed =="]
 
 
 def test_rst_math_block_becomes_fenced_math():
