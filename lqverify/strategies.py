@@ -100,6 +100,11 @@ def _dim(name: str, value: int | st.SearchStrategy[int]) -> st.SearchStrategy[in
     return st.just(value)
 
 
+def _check_P_bound(max_P_norm: float) -> None:
+    if not (isinstance(max_P_norm, (int, float)) and max_P_norm >= 2):
+        raise InvalidOptionError(f"max_P_norm must be a number >= 2; got {max_P_norm!r}")
+
+
 def _check_unit(name: str, value: float, *, low: float = 0.0, high: float = 1.0) -> None:
     if not (isinstance(value, (int, float)) and low <= value < high):
         raise InvalidOptionError(f"{name} must lie in [{low}, {high}); got {value!r}")
@@ -220,53 +225,91 @@ def games(*, d: int | st.SearchStrategy[int] = st.integers(1, 4),
     if not 0 < lo <= hi:
         raise InvalidOptionError(f"open_loop_radius must be (low, high) with 0 < low <= high; "
                                  f"got {open_loop_radius!r}")
-    if not (isinstance(max_P_norm, (int, float)) and max_P_norm >= 2):
-        raise InvalidOptionError(f"max_P_norm must be a number >= 2; got {max_P_norm!r}")
+    _check_P_bound(max_P_norm)
     return _games(_dim("d", d), _dim("m1", m1), _dim("m2", m2), margin_i, margin_ii,
                   (float(lo), float(hi)), float(cond), float(max_P_norm))
 
 
+def _solve_or_none(game: ZeroSumLQGame) -> GameSolution | None:
+    try:
+        return solve_gare(game)
+    except NoStabilizingSolutionError:
+        return None
+
+
 @st.composite
-def _games_failing_ii(draw: Any, d, m1, m2, max_halvings):
-    game, sol = draw(_games(d, m1, m2, 0.05, 0.05, (1.05, 1.3), 10.0))
-    Q = game.Q
-    last = None
-    for _ in range(max_halvings):
-        Q = Q / 2.0
-        g = game.replace(Q=Q)
-        try:
-            s = solve_gare(g)
-        except NoStabilizingSolutionError:
-            break
-        if s.status == "solved" and s.assumption.P_min_eig > 0 and not s.assumption.ii:
-            last = (g, s)
-            break
-    if last is None:
-        # Documented fallback: the paper's Case 2, where (ii) fails.
-        g = paper_case(2)
-        last = (g, solve_gare(g))
-    return last
+def _games_failing_ii(draw: Any, d, m1, m2, max_halvings, max_P_norm):
+    game, sol = draw(_games(d, m1, m2, 0.05, 0.05, (1.05, 1.3), 10.0, max_P_norm))
+    lam_Rv = min_eig(game.Rv)
+    P_bound = max_P_norm * float(np.linalg.norm(game.Q, 2))
+
+    def keeps_i(s: GameSolution | None) -> bool:
+        return (s is not None and s.status == "solved" and s.assumption.P_min_eig > 0
+                and s.assumption.Rv_minus_CtPC_min_eig >= 0.05 * lam_Rv
+                and float(np.linalg.norm(s.P, 2)) <= P_bound)
+
+    if not np.any(game.C):  # C = 0 keeps L* = 0, so (ii) could never fail
+        g = game.replace(C=2.0**-10 * np.eye(game.d, game.m2))
+        s = _solve_or_none(g)
+        if keeps_i(s):
+            game, sol = g, s
+    doublings = halvings = 0
+    for _ in range(2 * max_halvings):
+        s = None
+        if doublings < max_halvings and np.any(game.C):
+            doublings += 1
+            g = game.replace(C=2.0 * game.C)
+            s = _solve_or_none(g)
+            s = s if keeps_i(s) else None
+        if s is None:  # C cannot grow: halve Q (P* falls with Q, so (i) keeps)
+            if halvings == max_halvings:
+                break
+            halvings += 1
+            g = game.replace(Q=game.Q / 2.0)
+            s = _solve_or_none(g)
+            if not keeps_i(s):
+                break
+        game, sol = g, s
+        if not sol.assumption.ii:
+            return game, sol
+    # Documented fallback: the paper's Case 2, where (ii) fails.
+    g = paper_case(2)
+    return g, solve_gare(g)
 
 
 def games_failing_ii(*, d: int | st.SearchStrategy[int] = st.integers(1, 4),
                      m1: int | st.SearchStrategy[int] = st.integers(1, 2),
                      m2: int | st.SearchStrategy[int] = st.integers(1, 2),
-                     max_halvings: int = 12) -> st.SearchStrategy[tuple[ZeroSumLQGame, GameSolution]]:
+                     max_halvings: int = 12, max_P_norm: float = 1e4,
+                     ) -> st.SearchStrategy[tuple[ZeroSumLQGame, GameSolution]]:
     """Games where Assumption 1 (i) holds but (ii) fails, with their solution.
 
-    From an open-loop unstable game of :func:`games`, ``Q`` is halved until
-    ``Q - L*^T Rv L*`` loses definiteness while (i) still holds (as ``Q -> 0``
-    the cost of stabilizing keeps ``L*`` away from 0 and ``Q - L*^T Rv L*``
-    tends to ``-L*^T Rv L*``).  If that does not happen within
-    ``max_halvings`` the paper's Case 2 is returned (documented fallback).
-    The default 12 keeps ``Q >= 2^-12 Q_drawn``: with 40, games with
-    ``Q ~ 1e-9`` came out, on which the Omega-projection SDP is solved only
-    to Clarabel's ``optimal_inaccurate`` (the Theorem 2 property test found
-    this).
+    From an open-loop unstable game of :func:`games` (with ``max_P_norm``),
+    the adversary is made stronger until ``Q - L*^T Rv L*`` loses
+    definiteness: ``C`` is doubled while (i) keeps the margin
+    ``lambda_min(Rv - C^T P* C) >= 0.05 lambda_min(Rv)`` and
+    ``||P*||_2 <= max_P_norm ||Q_drawn||_2``, and when it cannot grow ``Q``
+    is halved instead (``P*`` falls with ``Q``, so (i) keeps, and as
+    ``Q -> 0`` the cost of stabilizing keeps ``L*`` away from 0).  A drawn
+    ``C = 0`` (which keeps ``L* = 0``) is replaced by ``2^-10 I[:, :m2]``
+    first.  At most ``max_halvings`` doublings and as many halvings; if
+    (ii) still holds, the paper's Case 2 is returned (documented fallback:
+    8-15 % of draws in runs of 300; 56 % when only ``Q`` was halved).
+
+    Guarantees: (i) holds with the margin above, (ii) fails,
+    ``||P*||_2 <= max_P_norm`` (the drawn ``Q`` has ``||Q||_2 <= 1``; Case 2
+    has ``||P*||_2 = 11.4``).  The default ``max_halvings = 12`` keeps
+    ``Q >= 2^-12 Q_drawn``: with 40, games with ``Q ~ 1e-9`` came out, on
+    which the Omega-projection SDP is solved only to Clarabel's
+    ``optimal_inaccurate`` (the Theorem 2 property test found this); without
+    the ``P*`` bound, a game with ``||P*|| = 1e6`` (an unstable mode ``B``
+    barely reaches) made Theorem 2's broken variant uninformative.
     """
     if not (isinstance(max_halvings, int) and max_halvings >= 1):
         raise InvalidOptionError(f"max_halvings must be a positive integer; got {max_halvings!r}")
-    return _games_failing_ii(_dim("d", d), _dim("m1", m1), _dim("m2", m2), max_halvings)
+    _check_P_bound(max_P_norm)
+    return _games_failing_ii(_dim("d", d), _dim("m1", m1), _dim("m2", m2), max_halvings,
+                             float(max_P_norm))
 
 
 @st.composite

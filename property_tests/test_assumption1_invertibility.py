@@ -59,8 +59,8 @@ GAIN_RTOL = 1e-9
 #: matrix) is allowed the same in units of ||A_cl||.
 EIG_ULPS = 1e3
 
-#: games_failing_ii() costs ~1.5 s per draw (it halves Q and re-solves the
-#: GARE up to 40 times), so that test runs a quarter of the profile's examples.
+#: games_failing_ii() re-solves the GARE up to 24 times per draw (C doubled,
+#: Q halved), so that test runs a quarter of the profile's examples.
 FEW = settings(max_examples=max(3, settings().max_examples // 4))
 
 

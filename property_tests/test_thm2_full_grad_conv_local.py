@@ -64,7 +64,8 @@ Broken variant, rejected by the gap part of the same check (same runner,
 same ``MAX_ITER``): a game where Assumption 1 (ii) fails
 (:func:`lqverify.strategies.games_failing_ii` with ``max_halvings = 12``, now
 its default: more halvings leave ``Q`` near ``1e-9``, where the projection SDP is solved only
-inaccurately and the adversary's effect on the cost nears the floor), so
+inaccurately and the adversary's effect on the cost nears the floor; and with
+its ``||P*|| <= 1e4`` bound), so
 ``L*`` is outside ``Omega`` (``zeta = 0.95 lambda_min(Q)``).  The start is as
 close to ``L*`` as ``Omega`` allows along the segment ``[0, L*]``, on its
 boundary.  The projected iterates converge to a point of ``Omega`` with

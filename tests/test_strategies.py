@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import find, given, settings
 from hypothesis import strategies as st
 
 from lqverify import InvalidOptionError, is_stabilizing
@@ -63,9 +63,21 @@ def test_games_satisfy_assumption_1_with_margins(pair):
 
 
 @settings(max_examples=8, deadline=None)
-@given(games_failing_ii())
+@given(games_failing_ii(max_P_norm=1e3))
 def test_games_failing_ii(pair):
-    _, sol = pair
+    game, sol = pair
+    assert sol.assumption.i and not sol.assumption.ii
+    assert sol.assumption.Rv_minus_CtPC_min_eig >= 0.05 * np.linalg.eigvalsh(game.Rv)[0]
+    assert np.linalg.norm(sol.P, 2) <= 1e3
+
+
+def test_games_failing_ii_strengthens_the_adversary_of_a_C_zero_draw():
+    """The draw with every raw entry 0 has C = 0 (then L* = 0 and (ii) holds
+    for every Q): C is lifted and doubled, so (ii) fails without falling
+    back to the paper's Case 2."""
+    game, sol = find(games_failing_ii(d=1, m1=1, m2=1), lambda pair: True,
+                     settings=settings(database=None, max_examples=1))
+    assert game.name == "random" and np.any(game.C)
     assert sol.assumption.i and not sol.assumption.ii
 
 
@@ -97,6 +109,7 @@ def test_pairs_and_omega_members(data):
     (lambda: games(open_loop_radius=(2.0, 1.0)), "open_loop_radius"),
     (lambda: games(max_P_norm=1.0), "max_P_norm must be"),
     (lambda: games_failing_ii(max_halvings=0), "max_halvings"),
+    (lambda: games_failing_ii(max_P_norm=float("nan")), "max_P_norm must be"),
 ])
 def test_bad_options(call, message):
     with pytest.raises(InvalidOptionError, match=message):
