@@ -204,8 +204,9 @@ def games(*, d: int | st.SearchStrategy[int] = st.integers(1, 4),
     """Games satisfying Assumption 1, with their exact solution.
 
     ``A`` is scaled to a drawn spectral radius in ``open_loop_radius``;
-    ``B`` gets a fixed part ``I[:, :m1]`` added so that it never shrinks to
-    zero; ``Q, Ru, Rv, Sigma0`` come from :func:`spd_matrices` with condition
+    ``B`` gets a fixed part ``I[:, :m1]`` added so that shrinking (towards
+    0) never makes it vanish (a drawn ``-1`` can still cancel it, even to
+    ``B = 0``; ``A`` is then scaled to be stable, below); ``Q, Ru, Rv, Sigma0`` come from :func:`spd_matrices` with condition
     number ``<= cond``.  Then ``C`` is halved until
     ``lambda_min(Rv - C^T P* C) >= margin_i lambda_min(Rv)``,
     ``lambda_min(Q - L*^T Rv L*) >= margin_ii lambda_min(Q)`` and ``P* > 0``

@@ -75,10 +75,11 @@ Proposition 1's, ``Omega_K`` itself (only its member ``K`` is used, above).
 
 import numpy as np
 import scipy.optimize
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from lqverify.errors import InnerProblemError
+from lqverify.game import ZeroSumLQGame
 from lqverify.projections import default_zeta, omega_margin
 from lqverify.riccati import solve_inner
 from lqverify.strategies import games, omega_members, grid_arrays
@@ -144,7 +145,8 @@ def _tight_check(game, zeta, a, b, omega):
 
 
 def complex_stability_radius(A_cl, B):
-    """``1 / max_theta ||(e^{i theta} I - A_cl)^{-1} B||_2``."""
+    """``1 / max_theta ||(e^{i theta} I - A_cl)^{-1} B||_2`` (``inf`` for
+    ``B = 0``: no ``B dK`` moves the closed loop)."""
     d = A_cl.shape[0]
 
     def gain(th):
@@ -162,7 +164,7 @@ def complex_stability_radius(A_cl, B):
         res = scipy.optimize.minimize_scalar(lambda t: -gain(t), bounds=(grid[i] - h, grid[i] + h),
                                              method="bounded", options={"xatol": 1e-12})
         best = max(best, -float(res.fun))
-    return 1.0 / best
+    return 1.0 / best if best > 0 else np.inf
 
 
 def _first_failure(game, L, D, s_max=1e3):
@@ -228,7 +230,15 @@ def _check(dist, omega):
     return dist >= omega * (1 - RTOL), dist / omega
 
 
+#: Found by the thorough profile: ``games()`` can draw ``B = 0`` (a drawn
+#: ``-1`` cancels the lift ``I[:, :m1]``; ``A`` is then scaled to be
+#: stable), where the stability radius is infinite and no gain destabilizes.
+_B_ZERO_GAME = ZeroSumLQGame(A=np.array([[0.9]]), B=np.zeros((1, 1)), C=np.zeros((1, 1)),
+                             Q=np.eye(1), Ru=np.eye(1), Rv=np.eye(1), Sigma0=np.eye(1))
+
+
 @given(instances())
+@example(inst=(_B_ZERO_GAME, 0.5, np.zeros((1, 1)), np.ones((1, 1)), 1.0, np.ones((1, 1))))
 def test_lemma19_holds(inst):
     game, zeta, a, G, u, DK = inst
     where = f"d={game.d} m1={game.m1} m2={game.m2} zeta={zeta:.3g}"
