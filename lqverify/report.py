@@ -77,31 +77,43 @@ PROFILES = ("ci", "thorough")
 DATA_DIR = "theorem-checks-data"
 
 
+class _Extremes:
+    """``worst_margin`` and ``max_ratio`` from ``margins`` and ``ratios``."""
+
+    margins: list[float]
+    ratios: list[float]
+
+    @property
+    def worst_margin(self) -> float | None:
+        return min(self.margins) if self.margins else None
+
+    @property
+    def max_ratio(self) -> float | None:
+        return max(self.ratios) if self.ratios else None
+
+
 @dataclass
-class CheckSummary:
+class CheckSummary(_Extremes):
     """The instances of one check of a result (one ``check`` name in its
     observations): margins and ratios are in that check's own units."""
 
     instances: int = 0
     instances_passed: int = 0
-    worst_margin: float | None = None
-    max_ratio: float | None = None
+    margins: list[float] = field(default_factory=list)
+    ratios: list[float] = field(default_factory=list)
     rates: list[float] = field(default_factory=list)
 
     def add(self, passed: bool, margin: float | None, ratio: float | None,
             rate: float | None) -> None:
         self.instances += 1
         self.instances_passed += 1 if passed else 0
-        if margin is not None:
-            self.worst_margin = margin if self.worst_margin is None else min(self.worst_margin, margin)
-        if ratio is not None:
-            self.max_ratio = ratio if self.max_ratio is None else max(self.max_ratio, ratio)
-        if rate is not None:
-            self.rates.append(rate)
+        for values, x in ((self.margins, margin), (self.ratios, ratio), (self.rates, rate)):
+            if x is not None:
+                values.append(x)
 
 
 @dataclass
-class ResultSummary:
+class ResultSummary(_Extremes):
     """What the report says about one result of the paper."""
 
     result: str
@@ -110,18 +122,10 @@ class ResultSummary:
     docstring: str = ""
     tests_passed: int = 0
     tests_failed: int = 0
-    instances: int = 0
-    instances_passed: int = 0
     broken: int = 0
     broken_rejected: int = 0
-    worst_margin: float | None = None
-    max_ratio: float | None = None
-    rates: list[float] = field(default_factory=list)
-    margins: list[float] = field(default_factory=list)
-    ratios: list[float] = field(default_factory=list)
-    checks: dict[str, int] = field(default_factory=dict)
-    #: The same per check: the top-level margin and ratio mix the units of
-    #: different checks, these do not.
+    #: The checked instances, per check; the result-level numbers below are
+    #: taken over all checks (they mix the units of different checks).
     per_check: dict[str, CheckSummary] = field(default_factory=dict)
     failures: list[str] = field(default_factory=list)
     #: Explicit counterexamples to the paper's statement: ``(check,
@@ -129,6 +133,29 @@ class ResultSummary:
     counterexamples: list[tuple[str, str, bool]] = field(default_factory=list)
     #: Instances on which a check could not be made, per check.
     unchecked: dict[str, int] = field(default_factory=dict)
+
+    def _all(self, attr: str) -> list[Any]:
+        return [x for c in self.per_check.values() for x in getattr(c, attr)]
+
+    @property
+    def instances(self) -> int:
+        return sum(c.instances for c in self.per_check.values())
+
+    @property
+    def instances_passed(self) -> int:
+        return sum(c.instances_passed for c in self.per_check.values())
+
+    @property
+    def margins(self) -> list[float]:
+        return self._all("margins")
+
+    @property
+    def ratios(self) -> list[float]:
+        return self._all("ratios")
+
+    @property
+    def rates(self) -> list[float]:
+        return self._all("rates")
 
     @property
     def ok(self) -> bool:
@@ -225,22 +252,10 @@ def _summaries(tests_dir: Path, obs_dir: Path, junit: Path) -> list[ResultSummar
                     s.broken += 1
                     s.broken_rejected += 0 if row["passed"] else 1
                     continue
-                s.instances += 1
-                s.instances_passed += 1 if row["passed"] else 0
-                s.checks[row["check"]] = s.checks.get(row["check"], 0) + 1
-                m = None if row.get("margin") is None else float(row["margin"])
-                r = None if row.get("ratio") is None else float(row["ratio"])
-                rate = None if row.get("rate") is None else float(row["rate"])
+                m, r, rate = (None if row.get(k) is None else float(row[k])
+                              for k in ("margin", "ratio", "rate"))
                 s.per_check.setdefault(row["check"], CheckSummary()).add(
                     bool(row["passed"]), m, r, rate)
-                if m is not None:
-                    s.margins.append(m)
-                    s.worst_margin = m if s.worst_margin is None else min(s.worst_margin, m)
-                if r is not None:
-                    s.ratios.append(r)
-                    s.max_ratio = r if s.max_ratio is None else max(s.max_ratio, r)
-                if rate is not None:
-                    s.rates.append(rate)
         out.append(s)
     return out
 

@@ -240,7 +240,7 @@ def _solve_or_none(game: ZeroSumLQGame) -> GameSolution | None:
 
 @st.composite
 def _games_failing_ii(draw: Any, d, m1, m2, max_halvings, max_P_norm):
-    game, sol = draw(_games(d, m1, m2, 0.05, 0.05, (1.05, 1.3), 10.0, max_P_norm))
+    game, _ = draw(_games(d, m1, m2, 0.05, 0.05, (1.05, 1.3), 10.0, max_P_norm))
     lam_Rv = min_eig(game.Rv)
     P_bound = max_P_norm * float(np.linalg.norm(game.Q, 2))
 
@@ -251,9 +251,8 @@ def _games_failing_ii(draw: Any, d, m1, m2, max_halvings, max_P_norm):
 
     if not np.any(game.C):  # C = 0 keeps L* = 0, so (ii) could never fail
         g = game.replace(C=2.0**-10 * np.eye(game.d, game.m2))
-        s = _solve_or_none(g)
-        if keeps_i(s):
-            game, sol = g, s
+        if keeps_i(_solve_or_none(g)):
+            game = g
     doublings = halvings = 0
     for _ in range(2 * max_halvings):
         s = None
@@ -270,9 +269,9 @@ def _games_failing_ii(draw: Any, d, m1, m2, max_halvings, max_P_norm):
             s = _solve_or_none(g)
             if not keeps_i(s):
                 break
-        game, sol = g, s
-        if not sol.assumption.ii:
-            return game, sol
+        game = g
+        if not s.assumption.ii:
+            return game, s
     # Documented fallback: the paper's Case 2, where (ii) fails.
     g = paper_case(2)
     return g, solve_gare(g)
