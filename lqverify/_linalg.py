@@ -7,21 +7,17 @@ a matrix is symmetric when ``||M - M^T||_1 <= 100 * spacing(||M||_1)``.
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg
 
 __all__ = [
     "symmetrize",
     "is_symmetric",
     "min_eig",
     "spectral_radius",
-    "solve_stein",
     "relative_residual",
 ]
 
 #: Multiples of machine spacing allowed in the symmetry test (scipy uses 100).
 SYMMETRY_ULPS = 100.0
-#: Relative Stein residual above which :func:`solve_stein` refines once.
-STEIN_REFINE = 10.0 * float(np.finfo(float).eps)
 
 
 def symmetrize(M: np.ndarray) -> np.ndarray:
@@ -51,23 +47,6 @@ def spectral_radius(M: np.ndarray) -> float:
     if M.size == 0:
         return 0.0
     return float(np.max(np.abs(np.linalg.eigvals(M))))
-
-
-def solve_stein(F: np.ndarray, W: np.ndarray) -> np.ndarray:
-    r"""Solve the Stein (discrete Lyapunov) equation :math:`X = F X F^T + W`.
-
-    ``F`` must be Schur stable; ``W`` symmetric.  The solution is
-    symmetrized; when its relative residual is above :data:`STEIN_REFINE`
-    (as happens with the bilinear transformation scipy uses for ``n >= 10``)
-    one step of iterative refinement, ``X += solve(F dX F^T - dX + R)`` with
-    the residual ``R``, brings it back to rounding level.
-    """
-    X = symmetrize(scipy.linalg.solve_discrete_lyapunov(F, W))
-    FXF = F @ X @ F.T
-    R = FXF + W - X
-    if relative_residual(R, FXF, W, X) > STEIN_REFINE:
-        X = X + symmetrize(scipy.linalg.solve_discrete_lyapunov(F, symmetrize(R)))
-    return symmetrize(X)
 
 
 def relative_residual(residual: np.ndarray, *terms: np.ndarray) -> float:

@@ -74,8 +74,10 @@ def _solution_dict(game: ZeroSumLQGame, sol: GameSolution) -> dict[str, Any]:
         "value": sol.value,
         "spectral_radius": sol.spectral_radius,
         "riccati_residual": sol.riccati_residual,
+        "method": sol.method,
+        "iterations": sol.iterations,
         "assumption": sol.assumption.as_dict(),
-        "cross_check": {
+        "cross_check": None if sol.cross_check is None else {
             "method": sol.cross_check.method,
             "converged": sol.cross_check.converged,
             "iterations": sol.cross_check.iterations,
@@ -101,10 +103,12 @@ def _print_solution(game: ZeroSumLQGame, sol: GameSolution) -> None:
     print(f"value tr(P* Sigma0)             = {sol.value:.10g}")
     print(f"spectral radius rho(A-BK*-CL*)  = {sol.spectral_radius:.6f}")
     print(f"GARE relative residual          = {sol.riccati_residual:.2e}")
-    print(
-        f"cross-check ({cc.method}): {'converged' if cc.converged else 'did not converge'}"
-        f" in {cc.iterations} iterations, relative difference {cc.relative_difference:.2e}"
-    )
+    print(f"method                          = {sol.method} ({sol.iterations} iterations)")
+    if cc is not None:
+        print(
+            f"cross-check ({cc.method}): {'converged' if cc.converged else 'did not converge'}"
+            f" in {cc.iterations} iterations, relative difference {cc.relative_difference:.2e}"
+        )
     print("Assumption 1:")
     print(
         f"  (i)  {yes[rep.i]:5}  lambda_min(P*) = {rep.P_min_eig:.4f}, "
@@ -136,7 +140,7 @@ def _cmd_cases(args: argparse.Namespace) -> int:
 
 def _cmd_solve(args: argparse.Namespace) -> int:
     game = load_game(args.game)
-    sol = solve_gare(game)
+    sol = solve_gare(game, cross_check=args.cross_check)
     if args.json:
         print(json.dumps(_solution_dict(game, sol), indent=1))
     else:
@@ -418,6 +422,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("solve", help="solve the GARE and check Assumption 1")
     p.add_argument("game", metavar="GAME", help="a game JSON file or a built-in name (case1, case2)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--cross-check", action="store_true",
+                   help="also solve the GARE independently (Newton from the LQR solution) and "
+                        "report the agreement; the residual, stability and Assumption 1 checks "
+                        "run on every solve")
     p.set_defaults(func=_cmd_solve)
 
     p = sub.add_parser("run", help="run a policy-optimization method on a game")

@@ -33,9 +33,10 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ._linalg import relative_residual, solve_stein, spectral_radius, symmetrize
+from ._linalg import relative_residual, spectral_radius, symmetrize
 from .errors import InvalidOptionError, InvalidPolicyError, NotStabilizingError
 from .game import ZeroSumLQGame
+from .riccati.stein import SteinSolver
 
 __all__ = [
     "validate_policy",
@@ -112,8 +113,28 @@ def is_stabilizing(game: ZeroSumLQGame, K: Any, L: Any) -> bool:
     return closed_loop_spectral_radius(game, K, L) < 1.0
 
 
-def _require_stable(A_cl: np.ndarray) -> float:
-    rho = spectral_radius(A_cl)
+#: Within this distance of 1 the spectral radius read off the Schur form of
+#: the Cayley transform is recomputed from A_cl itself before deciding.
+_BOUNDARY = 1e-8
+
+
+def _stable_solver(A_cl: np.ndarray) -> tuple[SteinSolver, float]:
+    """One factorization of ``A_cl`` for both Stein equations, and
+    ``rho(A_cl) < 1`` (else :class:`NotStabilizingError`)."""
+    try:
+        stein = SteinSolver(A_cl)
+        rho = stein.spectral_radius
+    except np.linalg.LinAlgError:  # an eigenvalue -1, or a pair multiplying to 1
+        stein, rho = None, spectral_radius(A_cl)
+    if abs(rho - 1.0) <= _BOUNDARY:
+        rho = spectral_radius(A_cl)
+    _require_stable(A_cl, rho)
+    assert stein is not None  # a stable A_cl has neither eigenvalue -1 nor such pairs
+    return stein, rho
+
+
+def _require_stable(A_cl: np.ndarray, rho: float | None = None) -> float:
+    rho = spectral_radius(A_cl) if rho is None else rho
     if not rho < 1.0:
         raise NotStabilizingError(
             f"the pair (K, L) is not stabilizing: rho(A - B K - C L) = {rho:.6g} >= 1",
@@ -122,19 +143,18 @@ def _require_stable(A_cl: np.ndarray) -> float:
     return rho
 
 
-def _P_from_closed_loop(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray, A_cl: np.ndarray):
-    Q_KL = symmetrize(game.Q + K.T @ game.Ru @ K - L.T @ game.Rv @ L)
-    P = solve_stein(A_cl.T, Q_KL)
-    res = relative_residual(A_cl.T @ P @ A_cl + Q_KL - P, A_cl.T @ P @ A_cl, Q_KL, P)
-    return P, res
+def _Q_KL(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray) -> np.ndarray:
+    return symmetrize(game.Q + K.T @ game.Ru @ K - L.T @ game.Rv @ L)
 
 
-def _Sigma_from_closed_loop(game: ZeroSumLQGame, A_cl: np.ndarray):
-    Sigma = solve_stein(A_cl, game.Sigma0)
-    res = relative_residual(
-        A_cl @ Sigma @ A_cl.T + game.Sigma0 - Sigma, A_cl @ Sigma @ A_cl.T, game.Sigma0, Sigma
-    )
-    return Sigma, res
+def _residual_P(A_cl: np.ndarray, Q_KL: np.ndarray, P: np.ndarray) -> float:
+    APA = A_cl.T @ P @ A_cl
+    return relative_residual(APA + Q_KL - P, APA, Q_KL, P)
+
+
+def _residual_Sigma(A_cl: np.ndarray, Sigma0: np.ndarray, Sigma: np.ndarray) -> float:
+    ASA = A_cl @ Sigma @ A_cl.T
+    return relative_residual(ASA + Sigma0 - Sigma, ASA, Sigma0, Sigma)
 
 
 def _E(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray, P: np.ndarray) -> np.ndarray:
@@ -209,9 +229,11 @@ def evaluate(game: ZeroSumLQGame, K: Any, L: Any) -> PolicyEvaluation:
     """
     K, L = validate_policy(game, K, L)
     A_cl = game.A - game.B @ K - game.C @ L
-    rho = _require_stable(A_cl)
-    P, res_P = _P_from_closed_loop(game, K, L, A_cl)
-    Sigma, res_S = _Sigma_from_closed_loop(game, A_cl)
+    stein, rho = _stable_solver(A_cl)
+    Q_KL = _Q_KL(game, K, L)
+    P = stein.solve_transposed(Q_KL)
+    Sigma = stein.solve(game.Sigma0)
+    res_P, res_S = _residual_P(A_cl, Q_KL, P), _residual_Sigma(A_cl, game.Sigma0, Sigma)
     E = _E(game, K, L, P)
     F = _F(game, K, L, P)
     return PolicyEvaluation(
@@ -240,8 +262,7 @@ def P_KL(game: ZeroSumLQGame, K: Any, L: Any) -> np.ndarray:
     """
     K, L = validate_policy(game, K, L)
     A_cl = game.A - game.B @ K - game.C @ L
-    _require_stable(A_cl)
-    return _P_from_closed_loop(game, K, L, A_cl)[0]
+    return _stable_solver(A_cl)[0].solve_transposed(_Q_KL(game, K, L))
 
 
 def Sigma_KL(game: ZeroSumLQGame, K: Any, L: Any) -> np.ndarray:
@@ -254,8 +275,7 @@ def Sigma_KL(game: ZeroSumLQGame, K: Any, L: Any) -> np.ndarray:
     """
     K, L = validate_policy(game, K, L)
     A_cl = game.A - game.B @ K - game.C @ L
-    _require_stable(A_cl)
-    return _Sigma_from_closed_loop(game, A_cl)[0]
+    return _stable_solver(A_cl)[0].solve(game.Sigma0)
 
 
 def cost(
@@ -316,19 +336,21 @@ def W_matrix(game: ZeroSumLQGame, P: np.ndarray) -> np.ndarray:
 
 
 def evaluation_from_solutions(
-    game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray, P: np.ndarray, Sigma: np.ndarray
+    game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray, P: np.ndarray, Sigma: np.ndarray, *,
+    A_cl: np.ndarray | None = None, spectral_radius: float | None = None,
 ) -> PolicyEvaluation:
     """A :class:`PolicyEvaluation` from ``P_{K,L}`` and ``Sigma_{K,L}`` that
     the caller already solved for (e.g. :func:`lqverify.riccati.solve_inner`),
     so the two Lyapunov equations are not solved twice.  The residuals are
-    recomputed, so a wrong ``P`` or ``Sigma`` shows up in ``residual``."""
+    recomputed, so a wrong ``P`` or ``Sigma`` shows up in ``residual``.
+    ``A_cl`` and ``spectral_radius``, when the caller has them for this
+    pair, are not recomputed."""
     K, L = validate_policy(game, K, L)
-    A_cl = game.A - game.B @ K - game.C @ L
-    rho = _require_stable(A_cl)
-    Q_KL = symmetrize(game.Q + K.T @ game.Ru @ K - L.T @ game.Rv @ L)
-    res_P = relative_residual(A_cl.T @ P @ A_cl + Q_KL - P, A_cl.T @ P @ A_cl, Q_KL, P)
-    res_S = relative_residual(A_cl @ Sigma @ A_cl.T + game.Sigma0 - Sigma,
-                              A_cl @ Sigma @ A_cl.T, game.Sigma0, Sigma)
+    if A_cl is None:
+        A_cl = game.A - game.B @ K - game.C @ L
+    rho = _require_stable(A_cl, spectral_radius)
+    res_P = _residual_P(A_cl, _Q_KL(game, K, L), P)
+    res_S = _residual_Sigma(A_cl, game.Sigma0, Sigma)
     E = _E(game, K, L, P)
     F = _F(game, K, L, P)
     return PolicyEvaluation(

@@ -9,7 +9,7 @@ Each test module's docstring says how it uses them.
 import numpy as np
 import scipy.optimize
 
-from lqverify._linalg import solve_stein
+from lqverify.riccati import solve_stein
 
 __all__ = ["n2", "T_apply", "T_norm", "F_diff_apply", "F_diff_norm", "F_diff_lower",
            "boundary_point", "distinct_second_member"]

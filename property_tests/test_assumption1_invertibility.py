@@ -268,17 +268,30 @@ def test_found_games_without_a_GARE_solution_fail_i(data):
     assert not out["i"] and not out["is_solution"], out
 
 
-def test_found_badly_scaled_draw_is_refused_not_solved():
+def test_found_badly_scaled_draw_is_solved_by_doubling_and_refused_by_qz():
     """Raw data hypothesis once drew for games(): the raw B cancelled the
     strategy's lift ``B + I[:, :m1]``, leaving ``B = [1.1e-16; 1.8e-274]``.
-    scipy's DARE returns entries ~1e241 there; solve_gare used to report them
-    with a NaN residual, and now refuses (NoStabilizingSolutionError) at
-    every halving of C, so the data are reported as unusable rather than
-    "solved".  The strategies now draw raw entries on a 2^-20 grid, where
-    this cancellation cannot happen."""
+    scipy's QZ returns entries ~1e241 there; solve_gare used to report them
+    with a NaN residual, then refused (NoStabilizingSolutionError) at every
+    halving of C.  The game is well posed (A = 0.917 I is stable), and the
+    doubling solver, which never forms the badly scaled pencil, solves it:
+    the solution is checked against its definitions (GARE residual,
+    P* = P_{K*,L*} by policy evaluation, the independent Newton solve).
+    Forced to QZ, the solver still refuses rather than report garbage.  The
+    strategies now draw raw entries on a 2^-20 grid, where this
+    cancellation cannot happen."""
+    from lqverify import evaluate
+
     A = 0.9174254746505179 * np.eye(2)
     B = np.array([[1.1102230246251565e-16], [1.7599550986332289e-274]])
     C = np.array([[-0.11869551394563158, 0.0], [0.0, 0.0]])
     Q = np.array([[1.0, -2.4344042346229172e-17], [-2.4344042346229172e-17, 1.0]])
+    game, _ = shrink_C_until_assumption_1(A, B, C, Q, np.eye(1), np.eye(2), np.eye(2),
+                                          max_halvings=3)
+    sol = solve_gare(game, cross_check=True)
+    assert sol.status == "solved" and sol.method.startswith("sda")
+    assert sol.riccati_residual <= 1e-14
+    np.testing.assert_allclose(evaluate(game, sol.K, sol.L).P, sol.P, rtol=1e-13, atol=0)
+    assert sol.cross_check.converged and sol.cross_check.relative_difference <= 1e-13
     with np.errstate(all="ignore"), pytest.raises(NoStabilizingSolutionError):
-        shrink_C_until_assumption_1(A, B, C, Q, np.eye(1), np.eye(2), np.eye(2), max_halvings=3)
+        solve_gare(game, method="qz")

@@ -40,7 +40,7 @@ import numpy as np
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from lqverify._linalg import solve_stein
+from lqverify.riccati import solve_stein
 from lqverify.riccati import solve_inner
 from lqverify.strategies import games, omega_underline_members, grid_arrays
 

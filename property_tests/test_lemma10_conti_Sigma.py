@@ -38,7 +38,7 @@ import scipy.linalg
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from lqverify._linalg import solve_stein
+from lqverify.riccati import solve_stein
 from lqverify.policy import closed_loop_spectral_radius, evaluate
 from lqverify.strategies import games, stabilizing_pairs, grid_arrays
 

@@ -52,7 +52,8 @@ import numpy as np
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from lqverify._linalg import solve_stein, spectral_radius
+from lqverify._linalg import spectral_radius
+from lqverify.riccati import solve_stein
 from lqverify.policy import evaluate
 from lqverify.projections import default_zeta
 from lqverify.riccati import solve_inner

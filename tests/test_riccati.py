@@ -13,6 +13,7 @@ from lqverify import (
     solve_inner,
 )
 from lqverify.errors import AssumptionError
+from lqverify.game import paper_case
 from lqverify.generators import random_game, random_stabilizing_pair
 from lqverify.gradcheck import check_gradient
 from lqverify.riccati import gare_gains, gare_residual
@@ -37,7 +38,9 @@ def test_paper_P_star_and_assumption(n, request):
     assert sol.assumption.i and sol.status == "solved"
     assert sol.assumption.ii is (n == 1)
     assert sol.riccati_residual <= RESIDUAL_BOUND and sol.converged
-    assert sol.cross_check.converged and sol.cross_check.relative_difference < 1e-12
+    assert sol.cross_check is None  # opt-in: the real checks above run on every solve
+    cc = solve_gare(paper_case(n), cross_check=True).cross_check
+    assert cc.converged and cc.relative_difference < 1e-12
 
 
 def test_case2_message_names_failed_ii(sol2):
@@ -50,7 +53,8 @@ def test_case2_message_names_failed_ii(sol2):
 @pytest.mark.parametrize("seed, d, m1, m2", [(0, 2, 1, 1), (1, 5, 2, 2), (2, 10, 3, 2),
                                              (3, 20, 4, 3), (4, 30, 5, 5), (5, 30, 1, 1)])
 def test_residual_and_cross_check_on_random_games(seed, d, m1, m2):
-    game, sol = random_game(seed, d=d, m1=m1, m2=m2)
+    game, _ = random_game(seed, d=d, m1=m1, m2=m2)
+    sol = solve_gare(game, cross_check=True)
     assert sol.status == "solved" and sol.assumption.i and sol.assumption.ii
     assert sol.riccati_residual <= RESIDUAL_BOUND
     # An independent Newton run from the LQR start lands on the same P*; both

@@ -18,19 +18,18 @@ producer computed is trusted.  The mathematics of each claim is in
 from __future__ import annotations
 
 import time
-import warnings
 from typing import Any, Callable
 
 import numpy as np
-import scipy.linalg
 
 from .. import __version__
-from .._linalg import solve_stein, spectral_radius, symmetrize
+from .._linalg import spectral_radius, symmetrize
 from ..errors import InvalidOptionError, NotCertifiedError
 from ..game import ZeroSumLQGame
 from ..generators import as_generator
 from ..policy import validate_policy
-from ..riccati import GameSolution, solve_gare, solve_inner
+from ..errors import NoStabilizingSolutionError
+from ..riccati import GameSolution, SteinSolver, best_response_L, solve_gare, solve_inner
 from .checker import verify
 from .format import FORMAT_NAME, FORMAT_VERSION, seal
 
@@ -102,14 +101,16 @@ def _try_margins(build: Callable[[float], dict], what: str) -> tuple[dict, Any]:
     )
 
 
-def _stein_dual(A_cl: np.ndarray) -> np.ndarray:
+def _stein_dual(A_cl: np.ndarray | SteinSolver) -> np.ndarray:
     """X with ``X - A_cl X A_cl^T = I``."""
-    return solve_stein(A_cl, np.eye(A_cl.shape[0]))
+    stein = A_cl if isinstance(A_cl, SteinSolver) else SteinSolver(A_cl)
+    return stein.solve(np.eye(stein.n))
 
 
-def _stein_primal(A_cl: np.ndarray) -> np.ndarray:
+def _stein_primal(A_cl: np.ndarray | SteinSolver) -> np.ndarray:
     """Z with ``Z - A_cl^T Z A_cl = I``."""
-    return solve_stein(A_cl.T, np.eye(A_cl.shape[0]))
+    stein = A_cl if isinstance(A_cl, SteinSolver) else SteinSolver(A_cl)
+    return stein.solve_transposed(np.eye(stein.n))
 
 
 # ---------------------------------------------------------------------------
@@ -150,26 +151,13 @@ def certify_stabilizing(game: ZeroSumLQGame, K: Any, L: Any) -> dict:
 # ---------------------------------------------------------------------------
 
 
-def _upper_riccati(game: ZeroSumLQGame, K: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Player 2's best response to ``K``: ``P_K*`` and ``L(K)``."""
-    A_K = game.A - game.B @ K
-    Q_K = symmetrize(game.Q + K.T @ game.Ru @ K)
+def _upper_riccati(game: ZeroSumLQGame, K: np.ndarray):
+    """Player 2's best response to ``K`` (``P_K*``, ``L(K)``), or why no
+    upper value bound exists."""
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            P = symmetrize(scipy.linalg.solve_discrete_are(A_K, game.C, Q_K, -game.Rv))
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise NotCertifiedError(
-            f"player 2's problem against K has no stabilizing Riccati solution ({exc}): "
-            "no upper value bound exists"
-        ) from None
-    W = game.Rv - game.C.T @ P @ game.C
-    if not np.linalg.eigvalsh(W)[0] > 0:
-        raise NotCertifiedError(
-            "Rv - C^T P_K C is not positive definite: player 2 can gain without bound against K"
-        )
-    L_K = np.linalg.solve(-W, game.C.T @ P @ A_K)
-    return P, L_K
+        return best_response_L(game, K)
+    except NoStabilizingSolutionError as exc:
+        raise NotCertifiedError(f"{exc}: no upper value bound exists") from None
 
 
 def _nash_witness(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray):
@@ -182,12 +170,10 @@ def _nash_witness(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray):
             "for this L"
         )
     inner = solve_inner(game, L)
-    A_cl_l = game.A - game.C @ L - game.B @ inner.K
-    X_l = _stein_primal(A_cl_l)
-    P_up, L_K = _upper_riccati(game, K)
-    A_cl_u = game.A - game.B @ K - game.C @ L_K
-    X_u = _stein_primal(A_cl_u)
-    return inner.P, X_l, P_up, X_u, margin_ii
+    X_l = _stein_primal(inner.stein)
+    upper = _upper_riccati(game, K)
+    X_u = _stein_primal(upper.stein)
+    return inner.P, X_l, upper.P, X_u, margin_ii
 
 
 def certify_nash(game: ZeroSumLQGame, K: Any = None, L: Any = None, *,
@@ -290,9 +276,8 @@ def certify_inner_bound(game: ZeroSumLQGame, L: Any, *, solution: GameSolution |
     sol = solve_gare(game) if solution is None else solution
     inner = solve_inner(game, L)
     K = inner.K
-    A_cl = game.A - game.B @ K - game.C @ L
-    X = _stein_dual(A_cl)
-    Z = _stein_primal(A_cl)
+    X = _stein_dual(inner.stein)
+    Z = _stein_primal(inner.stein)
     P_KL_ = inner.P
     Ps_lo, X_s, _, _, _ = _nash_witness(game, sol.K, sol.L)
     sc = np.linalg.norm(P_KL_, 2) / np.linalg.norm(Z, 2)
@@ -388,10 +373,7 @@ def _closed_loop(game: ZeroSumLQGame, form: str, G: np.ndarray, fixed: np.ndarra
 
 def _inertia_witness(A_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Y with ``Y - A_m Y A_m^T = I`` and ``z`` with ``z^T Y z < 0``."""
-    n = A_m.shape[0]
-    lhs = np.eye(n * n) - np.kron(A_m, A_m)
-    Y = np.linalg.solve(lhs, np.eye(n).reshape(-1)).reshape(n, n)
-    Y = symmetrize(Y)
+    Y = SteinSolver(A_m).solve(np.eye(A_m.shape[0]))
     w, V = np.linalg.eigh(Y)
     return Y, V[:, 0]
 

@@ -1,0 +1,389 @@
+r"""The generalized algebraic Riccati equation (GARE) of the game.
+
+GARE (``equ:P_GARE``).  With the stacked input ``G = [B C]`` and
+``R = diag(Ru, -Rv)`` the GARE is the discrete algebraic Riccati equation
+
+.. math::
+
+    P = A^T P A + Q - A^T P G (R + G^T P G)^{-1} G^T P A,
+
+and the gains ``[K*; L*] = (R + G^T P G)^{-1} G^T P A`` are the Schur
+complement forms ``equ:K_GARE`` and ``equ:L_GARE``.  The *stabilizing*
+solution (``rho(A - B K* - C L*) < 1``) is computed by
+:func:`lqverify.riccati.dare.solve_dare`: structure-preserving doubling
+with ``G R^{-1} G^T = B Ru^{-1} B^T - C Rv^{-1} C^T`` (the indefinite
+``R`` needs no Cholesky factor), scipy's QZ as the fallback, and Newton
+polishing only when the residual is above target; the result says which
+method produced ``P``.  On request (``cross_check=True``) an independent
+Newton run started from the LQR solution with player 2 absent confirms
+it.  Under Assumption 1 (i) the stabilizing solution is the minimal
+positive definite one the paper calls ``P*`` (Başar & Bernhard 2008,
+Stoorvogel & Weeren 1994).
+
+Beware: a stabilizing, even positive definite, solution can exist while
+``Rv - C^T P C`` is not positive definite.  Such a game has no value in
+the paper's sense; :func:`solve_gare` reports it as failing Assumption
+1 (i) (``status = "assumption_i_fails"``) rather than as solved.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+import scipy.linalg
+
+from .._linalg import min_eig, spectral_radius, symmetrize
+from .._linalg import spectral_radius as _spectral_radius
+from ..errors import AssumptionError, InvalidOptionError, NoStabilizingSolutionError
+from ..game import ZeroSumLQGame
+from .dare import METHODS, dare_residual, newton_polish, solve_dare
+
+__all__ = [
+    "gare_residual",
+    "gare_gains",
+    "AssumptionReport",
+    "assumption_report",
+    "CrossCheck",
+    "GameSolution",
+    "solve_gare",
+]
+
+#: A Riccati "solution" whose relative residual after Newton polishing is
+#: above this is not a solution (a genuine one polishes to ~1e-16; this
+#: leaves room for condition numbers up to ~1e8).
+NON_SOLUTION_RESIDUAL = 1e-8
+
+def _stacked(game: ZeroSumLQGame) -> tuple[np.ndarray, np.ndarray]:
+    """``G = [B C]`` and ``R = diag(Ru, -Rv)``."""
+    m1, m2 = game.m1, game.m2
+    R = np.zeros((m1 + m2, m1 + m2))
+    R[:m1, :m1], R[m1:, m1:] = game.Ru, -game.Rv
+    return np.hstack([game.B, game.C]), R
+
+
+def gare_residual(game: ZeroSumLQGame, P: np.ndarray) -> float:
+    r"""Relative residual of the GARE ``equ:P_GARE`` at ``P``.
+
+    .. math::
+
+        \frac{\|A^T P A + Q - A^T P G H^{-1} G^T P A - P\|_F}
+             {\|A^T P A\|_F + \|Q\|_F + \|A^T P G H^{-1} G^T P A\|_F + \|P\|_F},
+        \qquad H = R + G^T P G.
+    """
+    G, R = _stacked(game)
+    return dare_residual(game.A, G, game.Q, R, P)
+
+
+def gare_gains(game: ZeroSumLQGame, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``K*`` and ``L*`` from ``P`` by the paper's formulas ``equ:K_GARE``,
+    ``equ:L_GARE`` (Schur complements of the block matrix ``R + G^T P G``).
+
+    Returns
+    -------
+    K : ndarray, shape (m1, d)
+    L : ndarray, shape (m2, d)
+    """
+    A, B, C, Ru, Rv = game.A, game.B, game.C, game.Ru, game.Rv
+    BPB, BPC, CPC = B.T @ P @ B, B.T @ P @ C, C.T @ P @ C
+    BPA, CPA = B.T @ P @ A, C.T @ P @ A
+    Mv = -Rv + CPC
+    Mu = Ru + BPB
+    K = np.linalg.solve(
+        Mu - BPC @ np.linalg.solve(Mv, BPC.T), BPA - BPC @ np.linalg.solve(Mv, CPA)
+    )
+    L = np.linalg.solve(
+        Mv - BPC.T @ np.linalg.solve(Mu, BPC), CPA - BPC.T @ np.linalg.solve(Mu, BPA)
+    )
+    return K, L
+
+
+@dataclass(frozen=True)
+class AssumptionReport:
+    """Assumption 1 (``assum:invertibility``) at a GARE solution, with margins.
+
+    (i) holds when ``P* > 0``, ``Rv - C^T P* C > 0`` and ``(K*, L*)`` is
+    stabilizing; (ii) when ``Q - L*^T Rv L* > 0``.  Each margin is a
+    smallest eigenvalue (``1 - rho`` for stability), so its sign says
+    whether the condition holds and its size by how much.
+    """
+
+    P_min_eig: float
+    Rv_minus_CtPC_min_eig: float
+    spectral_radius: float
+    Q_minus_LtRvL_min_eig: float
+
+    @property
+    def stabilizing(self) -> bool:
+        """``rho(A - B K* - C L*) < 1``."""
+        return self.spectral_radius < 1.0
+
+    @property
+    def i(self) -> bool:
+        """Assumption 1 (i)."""
+        return self.P_min_eig > 0 and self.Rv_minus_CtPC_min_eig > 0 and self.stabilizing
+
+    @property
+    def ii(self) -> bool:
+        """Assumption 1 (ii)."""
+        return self.Q_minus_LtRvL_min_eig > 0
+
+    def failures(self) -> list[str]:
+        """One message per failed condition, saying by how much it fails."""
+        out = []
+        if not self.P_min_eig > 0:
+            out.append(f"Assumption 1 (i) fails: P* is not positive definite "
+                       f"(lambda_min(P*) = {self.P_min_eig:.6g})")
+        if not self.Rv_minus_CtPC_min_eig > 0:
+            out.append(f"Assumption 1 (i) fails: Rv - C^T P* C is not positive definite "
+                       f"(lambda_min = {self.Rv_minus_CtPC_min_eig:.6g})")
+        if not self.stabilizing:
+            out.append(f"Assumption 1 (i) fails: (K*, L*) is not stabilizing "
+                       f"(rho = {self.spectral_radius:.6g})")
+        if not self.ii:
+            out.append(f"Assumption 1 (ii) fails: Q - L*^T Rv L* is not positive definite "
+                       f"(lambda_min = {self.Q_minus_LtRvL_min_eig:.6g})")
+        return out
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready form (keys as in ``lqverify solve --json``)."""
+        return {
+            "i": self.i,
+            "ii": self.ii,
+            "P_min_eig": self.P_min_eig,
+            "Rv_minus_CtPC_min_eig": self.Rv_minus_CtPC_min_eig,
+            "spectral_radius": self.spectral_radius,
+            "stabilizing": self.stabilizing,
+            "Q_minus_LtRvL_min_eig": self.Q_minus_LtRvL_min_eig,
+        }
+
+
+def assumption_report(game: ZeroSumLQGame, P: np.ndarray, K: np.ndarray, L: np.ndarray, *,
+                      spectral_radius: float | None = None) -> AssumptionReport:
+    """Evaluate Assumption 1 at ``(P, K, L)`` (``spectral_radius``, when
+    the caller already has ``rho(A - B K - C L)``, is not recomputed)."""
+    rho = (_spectral_radius(game.A - game.B @ K - game.C @ L) if spectral_radius is None
+           else float(spectral_radius))
+    return AssumptionReport(
+        P_min_eig=min_eig(P),
+        Rv_minus_CtPC_min_eig=min_eig(game.Rv - game.C.T @ P @ game.C),
+        spectral_radius=rho,
+        Q_minus_LtRvL_min_eig=min_eig(game.Q - L.T @ game.Rv @ L),
+    )
+
+
+@dataclass(frozen=True)
+class CrossCheck:
+    """An independent solve of the GARE compared with the primary one.
+
+    Attributes
+    ----------
+    method : str
+        What was run.
+    converged : bool
+        Whether it reached a stabilizing fixed point.
+    iterations : int
+    residual : float
+        Its relative GARE residual.
+    relative_difference : float
+        ``||P_check - P||_F / ||P||_F``.
+    """
+
+    method: str
+    converged: bool
+    iterations: int
+    residual: float
+    relative_difference: float
+
+
+@dataclass(frozen=True, eq=False)
+class GameSolution:
+    """The stabilizing solution of the GARE and what it says about the game.
+
+    Attributes
+    ----------
+    P, K, L : ndarray
+        ``P*`` (d, d), ``K*`` (m1, d), ``L*`` (m2, d).
+    value : float
+        ``tr(P* Sigma0)``: the value of the game when Assumption 1 (i)
+        holds (``status == "solved"``); otherwise only the cost of
+        ``(K*, L*)``.
+    spectral_radius : float
+        ``rho(A - B K* - C L*)``.
+    riccati_residual : float
+        Relative GARE residual (see :func:`gare_residual`).
+    assumption : AssumptionReport
+    cross_check : CrossCheck or None
+        The independent solve, when asked for (``cross_check=True``).
+    converged : bool
+        The Riccati solve succeeded to rounding level.
+    status : str
+        ``"solved"`` or ``"assumption_i_fails"``.
+    message : str
+    method : str
+        What produced ``P``: ``"sda"`` (doubling) or ``"qz"`` (scipy's
+        fallback), with ``"+newton"`` when Newton steps polished it.
+    iterations : int
+        Doubling plus Newton steps.
+    """
+
+    P: np.ndarray
+    K: np.ndarray
+    L: np.ndarray
+    value: float
+    spectral_radius: float
+    riccati_residual: float
+    assumption: AssumptionReport
+    cross_check: CrossCheck | None
+    converged: bool
+    status: str
+    message: str
+    method: str = ""
+    iterations: int = 0
+
+    @property
+    def residual(self) -> float:
+        """Alias of :attr:`riccati_residual`."""
+        return self.riccati_residual
+
+    def require_assumption(self, *, ii: bool = False) -> "GameSolution":
+        """Return ``self`` if Assumption 1 (i) (and (ii) if asked) holds.
+
+        Raises
+        ------
+        AssumptionError
+            Naming the failed condition and its margin.
+        """
+        fails = [f for f in self.assumption.failures() if ii or "(ii)" not in f]
+        if fails:
+            raise AssumptionError("; ".join(fails))
+        return self
+
+
+def solve_gare(game: ZeroSumLQGame, *, method: Literal["auto", "sda", "qz"] = "auto",
+               cross_check: bool = False, max_newton: int = 50) -> GameSolution:
+    r"""Solve the GARE ``equ:P_GARE`` for ``P*``, ``K*``, ``L*``.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+    method : {"auto", "sda", "qz"}, default "auto"
+        ``"auto"``: doubling, falling back to QZ when doubling meets a
+        singular ``I + G H``, stagnates or does not converge (see
+        :mod:`lqverify.riccati.dare`); or force one method.
+    cross_check : bool, default False
+        Also run the independent Newton solve from the LQR solution of
+        ``(A, B, Q, Ru)`` and report its agreement in ``cross_check``.
+        The real checks (residual, stabilizing, Assumption 1 margins) run
+        on every solve regardless.
+    max_newton : int, default 50
+        Cap on the Newton iterations of the polish (run only when the
+        residual is above target) and of the cross-check.
+
+    Returns
+    -------
+    GameSolution
+        ``status == "solved"`` when Assumption 1 (i) holds; otherwise
+        ``"assumption_i_fails"`` with the reasons in ``message``.
+
+    Raises
+    ------
+    NoStabilizingSolutionError
+        No stabilizing solution of the GARE exists or could be computed
+        (e.g. ``(A, [B C])`` not stabilizable, or eigenvalues of the
+        symplectic pencil on the unit circle).
+
+    Examples
+    --------
+    >>> from lqverify import paper_case
+    >>> sol = solve_gare(paper_case(1))
+    >>> sol.status, sol.method, bool(sol.riccati_residual < 1e-12)
+    ('solved', 'sda', True)
+    >>> round(sol.assumption.Q_minus_LtRvL_min_eig, 4)
+    0.8739
+    """
+    if not (isinstance(max_newton, int) and max_newton >= 1):
+        raise InvalidOptionError(f"max_newton must be a positive integer; got {max_newton!r}")
+    if method not in METHODS:
+        raise InvalidOptionError(f"method must be one of {METHODS}; got {method!r}")
+    G, R = _stacked(game)
+    try:
+        dare = solve_dare(game.A, G, game.Q, R, method=method, max_newton=max_newton)
+    except NoStabilizingSolutionError as exc:
+        # Found by hypothesis (games strategy): a P at which R + G^T P G is
+        # singular, so the gains of equ:K_GARE do not exist, is one way here.
+        raise NoStabilizingSolutionError(
+            f"the GARE has no stabilizing solution ({exc}); check that (A, [B C]) is "
+            "stabilizable and that Rv is large enough"
+        ) from None
+    P, residual = dare.P, dare.residual
+    K, L = dare.F[: game.m1], dare.F[game.m1 :]
+    if not dare.converged:
+        raise NoStabilizingSolutionError(
+            f"the GARE solution found is not stabilizing (rho = {dare.spectral_radius:.6g}); "
+            "the game has no stabilizing saddle point"
+        )
+    report = assumption_report(game, P, K, L, spectral_radius=dare.spectral_radius)
+    # Rounding level for this problem: a few hundred ulps of the data.
+    H = R + G.T @ P @ G
+    converged = residual <= 1e3 * np.finfo(float).eps * max(1.0, np.linalg.cond(H))
+    if not residual <= NON_SOLUTION_RESIDUAL:
+        # Found by hypothesis: on a game whose GARE has no real solution
+        # (scalar, negative discriminant) QZ returns a P with residual
+        # ~0.3 that Newton cannot repair; that is not a solution.
+        raise NoStabilizingSolutionError(
+            f"the GARE solver found no solution: the best P has relative GARE residual "
+            f"{residual:.3g} after Newton polishing (the GARE may have no real solution, "
+            "e.g. when Rv is too small)"
+        )
+    cross = _cross_check(game, P, max_iter=max_newton) if cross_check else None
+    fails = [f for f in report.failures() if "(ii)" not in f]
+    if fails:
+        status, message = "assumption_i_fails", "; ".join(fails)
+    else:
+        status = "solved"
+        message = "stabilizing GARE solution; Assumption 1 (i) holds" + (
+            ", (ii) holds" if report.ii else "; " + report.failures()[-1]
+        )
+    if dare.message:
+        message += f" ({dare.message})"
+    return GameSolution(
+        P=P,
+        K=K,
+        L=L,
+        value=float(np.trace(P @ game.Sigma0)),
+        spectral_radius=report.spectral_radius,
+        riccati_residual=residual,
+        assumption=report,
+        cross_check=cross,
+        converged=bool(converged),
+        status=status,
+        message=message,
+        method=dare.method,
+        iterations=dare.iterations,
+    )
+
+
+def _cross_check(game: ZeroSumLQGame, P: np.ndarray, *, max_iter: int) -> CrossCheck:
+    """Newton on the GARE from the LQR solution with player 2 absent.
+
+    This start does not use the primary solution, so agreement is an
+    independent confirmation of it.
+    """
+    method = "Newton on the GARE from the LQR solution of (A, B, Q, Ru)"
+    G, R = _stacked(game)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            P_lqr = scipy.linalg.solve_discrete_are(game.A, game.B, game.Q, game.Ru)
+        P_chk, res, its = newton_polish(game.A, G, game.Q, R, symmetrize(P_lqr),
+                                        max_iter=max_iter, residual=float("inf"))
+    except (np.linalg.LinAlgError, ValueError):
+        return CrossCheck(method, False, 0, float("inf"), float("inf"))
+    ok = bool(np.isfinite(res) and res <= NON_SOLUTION_RESIDUAL
+              and spectral_radius(game.A - G @ np.linalg.solve(R + G.T @ P_chk @ G,
+                                                               G.T @ P_chk @ game.A)) < 1.0)
+    diff = float(np.linalg.norm(P_chk - P) / np.linalg.norm(P))
+    return CrossCheck(method, ok, its, res, diff)
