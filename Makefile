@@ -6,7 +6,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= reproduce-out
 
-.PHONY: reproduce test install install-test clean
+.PHONY: reproduce test bench install install-test clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -32,6 +32,11 @@ reproduce: $(VENV)/.installed
 
 test: $(VENV)/.installed-test
 	$(BIN)/python -m pytest -q --doctest-modules lqverify tests property_tests
+
+# Times lqverify against scipy / python-control in one process and writes
+# docs/performance.md (benchmarks are not tests; see benchmarks/run.py).
+bench: $(VENV)/.installed
+	$(BIN)/python benchmarks/run.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache .hypothesis

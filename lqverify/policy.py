@@ -33,6 +33,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ._threads import limit_blas_by_size
 from ._linalg import relative_residual, spectral_radius, symmetrize
 from .errors import InvalidOptionError, InvalidPolicyError, NotStabilizingError
 from .game import ZeroSumLQGame
@@ -206,6 +207,7 @@ class PolicyEvaluation:
     residual: float
 
 
+@limit_blas_by_size
 def evaluate(game: ZeroSumLQGame, K: Any, L: Any) -> PolicyEvaluation:
     """Evaluate the pair ``(K, L)``: ``P``, ``Sigma``, cost and gradients.
 

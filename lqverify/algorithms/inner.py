@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from .._threads import limit_blas_by_size
 from ..errors import NotStabilizingError
 from ..game import ZeroSumLQGame
 from ..policy import PolicyEvaluation, evaluate, validate_policy
@@ -80,6 +81,7 @@ def default_alpha(game: ZeroSumLQGame, ev: PolicyEvaluation, update: str) -> flo
     return a if update == "npg" else a / np.linalg.norm(ev.Sigma, 2)
 
 
+@limit_blas_by_size
 def run_inner(
     game: ZeroSumLQGame,
     L: Any,

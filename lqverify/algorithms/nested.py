@@ -23,9 +23,10 @@ from typing import Any
 
 import numpy as np
 
+from .._threads import limit_blas_by_size
 from ..errors import AlgorithmError, InnerProblemError, NotStabilizingError
 from ..game import ZeroSumLQGame
-from ..policy import PolicyEvaluation, W_matrix, evaluate, evaluation_from_solutions
+from ..policy import PolicyEvaluation, W_matrix, evaluate
 from ..riccati import GameSolution, solve_inner
 from ._runner import Callback, Recorder, exact_solution, initial_pair, omega_start
 from ._steps import (
@@ -82,9 +83,9 @@ class _Inner:
     def __call__(self, L: np.ndarray, K_warm: np.ndarray | None):
         game = self.game
         if self.method == "exact":
+            # The inner solve's P, Sigma, A_cl and rho are reused as they are.
             inn = solve_inner(game, L)
-            ev = evaluation_from_solutions(game, inn.K, L, inn.P, inn.Sigma)
-            return ev, inn.W, 0
+            return inn.evaluation, inn.W, 0
         ev0 = None
         if K_warm is not None:
             try:
@@ -102,6 +103,7 @@ class _Inner:
         return run.evaluation, W_matrix(game, run.evaluation.P), run.iterations
 
 
+@limit_blas_by_size
 def nested_gradient(
     game: ZeroSumLQGame,
     *,
@@ -211,15 +213,18 @@ def nested_gradient(
         for halving in range(MAX_HALVINGS + 1):
             L_tilde = L + step * direction
             active = False
+            if res <= tol or t == max_iter:
+                # The terminating iteration takes no step, so it does not
+                # project: its recorded gradient mapping is the unprojected
+                # one (equal to the projected one when L_tilde is in Omega).
+                L_next, next_state = L_tilde, None
+                break
             if proj is not None:
                 pr = proj(game, L_tilde, zeta=zeta, kind=kind, Sigma=ev.Sigma,
                           W=W if kind == "gn" else None)
                 L_next, active = pr.L, pr.active
             else:
                 L_next = L_tilde
-            if res <= tol or t == max_iter:
-                next_state = None
-                break
             try:
                 next_state = solve(L_next, ev.K)
                 failure = None

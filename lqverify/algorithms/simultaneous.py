@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from .._threads import limit_blas_by_size
 from ..errors import NotStabilizingError
 from ..game import ZeroSumLQGame
 from ..policy import PolicyEvaluation, evaluate
@@ -126,6 +127,7 @@ def _run(game, *, method, update, alpha, eta, inner_steps, K0, L0, seed, tol, ma
                       iterations=max_iter, ev=ev, options=options)
 
 
+@limit_blas_by_size
 def alternating_gradient(
     game: ZeroSumLQGame,
     *,
@@ -170,6 +172,7 @@ def alternating_gradient(
                 solution=solution, callback=callback)
 
 
+@limit_blas_by_size
 def gradient_descent_ascent(
     game: ZeroSumLQGame,
     *,

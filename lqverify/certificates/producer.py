@@ -22,6 +22,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from .._threads import limit_blas_by_size
 from .. import __version__
 from .._linalg import spectral_radius, symmetrize
 from ..errors import InvalidOptionError, NotCertifiedError
@@ -118,6 +119,7 @@ def _stein_primal(A_cl: np.ndarray | SteinSolver) -> np.ndarray:
 # ---------------------------------------------------------------------------
 
 
+@limit_blas_by_size
 def certify_stabilizing(game: ZeroSumLQGame, K: Any, L: Any) -> dict:
     """Certificate that ``(K, L)`` is stabilizing (Stein witness ``X``).
 
@@ -176,6 +178,7 @@ def _nash_witness(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray):
     return inner.P, X_l, upper.P, X_u, margin_ii
 
 
+@limit_blas_by_size
 def certify_nash(game: ZeroSumLQGame, K: Any = None, L: Any = None, *,
                  solution: GameSolution | None = None, sdp_check: bool = True) -> dict:
     """Certificate that ``(K, L)`` (default ``(K*, L*)``) is an eps-Nash
@@ -251,6 +254,7 @@ def certify_nash(game: ZeroSumLQGame, K: Any = None, L: Any = None, *,
 # ---------------------------------------------------------------------------
 
 
+@limit_blas_by_size
 def certify_inner_bound(game: ZeroSumLQGame, L: Any, *, solution: GameSolution | None = None
                         ) -> dict:
     """Certificate of Lemma 7 (``lemma:optim_of_KL``) at ``L``:
@@ -306,6 +310,7 @@ def certify_inner_bound(game: ZeroSumLQGame, L: Any, *, solution: GameSolution |
 # ---------------------------------------------------------------------------
 
 
+@limit_blas_by_size
 def certify_projection(game: ZeroSumLQGame, L_tilde: Any, *, zeta: float, kind: str = "gd",
                        Sigma: Any = None, W: Any = None) -> dict:
     """Certificate that ``L_hat`` is within ``eps`` of ``P_Omega(L_tilde)``

@@ -23,6 +23,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from .._threads import limit_blas_by_size
 from .. import policy as _policy
 from .._linalg import min_eig, relative_residual, spectral_radius, symmetrize
 from ..errors import InnerProblemError, InvalidOptionError, NoStabilizingSolutionError
@@ -157,6 +158,7 @@ def _check_options(method: Any, max_newton: Any) -> None:
         raise InvalidOptionError(f"method must be one of {METHODS}; got {method!r}")
 
 
+@limit_blas_by_size
 def best_response_K(game: ZeroSumLQGame, L: Any, *, method: Literal["auto", "sda", "qz"] = "auto",
                     max_newton: int = 50) -> BestResponse:
     r"""Player 1's best response to ``L``: ``P_L*``, ``K(L)`` and the nested
@@ -247,6 +249,7 @@ def solve_inner(game: ZeroSumLQGame, L: Any, *, max_newton: int = 50,
     return best_response_K(game, L, method=method, max_newton=max_newton)
 
 
+@limit_blas_by_size
 def best_response_L(game: ZeroSumLQGame, K: Any, *, method: Literal["auto", "sda", "qz"] = "auto",
                     max_newton: int = 50) -> BestResponse:
     r"""Player 2's best response to ``K``: ``P_K*`` and ``L(K)``.

@@ -42,6 +42,7 @@ Methods (the result's ``method`` says which produced ``P``):
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass
 from typing import Literal
@@ -212,30 +213,40 @@ def _sda(A: np.ndarray, G: np.ndarray, H: np.ndarray) -> tuple[np.ndarray, int]:
         return _sda_steps(A, G, H)
 
 
+def _fro(M: np.ndarray) -> float:
+    """Frobenius norm without ``numpy.linalg.norm``'s per-call overhead,
+    which dominates at the paper's sizes (d = 3)."""
+    v = M.ravel()
+    return math.sqrt(float(v @ v))
+
+
 def _sda_steps(A: np.ndarray, G: np.ndarray, H: np.ndarray) -> tuple[np.ndarray, int]:
     n = A.shape[0]
     I = np.eye(n)
-    norm_A = np.linalg.norm(A)
+    norm_A = _fro(A)
+    tiny = np.finfo(float).tiny
     for k in range(1, SDA_MAX_ITER + 1):
         lu, piv, info = _getrf(I + G @ H)
-        d = np.abs(np.diag(lu))
+        d = np.abs(lu.diagonal())
         if info != 0 or not d.min() > n * _EPS * max(d.max(), 1.0):
             raise _SDAFailure(f"I + G H is singular at doubling step {k}")
-        V, _ = _getrs(lu, piv, np.hstack([A, G]))
+        V, _ = _getrs(lu, piv, np.concatenate((A, G), axis=1))
         V1, V2 = V[:, :n], V[:, n:]
         dH = A.T @ (H @ V1)
-        H = symmetrize(H + dH)
+        H = H + dH
+        H = (H + H.T) * 0.5
         A_next = A @ V1
-        if not (np.all(np.isfinite(H)) and np.all(np.isfinite(A_next))):
+        change = _fro(dH) / max(_fro(H), tiny)
+        norm_next = _fro(A_next)
+        if not (math.isfinite(change) and math.isfinite(norm_next)):
             raise _SDAFailure(f"non-finite iterate at doubling step {k}")
-        change = np.linalg.norm(dH) / max(np.linalg.norm(H), np.finfo(float).tiny)
-        norm_next = np.linalg.norm(A_next)
         # The next increment is quadratic in A_{k+1}: predict it from this
         # one and stop a step early when it is below rounding level.
         ratio = norm_next / norm_A if norm_A > 0 else 0.0
         if change <= SDA_TOL or change * ratio * ratio <= SDA_TOL:
             return H, k
-        G = symmetrize(G + (A @ V2) @ A.T)
+        G = G + (A @ V2) @ A.T
+        G = (G + G.T) * 0.5
         A, norm_A = A_next, norm_next
     raise _SDAFailure(f"doubling did not converge in {SDA_MAX_ITER} steps (eigenvalues of the "
                       "symplectic pencil near the unit circle?)")

@@ -35,6 +35,7 @@ from typing import Any, Literal
 import numpy as np
 import scipy.linalg
 
+from .._threads import limit_blas_by_size
 from .._linalg import min_eig, spectral_radius, symmetrize
 from .._linalg import spectral_radius as _spectral_radius
 from ..errors import AssumptionError, InvalidOptionError, NoStabilizingSolutionError
@@ -262,6 +263,7 @@ class GameSolution:
         return self
 
 
+@limit_blas_by_size
 def solve_gare(game: ZeroSumLQGame, *, method: Literal["auto", "sda", "qz"] = "auto",
                cross_check: bool = False, max_newton: int = 50) -> GameSolution:
     r"""Solve the GARE ``equ:P_GARE`` for ``P*``, ``K*``, ``L*``.

@@ -1,0 +1,87 @@
+"""BLAS thread limits chosen by problem size.
+
+OpenBLAS (numpy's and scipy's BLAS here) starts as many threads as there
+are cores and lets them spin while waiting for work.  On a machine whose
+cores are busy with another process that costs far more than it gains
+for the matrix sizes of most games: ``lqverify solve`` on a d = 100 game
+took 0.76 s with one BLAS thread and 10.7 s with the default on a loaded
+2-core machine.  So lqverify's numerical entry points run with **one BLAS
+thread for d < MULTITHREAD_MIN_D** and leave the library's own setting
+for larger problems, where the work per synchronization is large enough
+for threads to pay.  Below ``SMALL_D`` nothing is changed at all: BLAS
+does not thread such small products anyway, and the limit itself would
+cost more than the solve.
+
+The limits are set with ``threadpoolctl`` (the library scikit-learn uses
+for the same purpose) rather than by environment variables, because the
+latter only act before numpy is imported and would also slow down a
+user's own large computations.  A user who wants other limits can wrap
+calls in ``threadpoolctl.threadpool_limits`` themselves; lqverify's limit
+applies only inside its own calls and is undone on return.
+"""
+
+from __future__ import annotations
+
+import functools
+import threading
+from contextlib import contextmanager
+from typing import Any, Callable, Iterator, TypeVar
+
+__all__ = ["blas_threads_for", "limit_blas_by_size", "SMALL_D", "MULTITHREAD_MIN_D"]
+
+#: Below this state dimension no limit is set (BLAS runs single-threaded).
+SMALL_D = 48
+#: From this state dimension on the BLAS library's own thread count is used.
+MULTITHREAD_MIN_D = 256
+
+_state = threading.local()
+_controller: Any = None
+
+
+def _get_controller() -> Any:
+    global _controller
+    if _controller is None:
+        from threadpoolctl import ThreadpoolController
+
+        _controller = ThreadpoolController()
+    return _controller
+
+
+def blas_threads_for(d: int) -> int | None:
+    """The BLAS thread limit for a problem of state dimension ``d``
+    (``None``: leave the library's setting)."""
+    if d < SMALL_D or d >= MULTITHREAD_MIN_D:
+        return None
+    return 1
+
+
+@contextmanager
+def _limited(d: int) -> Iterator[None]:
+    limit = blas_threads_for(d)
+    if limit is None or getattr(_state, "depth", 0) > 0:
+        # Nested calls (an algorithm's inner solves) keep the outer limit.
+        yield
+        return
+    _state.depth = 1
+    try:
+        with _get_controller().limit(limits=limit, user_api="blas"):
+            yield
+    finally:
+        _state.depth = 0
+
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def limit_blas_by_size(func: F) -> F:
+    """Run ``func(game, ...)`` under the BLAS thread limit for ``game.d``."""
+
+    @functools.wraps(func)
+    def wrapper(game: Any, *args: Any, **kwargs: Any) -> Any:
+        d = getattr(game, "d", 0)
+        if d < SMALL_D:
+            return func(game, *args, **kwargs)
+        with _limited(d):
+            return func(game, *args, **kwargs)
+
+    return wrapper  # type: ignore[return-value]
