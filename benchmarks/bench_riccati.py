@@ -136,14 +136,18 @@ def _disturbed(q, r, a, b):
     """C with C^T P C = 0.01 for the LQR's P (a small disturbance input)."""
     P = solve_dare(a, b, q, r).P
     c = np.ones((a.shape[0], 1))
-    return c * (0.1 / np.sqrt(float(c.T @ P @ c)))
+    return c * (0.1 / np.sqrt((c.T @ P @ c).item()))
 
 
 def darex_rows(quick: bool) -> list[Row]:
     rows = []
     for name, a, b, q, r, scipy_tol in CASES:
         a, b, q, r = (np.asarray(x, dtype=float) for x in (a, b, q, r))
-        as_game = (np.linalg.eigvalsh(q)[0] > 0 and np.linalg.eigvalsh(r)[0] > 0)
+        try:  # a game only when the game's validator accepts Q and R as positive definite
+            ZeroSumLQGame(A=a, B=b, C=np.zeros((a.shape[0], 1)), Q=q, Ru=r, Rv=np.eye(1))
+            as_game = True
+        except ValueError:
+            as_game = False
         variants = []
         if as_game:
             zero = np.zeros((a.shape[0], 1))
