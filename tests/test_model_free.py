@@ -11,6 +11,7 @@ module's defaults; see docs/model_free.md.
 
 import inspect
 import re
+import warnings
 
 import numpy as np
 import pytest
@@ -27,7 +28,7 @@ from lqverify.algorithms.model_free import (
     simulate,
 )
 from lqverify.algorithms.records import HISTORY_FIELDS
-from lqverify.generators import random_initial_pair
+from lqverify.generators import random_game, random_initial_pair
 from lqverify.policy import closed_loop, is_stabilizing
 
 # A configuration small enough for tests of bookkeeping (seeding, options,
@@ -132,6 +133,109 @@ def test_initial_states_have_second_moment_sigma0(case1):
     x0 = sample_initial_states(case1, 100_000, 0)
     assert x0.shape == (100_000, 3)
     assert np.max(np.abs(x0.T @ x0 / len(x0) - case1.Sigma0)) <= 1e-3
+
+
+# ---------------------------------------------------------------------------
+# The vectorized rollout against a per-trajectory loop
+# ---------------------------------------------------------------------------
+
+
+def _loop_rollout(game, K, L, x0, horizon, groups):
+    """The definition ``_rollout`` vectorizes, one trajectory and one step at
+    a time, with the stage cost written through the inputs ``u``, ``v``
+    (not through ``Q + K^T Ru K - L^T Rv L``)."""
+    N, d = x0.shape
+    costs, S = np.zeros(N), np.zeros((N, d, d))
+    for n in range(N):
+        K_n = K[n] if K.ndim == 3 else K
+        L_n = L[n] if L.ndim == 3 else L
+        x = x0[n]
+        for _ in range(horizon):
+            u, v = -K_n @ x, -L_n @ x
+            costs[n] += x @ game.Q @ x + u @ game.Ru @ u - v @ game.Rv @ v
+            S[n] += np.outer(x, x)
+            x = game.A @ x + game.B @ u + game.C @ v
+    return costs, S.reshape(groups, N // groups, d, d).sum(axis=1)
+
+
+def _perturbed_pairs(seed, *, d, m1, m2, N):
+    """A random game (``m1 = d`` or ``m1 + m2 = d``, so that a transposed
+    gain has the right shape and only its values are wrong) and ``N``
+    independent perturbations of its Nash pair."""
+    game, sol = random_game(seed, d=d, m1=m1, m2=m2)
+    rng = np.random.default_rng(seed)
+    K = sol.K + 0.1 * rng.standard_normal((N, m1, d))
+    L = sol.L + 0.1 * rng.standard_normal((N, m2, d))
+    x0 = rng.standard_normal((N, d))
+    return game, K, L, x0
+
+
+# Per-trajectory K only, L only, both, neither (the step is then one dense
+# product with A - B K - C L); groups > 1 and chunks of trajectories that
+# hold several groups, split a group, or hold one trajectory, and time
+# blocks that do not divide the horizon.
+_SHAPES = [(3, 3, 1), (4, 2, 2)]
+_GAINS = ["K", "L", "KL", "shared"]
+_CHUNKS = [None, 8, 2, 1]  # trajectories per chunk (None: the default, one chunk)
+
+
+@pytest.mark.parametrize("shape", _SHAPES, ids=lambda s: "d=%d,m1=%d,m2=%d" % s)
+@pytest.mark.parametrize("gains", _GAINS)
+@pytest.mark.parametrize("chunk", _CHUNKS, ids=lambda c: f"chunk={c}")
+def test_rollout_matches_the_per_trajectory_loop(monkeypatch, shape, gains, chunk):
+    """Costs and grouped ``sum x x^T`` agree with the loop.  Both add the
+    same 13 stage terms (the perturbed pairs are stabilizing, rho <= 0.83,
+    so no term dwarfs the sum) in a different order: they agree to a few
+    ulps of the largest entry (measured 6e-16); 1e-12 leaves a factor 1000."""
+    d, m1, m2 = shape
+    N, groups, horizon = 12, 3, 13
+    game, K, L, x0 = _perturbed_pairs(1, d=d, m1=m1, m2=m2, N=N)
+    K = K if "K" in gains else K[0]
+    L = L if "L" in gains else L[0]
+    m = (m1 if K.ndim == 3 else 0) + (m2 if L.ndim == 3 else 0)
+    if chunk is not None:
+        monkeypatch.setattr(mf, "_CHUNK_FLOATS", 2 * (d + m) * chunk)
+    # Blocks of 5 time steps (5, 5, 3) in chunks of ``chunk`` trajectories
+    # (of 10 and 3 in the last chunk of 4 when chunk = 8).
+    monkeypatch.setattr(mf, "_BLOCK_FLOATS", 5 * (d + m) * (chunk or N))
+    costs, S = mf._rollout(game, K, L, x0, horizon, groups=groups)
+    ref_costs, ref_S = _loop_rollout(game, K, L, x0, horizon, groups)
+    assert costs.shape == (N,) and S.shape == (groups, d, d)
+    assert np.max(np.abs(costs - ref_costs)) <= 1e-12 * np.max(np.abs(ref_costs))
+    assert np.max(np.abs(S - ref_S)) <= 1e-12 * np.max(np.abs(ref_S))
+
+
+@pytest.mark.parametrize("shape", _SHAPES, ids=lambda s: "d=%d,m1=%d,m2=%d" % s)
+def test_rollout_check_rejects_a_transposed_gain(shape):
+    """The comparison above can fail: with each per-trajectory gain
+    transposed (``K_n^T`` for ``m1 = d``; for ``m1 + m2 = d`` the square
+    stack ``[K_n; L_n]`` transposed and split again), as a wrong index order
+    in the vectorized step would apply it, costs and sums differ from the
+    loop's by more than 1e-3, nine orders of magnitude above the tolerance."""
+    d, m1, m2 = shape
+    game, K, L, x0 = _perturbed_pairs(1, d=d, m1=m1, m2=m2, N=12)
+    ref_costs, ref_S = _loop_rollout(game, K, L, x0, 13, 3)
+    if m1 == d:
+        K_bad, L_bad = K.transpose(0, 2, 1), L
+    else:
+        KL_T = np.concatenate([K, L], axis=1).transpose(0, 2, 1)
+        K_bad, L_bad = KL_T[:, :m1], KL_T[:, m1:]
+    costs, S = mf._rollout(game, K_bad, L_bad, x0, 13, groups=3)
+    assert np.max(np.abs(costs - ref_costs)) > 1e-3 * np.max(np.abs(ref_costs))
+    assert np.max(np.abs(S - ref_S)) > 1e-3 * np.max(np.abs(ref_S))
+
+
+def test_rollout_overflow_is_silent_and_non_finite(case1, sol1):
+    """An unstable perturbed policy over a long horizon overflows; the costs
+    of its trajectories (only) are non-finite, and no warning is raised (the
+    callers detect it)."""
+    K = np.stack([sol1.K, sol1.K + 50.0])
+    x0 = np.ones((2, 3))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        costs, S = mf._rollout(case1, K, sol1.L, x0, 400, groups=2)
+    assert np.isfinite(costs[0]) and np.all(np.isfinite(S[0]))
+    assert not np.isfinite(costs[1]) and not np.all(np.isfinite(S[1]))
 
 
 # ---------------------------------------------------------------------------

@@ -184,9 +184,29 @@ def _sphere(rng: np.random.Generator, shape: tuple[int, ...], radius: float) -> 
     return radius * G / norms
 
 
-#: Rollouts are simulated in chunks of at most this many stored numbers
-#: (``horizon * d * chunk``), about 32 MB.
+#: Rollouts are simulated in chunks of trajectories of at most this many
+#: stored numbers, about 32 MB.
 _CHUNK_FLOATS = 1 << 22
+
+#: Within a chunk, states are kept for blocks of time steps of about this many
+#: numbers (512 kB, half an L2 cache), so that a block is still in cache when
+#: its costs and ``x x^T`` sums are taken.  Storing the whole horizon instead
+#: (10 MB at ``d = 30``, ``N = 400``, ``horizon = 100``) and reading it back
+#: from memory made the rollout 1.5 times as slow there (1.2 at ``d = 10``).
+_BLOCK_FLOATS = 1 << 16
+
+
+def _chunks(N: int, groups: int, per_trajectory: int) -> list[tuple[int, int]]:
+    """Chunk bounds ``[lo, hi)`` of the ``N`` trajectories, each at most
+    ``_CHUNK_FLOATS // per_trajectory`` long, that either hold whole groups
+    or lie inside one group (so a chunk adds to whole rows of ``S``)."""
+    size = N // groups
+    cap = max(1, _CHUNK_FLOATS // per_trajectory)
+    if size <= cap:
+        step = (cap // size) * size
+        return [(lo, min(N, lo + step)) for lo in range(0, N, step)]
+    return [(lo, min(g * size + size, lo + cap))
+            for g in range(groups) for lo in range(g * size, g * size + size, cap)]
 
 
 def _rollout(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray, x0: np.ndarray,
@@ -201,43 +221,79 @@ def _rollout(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray, x0: np.ndarray,
     block's sum over trajectories and times of ``x_t x_t^T`` (shape
     ``(groups, d, d)``).
 
-    The cost is accumulated through the identity
-    ``sum_t c_t = tr(Q_n S_n)``, ``Q_n = Q + K_n^T Ru K_n - L_n^T Rv L_n``,
-    ``S_n = sum_t x_t x_t^T`` (exact, it is the sum of the stage costs
-    ``x^T Q x + u^T Ru u - v^T Rv v``).  States are stored as
-    ``(horizon, d, N)`` so that one step is one matrix product with ``A``
-    plus ``d`` vector operations for the per-trajectory part ``B K_n + C L_n``.
+    A shared gain is folded into one dense matrix, ``A_s = A - B K`` (and/or
+    ``- C L``) and ``Q_s = Q + K^T Ru K`` (and/or ``- L^T Rv L``); a
+    per-trajectory gain ``F_n`` (the stack of the per-trajectory ``K_n``,
+    ``L_n``, with inputs ``G`` among ``B``, ``C``) enters through its
+    inputs ``w_n = F_n x`` (``m`` numbers, not ``d``), so one step of all
+    trajectories is one batched contraction for the ``w`` and one matrix
+    product
+
+    .. math::
+
+        x_{t+1} = \begin{bmatrix} A_s & -G \end{bmatrix}
+                  \begin{bmatrix} x_t \\ w_t \end{bmatrix},
+        \qquad
+        c_t = x_t^T Q_s x_t + w_t^T R w_t,
+
+    with ``R`` block-diagonal from ``Ru`` and ``-Rv`` (the stage cost
+    ``x^T Q x + u^T Ru u - v^T Rv v``, exactly).  States are stored as
+    ``(time, d + m, N)`` (trajectories last, contiguous), and the costs and
+    ``sum x x^T`` of each block of time steps are taken by matrix products
+    while the block is in cache.
     """
     d, N = game.d, x0.shape[0]
-    Kb = K if K.ndim == 3 else K[None]
-    Lb = L if L.ndim == 3 else L[None]
-    gain = game.B @ Kb + game.C @ Lb  # (N or 1, d, d)
-    Q_pol = (game.Q + np.einsum("nki,kl,nlj->nij", Kb, game.Ru, Kb)
-             - np.einsum("nki,kl,nlj->nij", Lb, game.Rv, Lb))
-    gain = np.broadcast_to(gain, (N, d, d))
-    Q_pol = np.broadcast_to(Q_pol, (N, d, d))
-    S_traj = np.empty((d, d, N))
-    chunk = max(1, _CHUNK_FLOATS // (horizon * d))
-    iu, ju = np.triu_indices(d)
+    A_s, Q_s = game.A, game.Q
+    F_parts, G_parts, R_parts = [], [], []
+    for F, G, R in ((K, game.B, game.Ru), (L, game.C, -game.Rv)):
+        if F.ndim == 2:
+            A_s, Q_s = A_s - G @ F, Q_s + F.T @ R @ F
+        else:
+            F_parts.append(F)
+            G_parts.append(G)
+            R_parts.append(R)
+    m = sum(F.shape[1] for F in F_parts)
+    M = np.concatenate([A_s] + [-G for G in G_parts], axis=1)  # (d, d + m)
+    if m:
+        R_w = np.zeros((m, m))
+        k = 0
+        for R in R_parts:
+            R_w[k:k + len(R), k:k + len(R)] = R
+            k += len(R)
+        # (m, d, N): trajectories last, like the states.
+        F_w = np.concatenate(F_parts, axis=1).transpose(1, 2, 0)
+    costs = np.zeros(N)
+    S = np.zeros((groups, d, d))
+    size = N // groups
     # An unstable perturbed policy can overflow over a long horizon; the
     # resulting inf/nan is detected by the callers, not warned about here.
     with np.errstate(over="ignore", invalid="ignore"):
-        for lo in range(0, N, chunk):
-            hi = min(N, lo + chunk)
-            Gt = np.ascontiguousarray(gain[lo:hi].transpose(2, 1, 0))  # (j, i, n)
-            X = np.empty((horizon, d, hi - lo))
-            x = np.ascontiguousarray(x0[lo:hi].T)
-            for t in range(horizon):
-                X[t] = x
-                x_next = game.A @ x
-                for j in range(d):
-                    x_next -= Gt[j] * x[j]
-                x = x_next
-            for i, j in zip(iu, ju):
-                S_traj[i, j, lo:hi] = np.einsum("tn,tn->n", X[:, i], X[:, j])
-                S_traj[j, i, lo:hi] = S_traj[i, j, lo:hi]
-        costs = np.einsum("nij,ijn->n", Q_pol, S_traj)
-    S = S_traj.reshape(d, d, groups, N // groups).sum(axis=-1).transpose(2, 0, 1)
+        for lo, hi in _chunks(N, groups, 2 * (d + m)):
+            n = hi - lo
+            n_groups = max(1, n // size)
+            g0 = lo // size
+            block = int(min(horizon, max(1, _BLOCK_FLOATS // ((d + m) * n))))
+            Z = np.empty((block + 1, d + m, n))
+            Z[0, :d] = x0[lo:hi].T
+            if m:
+                F_c = np.ascontiguousarray(F_w[:, :, lo:hi])
+            for t0 in range(0, horizon, block):
+                nb = min(block, horizon - t0)
+                for b in range(nb):
+                    if m:
+                        np.einsum("kjn,jn->kn", F_c, Z[b, :d], out=Z[b, d:])
+                    np.matmul(M, Z[b], out=Z[b + 1, :d])
+                X = Z[:nb, :d]
+                costs[lo:hi] += np.einsum("tin,tin->n", np.matmul(Q_s, X), X)
+                if m:
+                    W = Z[:nb, d:]
+                    costs[lo:hi] += np.einsum("tkn,tkn->n", np.matmul(R_w, W), W)
+                # (nb, groups, d, size) is a view of the block, so the Gram
+                # matrices (one per time and group, each a symmetric rank-k
+                # product) are taken without copying it.
+                Y = X.reshape(nb, d, n_groups, n // n_groups).transpose(0, 2, 1, 3)
+                S[g0:g0 + n_groups] += np.sum(Y @ Y.transpose(0, 1, 3, 2), axis=0)
+                Z[0, :d] = Z[nb, :d]
     return costs, S
 
 
@@ -384,14 +440,15 @@ def _estimate_K_batch(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray,
     x0 = _draw_x0(game, rng, (G, n))
     if estimator == "paper":
         Kp = (K[:, None] + U).reshape(G * n, m1, d)
-        Lp = np.repeat(L, n, axis=0)
         X0 = x0.reshape(G * n, d)
         shape = (G, n)
     else:
         Kp = np.stack([K[:, None] + U, K[:, None] - U], axis=1).reshape(G * 2 * n, m1, d)
-        Lp = np.repeat(L, 2 * n, axis=0)
         X0 = np.broadcast_to(x0[:, None], (G, 2, n, d)).reshape(G * 2 * n, d)
         shape = (G, 2, n)
+    # One pair's L is shared by all its rollouts, which _rollout then folds
+    # into the dense step instead of applying it trajectory by trajectory.
+    Lp = L[0] if G == 1 else np.repeat(L, Kp.shape[0] // G, axis=0)
     costs, S = _rollout(game, Kp, Lp, X0, horizon, groups=G)
     per_group = costs.size // G
     Sigma = S / per_group
