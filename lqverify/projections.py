@@ -24,28 +24,45 @@ the caller).  ``f`` is the squared norm of ``L - L~`` in the metric
 
 How it is computed.
 
-1. *SDP* (:mod:`lqverify._projection_sdp`): the Schur-complement LMI
+1. *Dual Newton* (the default, ``project(method="auto")``): in the
+   variable ``N = Rv^{1/2} L V1 D^{-1/2}`` (``Q - zeta I = V1 D V1^T`` on
+   its range) the set ``Omega`` is the unit ball of the spectral norm,
+   ``N N^T <= I``, and the projection is a quadratic over it.  Its dual
+   has the ``m2 x m2`` (or ``d x d``, whichever is smaller) multiplier
+   ``Gamma`` of ``N N^T <= I`` as its only unknown; for a given ``Gamma``
+   the primal minimizer costs one small eigendecomposition.  Newton on the
+   natural map of the dual (after a log-barrier phase when that alone
+   does not converge) gives ``N`` to rounding level from ``L~`` itself,
+   in about ten steps, with no SDP.  For ``m2 = 1`` the dual is the
+   secular equation of a trust-region step.  The point is mapped back to
+   ``L``, scaled towards 0 until the computed margin is non-negative, and
+   kept only if its certificate (step 4) has ``relative_gap <= GAP_RTOL``
+   and a KKT residual ``<= NEWTON_KKT_RTOL``; a near miss is first given
+   to the polish (step 3).  Otherwise, or with ``method="sdp"``:
+2. *SDP* (:mod:`lqverify._projection_sdp`): the Schur-complement LMI
    ``[[Q - zeta I, L^T], [L, Rv^{-1}]] >= 0`` and the quadratic objective,
    solved by Clarabel.  A status other than optimal raises
    :class:`ProjectionError`.
-2. *Polish*: an interior-point solution is accurate to about 1e-6 in ``L``
-   even when its objective is right to 1e-10.  In the variable
-   ``N = Rv^{1/2} L (Q - zeta I)^{-1/2}`` the set ``Omega`` is the unit ball
-   of the spectral norm, whose Euclidean projection is exact (clip the
-   singular values at 1).  Warm-started at the SDP solution, semismooth
-   Newton on the fixed-point equation of projected gradient converges in
-   a few steps (accelerated projected gradient, FISTA, is the fallback);
-   the last iterate is a projected-gradient point, inside the ball.  Mapped
-   back to ``L`` and, if rounding put it a hair outside ``Omega``, scaled
-   towards 0 until the computed margin is non-negative, it replaces the
-   SDP point unless its objective is worse.
-3. *Certificate* (:func:`certify`), recomputed from the data and ``L`` only:
+3. *Polish*: an interior-point solution is accurate to about 1e-6 in ``L``
+   even when its objective is right to 1e-10.  In the variable ``N`` the
+   Euclidean projection onto ``Omega`` is exact (clip the singular values
+   at 1).  Warm-started at the SDP solution, semismooth Newton on the
+   fixed-point equation of projected gradient converges in a few steps
+   (accelerated projected gradient, FISTA, is the fallback); the last
+   iterate is a projected-gradient point, inside the ball.  Mapped back to
+   ``L`` and, if rounding put it a hair outside ``Omega``, scaled towards
+   0 until the computed margin is non-negative, it replaces the SDP point
+   unless its objective is worse.
+4. *Certificate* (:func:`certify`), recomputed from the data and ``L`` only:
    a multiplier ``Lam`` fitted by least squares to the stationarity
    condition on the kernel of ``Q - zeta I - L^T Rv L``, the dual matrix
-   ``Z`` it defines, the dual bound ``g(Z) <= f(P(L~))`` and the gap.
+   ``Z`` it defines, the dual bound ``g(Z) <= f(P(L~))`` and the gap.  The
+   same check for every path; the result says which path ran
+   (``ProjectionResult.method``).
 
 The SDP casting lives in :mod:`lqverify._projection_sdp`; this module holds
-the meaning: the set, the metrics, the optimality check and the polish.
+the meaning: the set, the metrics, the optimality check, the dual Newton
+and the polish.
 See ``docs/projections.md``.
 """
 
@@ -53,6 +70,7 @@ from __future__ import annotations
 
 import numbers
 from dataclasses import dataclass
+from functools import cached_property, lru_cache
 from typing import Any, Literal
 
 import numpy as np
@@ -75,6 +93,7 @@ __all__ = [
     "ProjectionCertificate",
     "certify",
     "ProjectionResult",
+    "METHODS",
     "project",
 ]
 
@@ -101,8 +120,22 @@ KERNEL_ULPS = 16.0
 POLISH_STOP_ULPS = 64.0
 
 #: Cap on the Newton iterations of the polish (it converges quadratically
-#: from the SDP solution, typically in 2 to 5 steps).
+#: from the SDP solution, typically in 2 to 5 steps) and of the dual Newton
+#: of the fast path (from ``L~``, typically 5 to 12 steps).
 NEWTON_MAX_ITER = 50
+
+#: The dual Newton's point (``project(method="auto")``) is returned only if
+#: its certificate has ``relative_gap <= GAP_RTOL`` and a KKT residual at
+#: most this: rounding level (about 4500 ulps), as the polished SDP
+#: solution reaches on well-conditioned data (measured: 1e-16 to 1e-13);
+#: otherwise it is polished (see :data:`REFINE_RTOL`) or the SDP is solved.
+NEWTON_KKT_RTOL = 1e-12
+
+#: A dual Newton point that fails that check but has ``relative_gap`` at
+#: most this (distance to the projection below 1e-3 of ``||L~||``) is
+#: polished (:func:`_polish`) before the SDP is tried: the SDP would only
+#: supply a start of that quality.
+REFINE_RTOL = 1e-6
 
 #: Newton treats singular values of ``N`` within ``ACTIVE_FACTOR`` times
 #: the current residual of 1 (at most ``ACTIVE_TAU_MAX``) as active.
@@ -175,8 +208,12 @@ def _check_spd_option(name: str, value: Any, n: int, kind: str) -> np.ndarray:
             f"the relative tolerance {allowed:.3g}"
         )
     X = symmetrize(X)
-    lam = float(np.linalg.eigvalsh(X)[0])
-    if not lam > PD_ULPS * n * float(np.spacing(np.linalg.norm(X, 2))):
+    eig = np.linalg.eigvalsh(X)
+    lam = float(eig[0])
+    # ||X||_2 = max |lambda_i| of the symmetric X: the eigenvalues just
+    # computed, not a second (SVD) decomposition.
+    norm2 = max(-lam, float(eig[-1]))
+    if not lam > PD_ULPS * n * float(np.spacing(norm2)):
         raise InvalidOptionError(f"{name} must be positive definite; its smallest eigenvalue is {lam:.6g}")
     return X
 
@@ -193,13 +230,50 @@ def _weights(game: ZeroSumLQGame, kind: Any, Sigma: Any, W: Any) -> tuple[np.nda
     return M, S
 
 
+#: From this order on, symmetric eigenproblems with eigenvectors go to
+#: :func:`scipy.linalg.eigh` rather than :func:`numpy.linalg.eigh`: for
+#: ``d = 60`` the latter was measured 2 to 10 times slower (numpy ships its
+#: own OpenBLAS, whose threaded divide-and-conquer stalls on a loaded
+#: machine), while below it scipy's argument handling costs more than the
+#: decomposition.
+_SCIPY_EIGH_MIN = 24
+
+
+def _eigh(X: np.ndarray, subset: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues (ascending) and eigenvectors of the symmetric ``X``;
+    with ``subset = k`` only the ``k`` smallest (when fewer than all)."""
+    n = X.shape[0]
+    if n < _SCIPY_EIGH_MIN:
+        w, U = np.linalg.eigh(X)
+        return (w, U) if subset is None else (w[:subset], U[:, :subset])
+    import scipy.linalg
+
+    if subset is not None and subset < n:
+        return scipy.linalg.eigh(X, subset_by_index=(0, subset - 1), driver="evr",
+                                 check_finite=False)
+    return scipy.linalg.eigh(X, driver="evd", check_finite=False)
+
+
 def _spd_powers(X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``X^{1/2}``, ``X^{-1/2}``, ``X^{-1}`` of a symmetric positive definite ``X``."""
-    w, U = np.linalg.eigh(X)
+    if X.shape == (1, 1):
+        x = float(X[0, 0])
+        return np.array([[np.sqrt(x)]]), np.array([[1.0 / np.sqrt(x)]]), np.array([[1.0 / x]])
+    w, U = _eigh(X)
     half = symmetrize((U * np.sqrt(w)) @ U.T)
     ihalf = symmetrize((U / np.sqrt(w)) @ U.T)
     inv = symmetrize((U / w) @ U.T)
     return half, ihalf, inv
+
+
+def _spd_inverse(X: np.ndarray) -> np.ndarray:
+    """``X^{-1}`` of a symmetric positive definite ``X`` (by LU, one
+    factorization instead of an eigendecomposition; ``I`` is returned as is)."""
+    if np.array_equal(X, np.eye(X.shape[0])):
+        return X
+    if X.shape == (1, 1):
+        return 1.0 / X
+    return symmetrize(np.linalg.inv(X))
 
 
 @dataclass(frozen=True, eq=False)
@@ -212,8 +286,6 @@ class _Problem:
     L_tilde: np.ndarray
     M: np.ndarray
     S: np.ndarray
-    M_half: np.ndarray
-    S_half: np.ndarray
     M_inv: np.ndarray
     S_inv: np.ndarray
     Qz: np.ndarray  # Q - zeta I
@@ -224,6 +296,7 @@ class _Problem:
     Rv_ihalf: np.ndarray
     Rv_inv: np.ndarray
     f0: float  # f(0) = ||L~||^2 in the metric
+    Q_norm2: float  # ||Q||_2, from the eigenvalues of Q - zeta I
 
     @property
     def d(self) -> int:
@@ -237,24 +310,35 @@ class _Problem:
     def nullity(self) -> int:
         return int(self.V0.shape[1])
 
+    # The square roots of the metric enter only the SDP's objective, so the
+    # Newton path does not pay for their eigendecompositions.
+    @cached_property
+    def M_half(self) -> np.ndarray:
+        return _spd_powers(self.M)[0]
+
+    @cached_property
+    def S_half(self) -> np.ndarray:
+        return _spd_powers(self.S)[0]
+
 
 def _problem(game: ZeroSumLQGame, L_tilde: np.ndarray, zeta: float,
              M: np.ndarray, S: np.ndarray) -> _Problem:
     d = game.d
     Qz = symmetrize(game.Q - zeta * np.eye(d))
-    q, V = np.linalg.eigh(Qz)
-    floor = KERNEL_ULPS * d * float(np.spacing(np.linalg.norm(game.Q, 2)))
+    q, V = _eigh(Qz)
+    # ||Q||_2 = lambda_max(Q) (Q > 0), read off the decomposition just made
+    # rather than paid for with an SVD; it only scales tolerances.
+    Q_norm2 = float(q[-1]) + zeta
+    floor = KERNEL_ULPS * d * float(np.spacing(Q_norm2))
     keep = q > floor
-    M_half, _, M_inv = _spd_powers(M)
-    S_half, _, S_inv = _spd_powers(S)
     Rv = symmetrize(game.Rv)
     Rv_half, Rv_ihalf, Rv_inv = _spd_powers(Rv)
     return _Problem(
         Q=game.Q, Rv=game.Rv, zeta=zeta, L_tilde=L_tilde, M=M, S=S,
-        M_half=M_half, S_half=S_half, M_inv=M_inv, S_inv=S_inv,
+        M_inv=_spd_inverse(M), S_inv=_spd_inverse(S),
         Qz=Qz, q1=q[keep], V1=V[:, keep], V0=V[:, ~keep],
         Rv_half=Rv_half, Rv_ihalf=Rv_ihalf, Rv_inv=Rv_inv,
-        f0=_f(M, S, L_tilde),
+        f0=_f(M, S, L_tilde), Q_norm2=Q_norm2,
     )
 
 
@@ -448,27 +532,43 @@ def _Z_from_Lam(prob: _Problem, L: np.ndarray, Lam: np.ndarray) -> np.ndarray:
     return symmetrize(T @ Lam @ T.T)
 
 
-def _kkt(prob: _Problem, L: np.ndarray, Lam: np.ndarray) -> float:
+def _kkt(prob: _Problem, L: np.ndarray, Lam: np.ndarray, margin: float | None = None) -> float:
+    # ``margin`` is _margin(L) when the caller has it already (the same number).
     # Columns along V0 (zero eigenvalues of Q - zeta I) are constrained by
     # L V0 = 0, whose multiplier absorbs that part of stationarity.
-    V1 = prob.V1 if prob.nullity else np.eye(prob.d)
-    MLS = prob.M @ L @ prob.S @ V1
-    MLtS = prob.M @ prob.L_tilde @ prob.S @ V1
-    RLL = prob.Rv @ L @ Lam @ V1
+    MLS = prob.M @ L @ prob.S
+    MLtS = prob.M @ prob.L_tilde @ prob.S
+    RLL = prob.Rv @ L @ Lam
+    if prob.nullity:
+        MLS, MLtS, RLL = MLS @ prob.V1, MLtS @ prob.V1, RLL @ prob.V1
     stationarity = relative_residual(MLS - MLtS + RLL, MLS, MLtS, RLL)
     LRL = symmetrize(L.T @ prob.Rv @ L)
     C = prob.Qz - LRL
     scale_C = float(np.linalg.norm(prob.Qz) + np.linalg.norm(LRL))
+    # One symmetric eigenvalue problem gives both lambda_min(Lam) and
+    # ||Lam||_2 = max |lambda_i(Lam)|.
+    lam = np.linalg.eigvalsh(Lam)
     lam_norm = float(np.linalg.norm(Lam))
     complementarity = (
         float(np.linalg.norm(C @ Lam)) / (scale_C * lam_norm) if lam_norm > 0 and scale_C > 0 else 0.0
     )
-    margin = _margin(prob.Q, prob.Rv, L, prob.zeta)
-    primal = max(0.0, -margin) / (float(np.linalg.norm(prob.Q, 2) + np.linalg.norm(LRL, 2)) + prob.zeta)
+    if margin is None:
+        margin = _margin(prob.Q, prob.Rv, L, prob.zeta)
+    primal = max(0.0, -margin) / (prob.Q_norm2 + _gram_norm2(prob.Rv_half @ L) + prob.zeta)
     if prob.nullity and np.any(L):
         primal = max(primal, float(np.linalg.norm(L @ prob.V0) / np.linalg.norm(L)))
-    dual = max(0.0, -min_eig(Lam)) / float(np.linalg.norm(Lam, 2)) if lam_norm > 0 else 0.0
+    dual = max(0.0, -float(lam[0])) / float(max(-lam[0], lam[-1])) if lam_norm > 0 else 0.0
     return max(stationarity, complementarity, primal, dual)
+
+
+def _gram_norm2(X: np.ndarray) -> float:
+    """``||X^T X||_2 = ||X||_2^2`` from the smaller Gram matrix (for
+    ``X = Rv^{1/2} L`` this is ``||L^T Rv L||_2`` at the cost of an
+    ``m2 x m2`` eigenvalue problem instead of a ``d x d`` SVD)."""
+    gram = X @ X.T if X.shape[0] <= X.shape[1] else X.T @ X
+    if gram.shape == (1, 1):
+        return float(gram[0, 0])
+    return float(np.linalg.eigvalsh(symmetrize(gram))[-1]) if gram.size else 0.0
 
 
 def kkt_residual(
@@ -511,14 +611,21 @@ def kkt_residual(
     return _kkt(prob, L, symmetrize(Lam))
 
 
-def _sym_basis(k: int) -> list[np.ndarray]:
-    out = []
-    for i in range(k):
-        for j in range(i, k):
-            E = np.zeros((k, k))
-            E[i, j] = E[j, i] = 1.0
-            out.append(E)
-    return out
+@lru_cache(maxsize=None)
+def _sym_basis(k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The basis ``E_ij = e_i e_j^T + e_j e_i^T`` (``i <= j``, ``E_ii = e_i e_i^T``)
+    of the symmetric ``k x k`` matrices, as ``(i, j, D)``: the index arrays
+    (row-major upper triangle) and the duplication matrix ``D`` of shape
+    ``(k*k, k(k+1)/2)`` with ``vec(E_ij)`` (row-major) as columns.  Cached
+    read-only: the same ``k`` recurs in every projection."""
+    i, j = np.triu_indices(k)
+    D = np.zeros((k * k, i.size))
+    cols = np.arange(i.size)
+    D[i * k + j, cols] = 1.0
+    D[j * k + i, cols] = 1.0
+    for a in (i, j, D):
+        a.flags.writeable = False
+    return i, j, D
 
 
 def _fit_multipliers(prob: _Problem, L: np.ndarray):
@@ -532,21 +639,39 @@ def _fit_multipliers(prob: _Problem, L: np.ndarray):
     # Within the range V1 of Q - zeta I (all of R^d unless zeta is
     # lambda_min(Q)), C is positive definite minus a rank-m2 term, so its
     # kernel has dimension at most m2.
-    _, X1 = np.linalg.eigh(symmetrize(prob.V1.T @ C @ prob.V1))
+    kmax = min(prob.V1.shape[1], prob.m2)
+    # Only the eigenvectors of the kmax smallest eigenvalues are used.
+    _, X1 = _eigh(symmetrize(prob.V1.T @ C @ prob.V1), subset=kmax)
     X = prob.V1 @ X1
     R0 = prob.M @ (L - prob.L_tilde) @ prob.S
     RvL = prob.Rv @ L
-    kmax = min(prob.V1.shape[1], prob.m2)
     cands = [np.zeros((prob.d, prob.d))]
     for k in range(1, kmax + 1):
         Xk = X[:, :k]
         Y = RvL @ Xk
-        basis = _sym_basis(k)
-        A = np.column_stack([(Y @ E).ravel() for E in basis])
-        coef = np.linalg.lstsq(A, -(R0 @ Xk).ravel(), rcond=None)[0]
-        G = sum(c * E for c, E in zip(coef, basis))
-        w, U = np.linalg.eigh(G)
-        G = (U * np.maximum(w, 0.0)) @ U.T
+        if k == 1:
+            # One unknown: y^T (-R0 x_1) / y^T y (0 for y = 0), clipped at 0.
+            y, rhs = Y.ravel(), -(R0 @ Xk).ravel()
+            yy = float(y @ y)
+            g = max(float(y @ rhs) / yy, 0.0) if yy > 0 else 0.0
+            cands.append(symmetrize(g * (Xk @ Xk.T)))
+            continue
+        # Least squares over symmetric G: with the thin SVD Y = U diag(s) V^T
+        # and G' = V^T G V, ||Y G - C||^2 = ||diag(s) G' - U^T C V||^2 + const,
+        # minimized entrywise: G'_ij = (s_i C'_ij + s_j C'_ji) / (s_i^2 + s_j^2).
+        # This is the lstsq solution in closed form (k SVDs of m2 x k instead of
+        # lstsq on the (m2 k) x k(k+1)/2 matrix of vec(Y E_ij)); singular values
+        # below lstsq's default relative cutoff, eps max(rows, columns), count
+        # as 0, and directions with s_i = s_j = 0 get 0 (the minimum norm).
+        C = -(R0 @ Xk)
+        U, sv, Vt = np.linalg.svd(Y, full_matrices=False)
+        sv = np.where(sv > _EPS * max(Y.shape[0] * k, k * (k + 1) // 2) * sv[0], sv, 0.0)
+        Cp = U.T @ C @ Vt.T
+        num = sv[:, None] * Cp + sv[None, :] * Cp.T
+        den = sv[:, None] ** 2 + sv[None, :] ** 2
+        Gp = np.divide(num, den, out=np.zeros_like(num), where=den > 0)
+        w, U = np.linalg.eigh(symmetrize(Gp))
+        G = Vt.T @ ((U * np.maximum(w, 0.0)) @ U.T) @ Vt
         cands.append(symmetrize(Xk @ G @ Xk.T))
     return cands
 
@@ -574,7 +699,7 @@ def _fold(prob: _Problem, L: np.ndarray, Z: np.ndarray) -> np.ndarray:
 
 
 def _psd_part(Z: np.ndarray) -> np.ndarray:
-    w, U = np.linalg.eigh(symmetrize(Z))
+    w, U = _eigh(symmetrize(Z))
     return symmetrize((U * np.maximum(w, 0.0)) @ U.T)
 
 
@@ -628,26 +753,42 @@ class ProjectionCertificate:
     margin: float
 
 
-def _certify(prob: _Problem, L: np.ndarray, extra_Z: np.ndarray | None = None) -> ProjectionCertificate:
+def _certify(prob: _Problem, L: np.ndarray, extra_Z: np.ndarray | None = None,
+             margin: float | None = None) -> ProjectionCertificate:
+    """:func:`certify` on a prepared problem; ``margin`` is ``_margin(L)``
+    when the caller has computed it already (the same number, not recomputed)."""
     f = _f(prob.M, prob.S, L - prob.L_tilde)
-    best = None
-    for Lam in _fit_multipliers(prob, L):
-        Z = _fold(prob, L, _Z_from_Lam(prob, L, Lam))
-        g = _g(prob, Z)
-        if best is None or g > best[0]:
-            best = (g, Lam, Z)
+    # The candidates are ranked by g(Z) evaluated block by block, all at
+    # once -- Z11 = Lam, Z21 = -Rv L Lam (plus the fold), <Z22, Rv^{-1}> =
+    # <Lam, (Rv L)^T Rv^{-1} (Rv L)> -- without assembling each
+    # (d + m2) x (d + m2) matrix Z; the chosen one is assembled and its
+    # g recomputed by _g, the number reported.
+    RvL = prob.Rv @ L
+    Lams = np.stack(_fit_multipliers(prob, L))  # (candidates, d, d)
+    Z21 = -(RvL @ Lams)
+    if prob.nullity:
+        R0 = prob.M @ (L - prob.L_tilde) @ prob.S
+        Z21 = Z21 + ((R0 - Z21) @ prob.V0) @ prob.V0.T
+    g_all = (-np.sum((prob.M_inv @ Z21 @ prob.S_inv) * Z21, axis=(1, 2))
+             - 2.0 * np.sum(Z21 * prob.L_tilde, axis=(1, 2))
+             - np.sum(Lams * (prob.Qz + RvL.T @ prob.Rv_inv @ RvL), axis=(1, 2)))
+    # The first of the largest (as a loop keeping strict improvements would).
+    best_Lam = Lams[int(np.argmax(np.where(np.isnan(g_all), -np.inf, g_all)))].copy()
+    Z = _fold(prob, L, _Z_from_Lam(prob, L, best_Lam))
+    best = (_g(prob, Z), best_Lam, Z)
     if extra_Z is not None and np.all(np.isfinite(extra_Z)):
         Z = _fold(prob, L, _psd_part(extra_Z))
         g = _g(prob, Z)
         if g > best[0]:
             best = (g, symmetrize(Z[: prob.d, : prob.d]), Z)
     g, Lam, Z = best
-    margin = _margin(prob.Q, prob.Rv, L, prob.zeta)
+    if margin is None:
+        margin = _margin(prob.Q, prob.Rv, L, prob.zeta)
     gap = max(f - g, 0.0) if margin >= 0 else float("inf")
     rel = gap / prob.f0 if prob.f0 > 0 else (0.0 if gap == 0 else float("inf"))
     return ProjectionCertificate(
         objective=f, dual_bound=g, gap=gap, relative_gap=rel, Lam=Lam, Z=Z,
-        kkt_residual=_kkt(prob, L, Lam), margin=margin,
+        kkt_residual=_kkt(prob, L, Lam, margin), margin=margin,
     )
 
 
@@ -686,52 +827,78 @@ def certify(
 # ---------------------------------------------------------------------------
 
 
-def _into_omega(prob: _Problem, L: np.ndarray) -> np.ndarray:
+def _into_omega(prob: _Problem, L: np.ndarray, *,
+                on_sphere: bool = False) -> tuple[np.ndarray, float]:
     """``L`` itself if it is in ``Omega``, else ``t L`` for (nearly) the
-    largest ``t`` in [0, 1) that is.
+    largest ``t`` in [0, 1) that is; with its :func:`_margin` (``>= 0``).
 
     The exact factor is ``1 / ||N||_2`` in the coordinates of the polish;
     rounding may leave ``t L`` a hair outside, so ``t`` is then reduced by
     ``1 - 2^j eps`` (``j = 0, 1, ...``) until the computed margin is
     non-negative, and refined by bisection.  ``Omega`` is star-shaped about
     0 (convex, containing 0), so feasibility of ``t L`` is monotone in ``t``
-    up to rounding, and ``t = 0`` is always feasible (see :func:`_margin`)."""
-    def ok(t: float) -> bool:
-        return _margin(prob.Q, prob.Rv, t * L, prob.zeta) >= 0.0
+    up to rounding, and ``t = 0`` is always feasible (see :func:`_margin`).
+    The margin is returned so that the certificate need not recompute it.
+    ``on_sphere``: ``L`` comes from an ``N`` with ``||N||_2 = 1`` already
+    (:func:`_into_ball`), so the factor ``1 / ||N||_2`` is skipped, and the
+    search is the ladder ``1 - 4^j eps`` alone (see the comment there)."""
+    def margin(t: float) -> float:
+        return _margin(prob.Q, prob.Rv, t * L, prob.zeta)
 
-    if ok(1.0):
-        return L
+    m1 = margin(1.0)
+    if m1 >= 0.0:
+        return L, m1
     hi = 1.0
-    if prob.q1.size:
+    if prob.q1.size and not on_sphere:
         norm = float(np.linalg.norm(_to_N(prob, L), 2))
         if np.isfinite(norm) and norm > 1.0:
             hi = 1.0 / norm
-            if ok(hi):
-                return hi * L
+            m_hi = margin(hi)
+            if m_hi >= 0.0:
+                return hi * L, m_hi
     lo, delta = None, _EPS
     while delta < 1.0:
         t = hi * (1.0 - delta)
-        if ok(t):
-            lo = t
+        m_t = margin(t)
+        if m_t >= 0.0:
+            lo, m_lo = t, m_t
             break
-        hi, delta = t, 2.0 * delta
+        # On the sphere the shrink needed is rounding, a few ulps: steps of
+        # 4 find it in fewer margins, and the bisection below would win
+        # back at most that factor of a few ulps, so it is skipped.
+        hi, delta = t, (4.0 if on_sphere else 2.0) * delta
     if lo is None:
-        return np.zeros_like(L)
+        return np.zeros_like(L), margin(0.0)
+    if on_sphere:
+        return lo * L, m_lo
     for _ in range(60):  # bisection between the feasible lo and infeasible hi
         mid = 0.5 * (lo + hi)
         if mid <= lo or mid >= hi:
             break
-        if ok(mid):
-            lo = mid
+        m_mid = margin(mid)
+        if m_mid >= 0.0:
+            lo, m_lo = mid, m_mid
         else:
             hi = mid
-    return lo * L
+    return lo * L, m_lo
 
 
 # The polish works in N = Rv^{1/2} L V1 D^{-1/2} (Q - zeta I = V1 D V1^T on
 # its range), where Omega is the unit ball of the spectral norm and
 # f = <N, A N B> - 2 <N, G> + f(0), A = Rv^{-1/2} M Rv^{-1/2},
 # B = D^{1/2} V1^T S V1 D^{1/2}, G = Rv^{-1/2} M L~ S V1 D^{1/2}.
+
+
+def _into_ball(N: np.ndarray) -> np.ndarray:
+    """``N / ||N||_2`` if ``||N||_2 > 1``: a Newton point outside the
+    ball by rounding is put on the sphere, so that the search of
+    :func:`_into_omega` starts within rounding of the boundary (measured:
+    half as many margins for ``m2 = 1``)."""
+    if min(N.shape) == 1:
+        s = float(np.sqrt(np.sum(N * N)))
+    else:
+        s = float(np.linalg.svd(N, compute_uv=False)[0])
+    return N / s if s > 1.0 else N
 
 
 def _to_N(prob: _Problem, L: np.ndarray) -> np.ndarray:
@@ -913,6 +1080,304 @@ def _polish(prob: _Problem, L0: np.ndarray):
 
 
 # ---------------------------------------------------------------------------
+# The fast path: Newton on the dual
+# ---------------------------------------------------------------------------
+#
+# In the coordinates N of the polish the projection is
+#     min <N, A N B> - 2 <N, G>   s.t.   N N^T <= I   (||N||_2 <= 1),
+# N of shape (p, r) with p <= r (else transpose: swap A and B, G -> G^T).
+# The Lagrangian with the multiplier Gamma >= 0 (p x p) of I - N N^T >= 0
+# is minimized at the N(Gamma) solving A N B + Gamma N = G.  With
+# B = U diag(b) U^T, the columns of N U are n_j = (b_j A + Gamma)^{-1} g_j
+# (g_j the columns of G U), and with A^{-1/2} Gamma A^{-1/2} = V diag(mu) V^T,
+# P = A^{-1/2} V, (b_j A + Gamma)^{-1} = P diag(1 / (b_j + mu)) P^T: one
+# p x p eigenproblem gives all r solves.  The dual function
+#     phi(Gamma) = -<G, N(Gamma)> - tr Gamma
+# is concave, with gradient N N^T - I and Hessian
+#     <D', H[D]> = -2 sum_j (D' n_j)^T (b_j A + Gamma)^{-1} (D n_j).
+# Newton on it has p (p + 1) / 2 unknowns (55 for m2 = 10) where the primal
+# Newton of the polish has p r (600 for m2 x d = 10 x 60), and it needs no
+# starting point from an SDP.
+#
+# Semismooth Newton on the natural map
+#     F(Gamma) = Gamma - proj_PSD(Gamma + c grad phi(Gamma))
+# from a diagonal guess (_dual_start) converges in about ten steps on
+# well-conditioned metrics, to rounding level, with complementarity exact.
+# From far away on ill-conditioned ones it can stall (phi is rational in
+# Gamma; its Hessian changes by orders of magnitude along the way).  Then
+# a barrier phase follows the central path of
+#     max phi(Gamma) + mu log det Gamma,
+# whose maximizer has N N^T = I - mu Gamma^{-1} < I (a strictly feasible
+# primal point, duality gap p mu): damped Newton with a backtracking line
+# search that keeps Gamma > 0, mu shrunk by BARRIER_SHRINK whenever the
+# Newton decrement says the point is centred, down to BARRIER_END mu_0;
+# Newton on the natural map, from there, takes the last digits.
+
+#: First barrier parameter, relative to ``||Gamma_0||_2``; the end of the
+#: barrier phase, relative to the first; and the shrink factor per centring.
+BARRIER_MU0 = 0.1
+BARRIER_END = 1e-8
+BARRIER_SHRINK = 0.1
+
+#: Cap on the first run of Newton on the natural map, from the start
+#: (:func:`_dual_start`); seen: 5 to 25 steps when it converges.
+NATURAL_FIRST_ITER = 30
+
+#: Cap on the damped Newton steps of the barrier phase (seen: 10 to 50, the
+#: most for condition numbers of ``A kron B`` near 1e8).
+BARRIER_MAX_ITER = 100
+
+
+def _dual_newton(A: np.ndarray, B: np.ndarray, G: np.ndarray, *, max_iter: int):
+    r"""Maximize the dual of the projection in ``N`` (see the comment above)
+    and return the primal point ``N(Gamma)``.
+
+    For ``p = 1`` (``m2 = 1`` or ``r = 1``) the constraint is a Euclidean
+    ball and the dual is the secular equation of a trust-region step,
+    solved by :func:`_secular_newton`.  For ``p > 1``: semismooth Newton
+    on the natural map from :func:`_dual_start` (at most
+    :data:`NATURAL_FIRST_ITER` steps); if that does not converge, the
+    barrier phase from the same start (at most :data:`BARRIER_MAX_ITER`
+    steps) and Newton on the natural map again (at most ``max_iter``).
+    The generalized Jacobian ``I - V (I + c H)`` (``V`` the Daleckii-Krein
+    derivative of the PSD projection, ``H`` the Hessian of ``phi``) is
+    nonsingular when ``phi`` is strictly concave, as the primal polish's
+    is.
+
+    The result is not trusted here: :func:`project` certifies it
+    (:func:`_certify`) and falls back when the certificate fails.
+
+    Returns ``(N, iterations, converged)``; ``converged`` means the natural
+    map reached rounding level.
+    """
+    if A.shape[0] > B.shape[0]:
+        N, its, ok = _dual_newton(B, A, G.T, max_iter=max_iter)
+        return N.T, its, ok
+    p = A.shape[0]
+    if np.count_nonzero(B - np.diag(np.diagonal(B))) == 0:
+        b, UB = np.diagonal(B).copy(), np.eye(B.shape[0])  # "gd": B = diag(q1)
+    else:
+        b, UB = _eigh(B)
+    Gt = G @ UB
+    if p == 1:
+        n, its, ok = _secular_newton(float(A[0, 0]) * b, Gt[0], max_iter=max_iter)
+        return (n @ UB.T)[None, :], its, ok
+    eye = np.eye(p)
+    iu, ju, D = _sym_basis(p)
+    # Orthonormal coordinates of the symmetric matrices (off-diagonal basis
+    # elements scaled by 1/sqrt(2)): ||F||_F is the 2-norm of its
+    # coordinates and symmetric operators have symmetric matrices.
+    Bs = D * np.where(iu == ju, 1.0, np.sqrt(0.5))
+    ns = iu.size
+    a, Ua = np.linalg.eigh(A)
+    A_ihalf = (Ua / np.sqrt(a)) @ Ua.T
+    b_min = float(np.min(b))
+
+    def minimizer(Gam):
+        # (P, 1/(b_j + mu_k), N U); None if some b_j A + Gam is not
+        # positive definite (the Lagrangian is then not convex in N).
+        mu, V = np.linalg.eigh(symmetrize(A_ihalf @ Gam @ A_ihalf))
+        if not mu[0] > -0.5 * b_min:
+            return None
+        P = A_ihalf @ V
+        inv = 1.0 / (b[None, :] + mu[:, None])
+        return P, inv, P @ (inv * (P.T @ Gt))
+
+    def hessian(sol):
+        # sum_j Kinv_j[c, a] n_j[d] n_j[b] = sum_k P[c, k] P[a, k] T_k[d, b],
+        # T_k = sum_j n_j n_j^T / (b_j + mu_k); as the matrix ((c, d), (a, b)).
+        P, inv, Nu = sol
+        Tk = (Nu[None, :, :] * inv[:, None, :]) @ Nu.T
+        PP = P[:, None, :] * P[None, :, :]
+        T = (PP.reshape(p * p, p) @ Tk.reshape(p, p * p)).reshape(p, p, p, p)
+        return -2.0 * (Bs.T @ T.transpose(0, 2, 1, 3).reshape(p * p, p * p) @ Bs)
+
+    def kron_sym(X):
+        # The matrix of D -> X D X (X symmetric) on the symmetric D, in the
+        # coordinates Bs: Bs^T (X kron X) Bs.
+        return Bs.T @ (X[:, None, :, None] * X[None, :, None, :]).reshape(p * p, p * p) @ Bs
+
+    def natural_map(Gam, Nu, c):
+        Y = symmetrize(Gam + c * (Nu @ Nu.T - eye))
+        lam, U = np.linalg.eigh(Y)
+        return Gam - (U * np.maximum(lam, 0.0)) @ U.T, lam, U, Y
+
+    def psd_jacobian(lam, U):
+        # Daleckii-Krein for h = max(., 0): U (Hd o (U^T D U)) U^T, Hd the
+        # first divided differences of h (h' = 0 at a zero eigenvalue: the
+        # element of the B-subdifferential of the inactive side).
+        h = np.maximum(lam, 0.0)
+        dh = (lam > 0.0).astype(float)
+        dl = lam[:, None] - lam[None, :]
+        close = np.abs(dl) <= np.sqrt(_EPS) * max(float(np.max(np.abs(lam))), _EPS)
+        Hd = np.where(close, 0.5 * (dh[:, None] + dh[None, :]),
+                      (h[:, None] - h[None, :]) / np.where(close, 1.0, dl))
+        W1 = Bs.T @ (U[:, None, :, None] * U[None, :, None, :]).reshape(p * p, p * p)
+        return (W1 * Hd.ravel()) @ W1.T
+
+    def natural(Gam, sol, n_iter, c=None):
+        """Semismooth Newton on the natural map from Gam; returns
+        (Gam, sol, iterations, converged).  Its weight c of the gradient
+        is, unless given, 1/||H(0)|| for the first step and then the size
+        of the multiplier: with c much below ||Gamma|| an error delta in
+        N N^T - I changes F by c delta only, hidden under the rounding
+        eps ||Gamma|| of Gamma itself."""
+        at_tol = False
+        for it in range(1, n_iter + 1):
+            c_it = c if c is not None else (c0 if it == 1 else max(c0, _sym_norm2(Gam)))
+            F, lam, U, Y = natural_map(Gam, sol[2], c_it)
+            rn = float(np.linalg.norm(F))
+            scale = float(np.linalg.norm(Gam)) + float(np.linalg.norm(Y)) + c_it * np.sqrt(p)
+            if rn <= POLISH_STOP_ULPS * _EPS * scale:
+                if at_tol:
+                    return Gam, sol, it - 1, True
+                # One more step: near the solution it is quadratic and
+                # cheap, and takes N from a few hundred ulps to rounding.
+                at_tol = True
+            J = np.eye(ns) - psd_jacobian(lam, U) @ (np.eye(ns) + c_it * hessian(sol))
+            try:
+                dG = symmetrize((Bs @ np.linalg.solve(J, -(Bs.T @ F.ravel()))).reshape(p, p))
+            except np.linalg.LinAlgError:
+                return Gam, sol, it, at_tol
+            alpha, step = 1.0, None
+            while alpha >= NEWTON_MIN_STEP:
+                trial = Gam + alpha * dG
+                sol_t = minimizer(trial)
+                if sol_t is not None:
+                    r_t = float(np.linalg.norm(natural_map(trial, sol_t[2], c_it)[0]))
+                    if r_t < (1.0 - 1e-4 * alpha) * rn:
+                        step = (trial, sol_t)
+                        break
+                alpha *= 0.5
+            if step is None:
+                return Gam, sol, it, at_tol
+            Gam, sol = step
+        return Gam, sol, n_iter, False
+
+    def barrier(Gam, sol):
+        """The central path from Gam > 0; returns (Gam, sol, iterations)."""
+        mu = BARRIER_MU0 * _sym_norm2(Gam)
+        mu_end = BARRIER_END * mu
+        w = np.linalg.eigvalsh(Gam)
+        psi = -float(np.sum(Gt.T * sol[2].T)) - float(np.sum(w)) + mu * float(np.sum(np.log(w)))
+        for it in range(1, BARRIER_MAX_ITER + 1):
+            w, U = np.linalg.eigh(Gam)
+            Gi = (U / w) @ U.T
+            Nu = sol[2]
+            grad = Bs.T @ (Nu @ Nu.T - eye + mu * Gi).ravel()
+            try:
+                step = np.linalg.solve(mu * kron_sym(Gi) - hessian(sol), grad)
+            except np.linalg.LinAlgError:
+                return Gam, sol, it
+            decrement = float(grad @ step)  # the Newton decrement squared of psi
+            centred = decrement <= 0.5 * mu  # ... of the self-concordant psi / mu
+            if centred and mu <= mu_end:
+                return Gam, sol, it
+            dG = symmetrize((Bs @ step).reshape(p, p))
+            # Start the line search at 0.99 of the step to the boundary of
+            # Gamma > 0 (after mu shrinks, the full step would send the
+            # small multipliers of the inactive directions negative).
+            Gh = (U / np.sqrt(w)) @ U.T
+            lo = float(np.linalg.eigvalsh(symmetrize(Gh @ dG @ Gh))[0])
+            alpha, moved = (min(1.0, 0.99 / -lo) if lo < 0 else 1.0), False
+            while alpha >= NEWTON_MIN_STEP ** 2:
+                trial = Gam + alpha * dG
+                w_t = np.linalg.eigvalsh(trial)
+                sol_t = minimizer(trial) if w_t[0] > 0 else None
+                if sol_t is not None:
+                    psi_t = (-float(np.sum(Gt.T * sol_t[2].T)) - float(np.sum(w_t))
+                             + mu * float(np.sum(np.log(w_t))))
+                    if psi_t >= psi + 1e-4 * alpha * decrement:
+                        moved = True
+                        break
+                alpha *= 0.5
+            if not moved:
+                return Gam, sol, it
+            Gam, sol, psi = trial, sol_t, psi_t
+            if centred:
+                mu *= BARRIER_SHRINK
+                psi = (-float(np.sum(Gt.T * sol[2].T)) - float(np.sum(w_t))
+                       + mu * float(np.sum(np.log(w_t))))
+        return Gam, sol, BARRIER_MAX_ITER
+
+    sol = minimizer(np.zeros((p, p)))
+    c0 = -float(np.linalg.eigvalsh(hessian(sol))[0])
+    c0 = 1.0 / c0 if np.isfinite(c0) and c0 > 0 else 1.0
+    Gam0 = _dual_start(A, b, Gt, sol[2])
+    sol0 = minimizer(Gam0)
+    # Newton on the natural map from the start converges in about ten steps
+    # on well-conditioned metrics; when it does not, the barrier phase
+    # brings Gamma close enough for it to converge.
+    Gam, sol, its, ok = natural(Gam0, sol0, NATURAL_FIRST_ITER)
+    if ok:
+        return sol[2] @ UB.T, its, True
+    g_norm = _sym_norm2(Gam0)
+    Gam = Gam0 + (1e-2 * g_norm if g_norm > 0 else 1e-3 * float(np.median(b) * np.mean(a))) * eye
+    Gam, sol, its_b = barrier(Gam, minimizer(Gam))
+    Gam, sol, its_n, ok = natural(Gam, sol, max_iter, c=max(c0, _sym_norm2(Gam)))
+    return sol[2] @ UB.T, its + its_b + its_n, ok
+
+
+def _sym_norm2(X: np.ndarray) -> float:
+    """``||X||_2`` of a symmetric ``X``: its largest ``|eigenvalue|``."""
+    w = np.linalg.eigvalsh(X)
+    return float(max(-w[0], w[-1]))
+
+
+def _dual_start(A: np.ndarray, b: np.ndarray, Gt: np.ndarray, N0: np.ndarray) -> np.ndarray:
+    """A first multiplier: ``Gamma_0 = U diag(gamma) U^T`` with ``U`` the
+    eigenvectors of ``N0 N0^T`` (``N0 = N(0)``, the unconstrained minimizer)
+    and ``gamma_i`` the root of the secular equation of direction ``i`` alone,
+    ``sum_j (u_i^T g_j)^2 / (a_i b_j + gamma)^2 = 1`` (``a_i = u_i^T A u_i``;
+    ``gamma_i = 0`` for the directions already inside).  Exact when ``A``
+    and ``B`` are multiples of ``I``; otherwise a start for the barrier
+    phase, solved only to 1e-3 (a few vectorized Newton steps)."""
+    s2, U0 = np.linalg.eigh(symmetrize(N0 @ N0.T))
+    a = np.sum(U0 * (A @ U0), axis=0)
+    g = U0.T @ Gt
+    k = a[:, None] * b[None, :]
+    out = s2 > 1.0
+    gam = np.zeros(a.size)
+    for _ in range(30):
+        n = g / (k + gam[:, None])
+        nn = np.sqrt(np.sum(n * n, axis=1))
+        step = nn * nn * (nn - 1.0) / np.sum(n * n / (k + gam[:, None]), axis=1)
+        gam = np.where(out, gam + step, 0.0)
+        if np.all(np.abs(step[out]) <= 1e-3 * gam[out]):
+            break
+    return symmetrize((U0 * gam) @ U0.T)
+
+
+def _secular_newton(k: np.ndarray, g: np.ndarray, *, max_iter: int):
+    r"""``min sum_j k_j n_j^2 - 2 g_j n_j`` over ``||n|| <= 1`` (``k > 0``).
+
+    The minimizer is ``n_j = g_j / (k_j + gamma)`` with the ``gamma >= 0``
+    at which ``||n|| = 1`` (``gamma = 0`` if ``||n(0)|| <= 1``).  Newton on
+    ``psi(gamma) = 1/||n(gamma)|| - 1``, which is concave and increasing
+    (More & Sorensen 1983, trust-region steps), converges monotonically and
+    quadratically from ``gamma = 0``:
+    ``gamma <- gamma + ||n||^2 (||n|| - 1) / sum_j n_j^2 / (k_j + gamma)``.
+
+    Returns ``(n, iterations, converged)``.
+    """
+    gamma = 0.0
+    n = g / k
+    nn = float(np.sqrt(n @ n))
+    if nn <= 1.0:
+        return n, 0, True
+    for it in range(1, max_iter + 1):
+        step = nn * nn * (nn - 1.0) / float(n @ (n / (k + gamma)))
+        gamma = gamma + step
+        n = g / (k + gamma)
+        nn = float(np.sqrt(n @ n))
+        # Also stop when gamma no longer moves: then ||n|| is 1 to the
+        # rounding of its own computation.
+        if abs(nn - 1.0) <= POLISH_STOP_ULPS * _EPS or abs(step) <= POLISH_STOP_ULPS * _EPS * gamma:
+            return n, it, True
+    return n, max_iter, False
+
+
+# ---------------------------------------------------------------------------
 # The projection
 # ---------------------------------------------------------------------------
 
@@ -932,9 +1397,11 @@ class ProjectionResult:
     kind : str
         ``"gd"``, ``"ng"`` or ``"gn"``.
     status : str
-        The solver's status (``"optimal"``), or ``"inactive"``.  (When
-        ``Q = zeta I`` up to rounding, ``Omega = {0}`` and no solver runs:
-        ``"optimal"`` with ``solver = ""``.)
+        The solver's status (``"optimal"``), or ``"inactive"``.  When no
+        SDP solver runs for an active projection -- the dual Newton's point
+        was certified (``method="newton"``), or ``Q = zeta I`` up to
+        rounding so that ``Omega = {0}`` -- it is ``"optimal"`` with
+        ``solver = ""``.
     objective : float
         ``f(L)``.
     dual_bound : float
@@ -944,23 +1411,36 @@ class ProjectionResult:
     Z : ndarray or None
         The dual matrix, shape (d + m2, d + m2); ``None`` when inactive.
         It is the better (larger ``g``) of the one built from the fitted
-        ``Lam`` and the solver's multiplier clipped to PSD, each evaluated
-        by :func:`dual_objective` here, never by the solver.
+        ``Lam`` and (after an SDP solve) the solver's multiplier clipped to
+        PSD, each evaluated by :func:`dual_objective` here, never by the
+        solver.
     Lam : ndarray or None
         The multiplier of ``Q - zeta I - L^T Rv L >= 0``, shape (d, d).
     kkt_residual : float
         :func:`kkt_residual` of ``(L, Lam)``.
     polished : bool
-        Whether the polished point was kept (rather than the SDP's).
+        Whether ``L`` is a Newton point (the dual Newton's, or the polish
+        of the SDP solution) rather than the SDP's interior point.
     solver : str
-        E.g. ``"CLARABEL 0.11.1"``; ``""`` when no solver ran.
+        E.g. ``"CLARABEL 0.11.1"``; ``""`` when no SDP solver ran.
     solve_time : float
-        Wall-clock seconds of the SDP solve.
+        Wall-clock seconds of the SDP solve (0 when none ran).
     converged : bool
         ``relative_gap <= GAP_RTOL`` and the polish, if asked for, reached
         rounding level.
     polish_iterations : int
-        Iterations of the polish (0 if it did not run).
+        Iterations of the Newton method that produced ``L`` (the dual
+        Newton, or the polish of the SDP solution); 0 if none ran.
+    method : str
+        Which path produced ``L``: ``"newton"`` (the dual Newton from
+        ``L~``, certified; no SDP), ``"sdp+newton"`` (the SDP, then the
+        polish), ``"sdp"`` (the SDP's point: ``polish=False``, or the
+        polished point was worse), or ``""`` (nothing to solve: inactive,
+        or ``Omega = {0}``).
+    message : str
+        ``""`` when the first candidate was certified; else what failed
+        (the dual Newton point's certificate) and what was done instead
+        (its polish, the SDP).
     """
 
     L: np.ndarray
@@ -979,11 +1459,17 @@ class ProjectionResult:
     solve_time: float
     converged: bool
     polish_iterations: int = 0
+    method: str = ""
+    message: str = ""
 
     @property
     def residual(self) -> float:
         """Alias of :attr:`kkt_residual`."""
         return self.kkt_residual
+
+
+#: The values of ``project(method=...)``.
+METHODS = ("auto", "sdp")
 
 
 def project(
@@ -995,6 +1481,7 @@ def project(
     Sigma: Any = None,
     W: Any = None,
     polish: bool = True,
+    method: Literal["auto", "sdp"] = "auto",
 ) -> ProjectionResult:
     r"""Project ``L~`` onto ``Omega`` (``equ:def_proj_GD``, ``_NG``, ``_GN``).
 
@@ -1004,9 +1491,13 @@ def project(
             \operatorname{tr}\big(M (L - \tilde L) S (L - \tilde L)^T\big)
 
     with ``(M, S) = (I, I)`` (``"gd"``), ``(I, Sigma)`` (``"ng"``) or
-    ``(W, Sigma)`` (``"gn"``).  The SDP (Clarabel) gives a first solution,
-    the polish takes it to rounding level, and the result carries an
-    independent certificate (:func:`certify`).
+    ``(W, Sigma)`` (``"gn"``).  By default Newton on the dual
+    (:func:`_dual_newton`, from ``L~`` itself) gives the projection to
+    rounding level and the independent certificate (:func:`certify`) is
+    computed for it; only if that certificate fails (relative gap above
+    ``GAP_RTOL`` or KKT residual above ``NEWTON_KKT_RTOL``) is the SDP
+    (Clarabel) solved and its solution polished, as with ``method="sdp"``.
+    The result says which path ran (``method``).
 
     Parameters
     ----------
@@ -1024,25 +1515,30 @@ def project(
         ``W_L`` (``eq:define_wll``); required for ``"gn"``, ignored
         otherwise.  Symmetric positive definite.
     polish : bool, default True
-        Polish the SDP solution (without it ``L`` is accurate to about 1e-6).
+        Polish the SDP solution (without it ``L`` is accurate to about
+        1e-6).  ``polish=False`` asks for the SDP's own point, so it
+        implies ``method="sdp"``.
+    method : {"auto", "sdp"}, default "auto"
+        ``"auto"``: the certified dual Newton, the SDP as its fallback;
+        ``"sdp"``: always the SDP (then the polish), e.g. to cross-check.
 
     Returns
     -------
     ProjectionResult
         If ``L~`` is in ``Omega``: ``L~`` unchanged, ``active=False``,
-        ``status="inactive"``, gap 0, and no SDP is solved.
+        ``status="inactive"``, gap 0, and nothing is solved.
 
     Raises
     ------
     InvalidPolicyError
         ``L_tilde`` has the wrong shape or a non-finite entry.
     InvalidOptionError
-        Unknown ``kind``; ``Sigma`` or ``W`` missing or not symmetric
-        positive definite of the right shape; ``zeta <= 0`` or
+        Unknown ``kind`` or ``method``; ``Sigma`` or ``W`` missing or not
+        symmetric positive definite of the right shape; ``zeta <= 0`` or
         ``zeta > lambda_min(Q)`` (``Omega`` empty).
     ProjectionError
-        The solver status is not optimal (e.g. ``optimal_inaccurate``), or
-        the result fails its optimality check
+        The SDP solver status is not optimal (e.g. ``optimal_inaccurate``),
+        or the result fails its optimality check
         (``relative_gap > REJECT_RTOL``).
 
     Examples
@@ -1053,6 +1549,8 @@ def project(
     >>> res = project(g, [[2.0, 0.0, 0.0]], zeta=0.75)
     >>> bool(np.allclose(res.L, [[0.5, 0.0, 0.0]], rtol=0, atol=1e-12)), res.converged
     (True, True)
+    >>> res.method, res.kkt_residual <= 1e-12
+    ('newton', True)
     """
     zeros = np.zeros((game.m1, game.d))
     L_tilde = validate_policy(game, zeros, L_tilde)[1]
@@ -1060,45 +1558,96 @@ def project(
     M, S = _weights(game, kind, Sigma, W)
     if not isinstance(polish, bool):
         raise InvalidOptionError(f"polish must be True or False; got {polish!r}")
+    if method not in METHODS:
+        raise InvalidOptionError(
+            f"method must be one of {', '.join(map(repr, METHODS))}; got {method!r}"
+        )
     if _margin(game.Q, game.Rv, L_tilde, zeta) >= 0.0:
         return ProjectionResult(
             L=L_tilde, active=False, kind=kind, status="inactive", objective=0.0,
             dual_bound=0.0, gap=0.0, relative_gap=0.0, Z=None, Lam=None,
             kkt_residual=0.0, polished=False, solver="", solve_time=0.0, converged=True,
         )
-    # Imported here so that the rest of this module (omega_margin, certify,
-    # ...) does not pay for importing cvxpy.
-    from . import _projection_sdp
-
     prob = _problem(game, L_tilde, zeta, M, S)
+    message = ""
     if prob.q1.size == 0:
         # Q = zeta I up to rounding: Omega = {0}, the projection needs no solver.
-        L, sdp_Z, status, solver, elapsed = np.zeros_like(L_tilde), None, "optimal", "", 0.0
-        polished, its, polish_ok = False, 0, True
-    else:
-        sdp = _projection_sdp.solve_projection_sdp(
-            prob.q1, prob.V1, prob.Rv_inv, prob.M_half, prob.S_half, L_tilde, scale=prob.f0
+        L, margin = _into_omega(prob, np.zeros_like(L_tilde))
+        cert = _certify(prob, L, None, margin)
+        return _result(prob, kind, L, cert, status="optimal", solver="", solve_time=0.0,
+                       polished=False, its=0, polish_ok=True, method="")
+    if method == "auto" and polish:
+        N, its, _ = _dual_newton(*_quadratic(prob), max_iter=NEWTON_MAX_ITER)
+        if np.all(np.isfinite(N)):
+            L, margin = _into_omega(prob, _to_L(prob, _into_ball(N)), on_sphere=True)
+            cert = _certify(prob, L, None, margin)
+            # Accepted on its certificate alone (whatever the iteration's
+            # own stopping test said), and only at the accuracy the polished
+            # SDP solution has.
+            if cert.relative_gap <= GAP_RTOL and cert.kkt_residual <= NEWTON_KKT_RTOL:
+                return _result(prob, kind, L, cert, status="optimal", solver="", solve_time=0.0,
+                               polished=True, its=its, polish_ok=True, method="newton")
+            message = (f"the dual Newton point failed its certificate (relative gap "
+                       f"{cert.relative_gap:.3g}, KKT residual {cert.kkt_residual:.3g} after "
+                       f"{its} iterations)")
+            if cert.relative_gap <= REFINE_RTOL:
+                # Close enough for the primal polish, which converges from
+                # here as from the SDP's point; accepted as the SDP path's
+                # result would be (rounding level, relative gap <= GAP_RTOL).
+                L_pol, more, polish_ok = _polish(prob, L)
+                L_pol, margin = _into_omega(prob, L_pol)
+                cert = _certify(prob, L_pol, None, margin)
+                if polish_ok and cert.relative_gap <= GAP_RTOL:
+                    return _result(prob, kind, L_pol, cert, status="optimal", solver="",
+                                   solve_time=0.0, polished=True, its=its + more,
+                                   polish_ok=True, method="newton",
+                                   message=message + "; polished")
+                message += (f"; its polish did not certify either (relative gap "
+                            f"{cert.relative_gap:.3g})")
+        else:
+            message = "the dual Newton point is not finite"
+        message += "; the SDP was solved"
+    return _project_sdp(prob, kind, polish, message)
+
+
+def _project_sdp(prob: _Problem, kind: str, polish: bool, message: str) -> ProjectionResult:
+    """The SDP path of :func:`project`: solve, polish, certify."""
+    # Imported here so that the rest of this module (omega_margin, certify,
+    # the Newton path) does not pay for importing cvxpy.
+    from . import _projection_sdp
+
+    L_tilde, M, S = prob.L_tilde, prob.M, prob.S
+    sdp = _projection_sdp.solve_projection_sdp(
+        prob.q1, prob.V1, prob.Rv_inv, prob.M_half, prob.S_half, L_tilde, scale=prob.f0
+    )
+    status, solver, elapsed, sdp_Z = sdp.status, sdp.solver, sdp.solve_time, sdp.Z
+    if status != _projection_sdp.OPTIMAL or sdp.L is None or not np.all(np.isfinite(sdp.L)):
+        tried = ", ".join(map(repr, sdp.attempts or (status,)))
+        raise ProjectionError(
+            f"the {kind!r} projection SDP was not solved reliably: {sdp.solver} returned "
+            f"status {status!r} (attempts: {tried}; only {_projection_sdp.OPTIMAL!r} "
+            "is accepted)"
         )
-        status, solver, elapsed, sdp_Z = sdp.status, sdp.solver, sdp.solve_time, sdp.Z
-        if status != _projection_sdp.OPTIMAL or sdp.L is None or not np.all(np.isfinite(sdp.L)):
-            tried = ", ".join(map(repr, sdp.attempts or (status,)))
-            raise ProjectionError(
-                f"the {kind!r} projection SDP was not solved reliably: {sdp.solver} returned "
-                f"status {status!r} (attempts: {tried}; only {_projection_sdp.OPTIMAL!r} "
-                "is accepted)"
-            )
-        L = _into_omega(prob, sdp.L)
-        polished, its, polish_ok = False, 0, True
-        if polish:
-            L_pol, its, polish_ok = _polish(prob, sdp.L)
-            L_pol = _into_omega(prob, L_pol)
-            f_pol, f_sdp = _f(M, S, L_pol - L_tilde), _f(M, S, L - L_tilde)
-            # "Not worse" up to the rounding of f itself: at the optimum the
-            # SDP's point can tie with the polished one in f while being
-            # 1e-6 away from it in L.
-            if f_pol - f_sdp <= OBJECTIVE_ULPS * L.size * _EPS * max(f_pol, f_sdp):
-                L, polished = L_pol, True
-    cert = _certify(prob, L, sdp_Z)
+    L, margin = _into_omega(prob, sdp.L)
+    polished, its, polish_ok = False, 0, True
+    if polish:
+        L_pol, its, polish_ok = _polish(prob, sdp.L)
+        L_pol, margin_pol = _into_omega(prob, L_pol)
+        f_pol, f_sdp = _f(M, S, L_pol - L_tilde), _f(M, S, L - L_tilde)
+        # "Not worse" up to the rounding of f itself: at the optimum the
+        # SDP's point can tie with the polished one in f while being
+        # 1e-6 away from it in L.
+        if f_pol - f_sdp <= OBJECTIVE_ULPS * L.size * _EPS * max(f_pol, f_sdp):
+            L, margin, polished = L_pol, margin_pol, True
+    cert = _certify(prob, L, sdp_Z, margin)
+    return _result(prob, kind, L, cert, status=status, solver=solver, solve_time=elapsed,
+                   polished=polished, its=its, polish_ok=polish_ok,
+                   method="sdp+newton" if polished else "sdp", message=message)
+
+
+def _result(prob: _Problem, kind: str, L: np.ndarray, cert: ProjectionCertificate, *,
+            status: str, solver: str, solve_time: float, polished: bool, its: int,
+            polish_ok: bool, method: str, message: str = "") -> ProjectionResult:
     if not cert.relative_gap <= REJECT_RTOL:
         raise ProjectionError(
             f"the {kind!r} projection fails its optimality check: relative duality gap "
@@ -1109,7 +1658,7 @@ def project(
         L=L, active=True, kind=kind, status=status, objective=cert.objective,
         dual_bound=cert.dual_bound, gap=cert.gap, relative_gap=cert.relative_gap,
         Z=cert.Z, Lam=cert.Lam, kkt_residual=cert.kkt_residual, polished=polished,
-        solver=solver, solve_time=elapsed,
+        solver=solver, solve_time=solve_time,
         converged=bool(cert.relative_gap <= GAP_RTOL and polish_ok),
-        polish_iterations=its,
+        polish_iterations=its, method=method, message=message,
     )

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from lqverify import _projection_sdp, paper_case, solve_gare
+from lqverify import _projection_sdp, paper_case, projections, solve_gare, solve_inner
 from lqverify.errors import (
     AssumptionError,
     InvalidOptionError,
@@ -19,10 +19,11 @@ from lqverify.errors import (
     ProjectionError,
 )
 from lqverify.game import ZeroSumLQGame
-from lqverify.generators import random_spd
+from lqverify.generators import random_game, random_spd
 from lqverify.projections import (
     GAP_RTOL,
     KINDS,
+    NEWTON_KKT_RTOL,
     ProjectionResult,
     certify,
     default_zeta,
@@ -116,13 +117,20 @@ def test_frobenius_projection_matches_svd_closed_form(case):
     L_tilde = rng.standard_normal((m2, d))
     L_tilde *= rng.uniform(1.2, 3.0) * np.sqrt(1.0 - zeta) / np.linalg.norm(L_tilde, 2)
     assert not in_omega(game, L_tilde, zeta)
-    res = project(game, L_tilde, zeta=zeta, kind="gd")
-    # 1e-7 is below the SDP's own accuracy (1e-6 to 1e-5), so this passes only
-    # with a working polish; the polished error is about 1e-16.
-    assert np.max(np.abs(res.L - svd_projection(L_tilde, zeta))) <= 1e-7
-    assert res.active and res.polished and res.converged and res.status == "optimal"
-    assert omega_margin(game, res.L, zeta) >= 0.0
-    assert res.solver.startswith("CLARABEL") and res.solve_time > 0
+    # Both paths: the dual Newton (the default; no solver runs) and the SDP
+    # with its polish.  1e-7 is below the SDP's own accuracy (1e-6 to
+    # 1e-5), so the SDP path passes only with a working polish; the
+    # polished error and the Newton path's are about 1e-16.
+    for method in ("auto", "sdp"):
+        res = project(game, L_tilde, zeta=zeta, kind="gd", method=method)
+        assert np.max(np.abs(res.L - svd_projection(L_tilde, zeta))) <= 1e-7
+        assert res.active and res.polished and res.converged and res.status == "optimal"
+        assert omega_margin(game, res.L, zeta) >= 0.0
+        if method == "auto":
+            assert res.method == "newton" and res.solver == "" and res.solve_time == 0.0
+        else:
+            assert res.method == "sdp+newton"
+            assert res.solver.startswith("CLARABEL") and res.solve_time > 0
 
 
 def test_omega_is_a_point_when_zeta_is_lambda_min_of_scaled_identity():
@@ -187,6 +195,7 @@ def test_point_in_omega_is_returned_unchanged(kind, monkeypatch):
     assert not res.active and res.status == "inactive" and not res.polished
     assert res.gap == 0.0 and res.relative_gap == 0.0 and res.objective == 0.0
     assert res.Z is None and res.Lam is None and res.converged
+    assert res.method == "" and res.solver == "" and res.polish_iterations == 0
     # The Nash gain of the paper's Case 1 lies inside Omega for the default zeta.
     case1 = paper_case(1)
     sol = solve_gare(case1)
@@ -227,6 +236,7 @@ def test_unpolished_sdp_solution_is_certified_but_less_accurate():
     raw = project(game, L_tilde, zeta=zeta, kind="gn", Sigma=Sigma, W=W, polish=False)
     pol = project(game, L_tilde, zeta=zeta, kind="gn", Sigma=Sigma, W=W)
     assert not raw.polished and pol.polished
+    assert raw.method == "sdp" and pol.method == "newton"  # polish=False asks for the SDP's point
     assert omega_margin(game, raw.L, zeta) >= 0.0
     # The polish can only improve the objective (up to its rounding).
     assert pol.objective <= raw.objective * (1 + 1e-12)
@@ -284,7 +294,7 @@ def test_project_rejects_a_solver_answer_that_fails_the_check(monkeypatch):
     with pytest.raises(ProjectionError, match="optimality check"):
         project(game, [[2.0, 0.0, 0.0]], zeta=0.5, polish=False)
     # With the polish on, the same wrong start is repaired and certified.
-    res = project(game, [[2.0, 0.0, 0.0]], zeta=0.5)
+    res = project(game, [[2.0, 0.0, 0.0]], zeta=0.5, method="sdp")
     assert np.max(np.abs(res.L - [[np.sqrt(0.5), 0.0, 0.0]])) <= 1e-12 and res.converged
 
 
@@ -314,6 +324,8 @@ BAD_OPTIONS = [
     (dict(zeta=True), "zeta must be a real number"),
     (dict(zeta="0.5"), "zeta must be a real number"),
     (dict(zeta=0.5, polish="yes"), "polish must be True or False"),
+    (dict(zeta=0.5, method="newton"), "method must be one of 'auto', 'sdp'"),
+    (dict(zeta=0.5, method=None), "method must be one of"),
 ]
 
 
@@ -341,7 +353,7 @@ def test_non_optimal_solver_status_raises_projection_error(status, monkeypatch):
 
     monkeypatch.setattr(_projection_sdp, "solve_projection_sdp", inaccurate)
     with pytest.raises(ProjectionError, match=status):
-        project(make_game(3, 2), _L, zeta=0.5)
+        project(make_game(3, 2), _L, zeta=0.5, method="sdp")
     assert issubclass(ProjectionError, ArithmeticError)
 
 
@@ -384,3 +396,144 @@ def test_projection_is_firmly_nonexpansive_in_its_metric(kind, seed):
         slack = 1e-10 * inner(M, S, dL, dL)
         assert lhs >= rhs - slack
         assert rhs <= inner(M, S, dL, dL) + slack  # hence non-expansive
+
+
+# ---------------------------------------------------------------------------
+# 8. The dual Newton path, the SDP path, and the fallback between them
+# ---------------------------------------------------------------------------
+
+# The default path (dual Newton, no SDP) and method="sdp" (SDP, then the
+# polish) are certified separately, each to a relative gap <= GAP_RTOL; on
+# these data they agree to 1e-13 relative (measured: the Newton point has
+# a KKT residual of about 1e-15, the polished SDP point 1e-15 to 1e-14).
+# PATH_TOL = 1e-9 is far above that rounding and far below the 1e-6 of an
+# unpolished SDP point, so a path that stopped early fails it.
+PATH_TOL = 1e-9
+
+
+def game_problem(seed, d, m2):
+    """An active projection as the algorithms make one: a random game
+    (Assumption 1 holds), its Nash gain pushed out of Omega, and the NG/GN
+    weights Sigma_{K(L),L}, W_L at the Nash gain."""
+    game, sol = random_game(seed, d=d, m1=max(1, m2 // 2), m2=m2)
+    zeta = default_zeta(game, solution=sol)
+    inner = solve_inner(game, sol.L)
+    rng = np.random.default_rng(seed)
+    D = rng.standard_normal((m2, d))
+    # D / sqrt(lam) is on the boundary of Omega; three times that from L*
+    # (inside) is outside, by convexity.
+    lam = scipy.linalg.eigh(D.T @ game.Rv @ D, game.Q - zeta * np.eye(d), eigvals_only=True)[-1]
+    return game, zeta, inner.Sigma, inner.W, sol.L + 3.0 / np.sqrt(lam) * D
+
+
+# (source, seed, d, m2): m2 = 1 (the secular equation), m2 < d, m2 = d and
+# m2 > d (the dual is then solved in the transposed orientation).
+PATH_CASES = [("random", 0, 3, 1), ("random", 1, 4, 2), ("random", 2, 6, 3), ("random", 3, 4, 4),
+              ("random", 4, 2, 3), ("game", 0, 4, 2), ("game", 1, 6, 3), ("game", 2, 5, 1)]
+
+
+def path_problem(source, seed, d, m2):
+    if source == "game":
+        return game_problem(seed, d, m2)
+    return random_problem(np.random.default_rng(200 + seed), d, m2)
+
+
+def metric_distance(kind, Sigma, W, L1, L2, L_tilde):
+    """||L1 - L2|| in the metric of kind, relative to ||L~||."""
+    M, S = weights(kind, Sigma, W, L1.shape[1], L1.shape[0])
+    return np.sqrt(inner(M, S, L1 - L2, L1 - L2) / inner(M, S, L_tilde, L_tilde))
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("case", PATH_CASES, ids=["-".join(map(str, c)) for c in PATH_CASES])
+def test_newton_and_sdp_paths_give_the_same_projection(case, kind):
+    game, zeta, Sigma, W, L_tilde = path_problem(*case)
+    assert not in_omega(game, L_tilde, zeta)
+    fast = project(game, L_tilde, zeta=zeta, kind=kind, Sigma=Sigma, W=W)
+    slow = project(game, L_tilde, zeta=zeta, kind=kind, Sigma=Sigma, W=W, method="sdp")
+    assert fast.method == "newton" and fast.solver == "" and fast.solve_time == 0.0
+    assert fast.status == "optimal" and fast.message == "" and fast.polished
+    assert slow.method == "sdp+newton" and slow.solver.startswith("CLARABEL")
+    for res in (fast, slow):
+        assert res.active and res.converged and omega_margin(game, res.L, zeta) >= 0.0
+        assert res.relative_gap <= GAP_RTOL and res.kkt_residual <= OPT_TOL
+    assert fast.kkt_residual <= NEWTON_KKT_RTOL
+    assert metric_distance(kind, Sigma, W, fast.L, slow.L, L_tilde) <= PATH_TOL
+    assert np.max(np.abs(fast.L - slow.L)) <= PATH_TOL * np.max(np.abs(slow.L))
+    # The certificate carried by the fast result is the one certify()
+    # recomputes from (L~, L) alone, and its Z, Lam are filled as for the SDP.
+    again = certify(game, L_tilde, fast.L, zeta=zeta, kind=kind, Sigma=Sigma, W=W)
+    assert again.relative_gap == fast.relative_gap and again.kkt_residual == fast.kkt_residual
+    assert fast.Z.shape == slow.Z.shape == (game.d + game.m2,) * 2
+    assert fast.Lam.shape == slow.Lam.shape == (game.d, game.d)
+
+
+def _bad_points(N):
+    """Dual Newton outputs that must not be returned: the feasible but
+    wrong 0, a point twice as far out (pulled back onto the boundary of
+    Omega, but in the wrong place for a weighted metric, and for "gd" not
+    on the ray of the projection), and NaN."""
+    return {"zero": np.zeros_like(N), "outside": 2.0 * N + 0.5 * np.roll(N, 1, axis=1),
+            "nan": np.full_like(N, np.nan)}
+
+
+@pytest.mark.parametrize("bad", ["zero", "outside", "nan"])
+@pytest.mark.parametrize("kind", KINDS)
+def test_uncertified_newton_point_falls_back_to_the_sdp(kind, bad, monkeypatch):
+    game, zeta, Sigma, W, L_tilde = path_problem("random", 2, 6, 3)
+    good = project(game, L_tilde, zeta=zeta, kind=kind, Sigma=Sigma, W=W)
+    true_newton = projections._dual_newton
+
+    def broken(A, B, G, *, max_iter):
+        N, its, ok = true_newton(A, B, G, max_iter=max_iter)
+        return _bad_points(N)[bad], its, True  # and claims convergence
+
+    monkeypatch.setattr(projections, "_dual_newton", broken)
+    res = project(game, L_tilde, zeta=zeta, kind=kind, Sigma=Sigma, W=W)
+    assert res.method == "sdp+newton" and res.solver.startswith("CLARABEL")
+    assert "the SDP was solved" in res.message
+    assert ("not finite" if bad == "nan" else "failed its certificate") in res.message
+    assert res.converged and res.relative_gap <= GAP_RTOL and res.kkt_residual <= OPT_TOL
+    assert metric_distance(kind, Sigma, W, res.L, good.L, L_tilde) <= PATH_TOL
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_near_miss_of_the_newton_point_is_polished_not_sent_to_the_sdp(kind, monkeypatch):
+    """A point 1e-7 inside the projection fails the Newton acceptance (its
+    relative gap is about 1e-7 > GAP_RTOL) but is close enough
+    (<= REFINE_RTOL) for the primal polish; no SDP may be solved."""
+    game, zeta, Sigma, W, L_tilde = path_problem("game", 1, 6, 3)
+    good = project(game, L_tilde, zeta=zeta, kind=kind, Sigma=Sigma, W=W)
+    true_newton = projections._dual_newton
+
+    def shy(A, B, G, *, max_iter):
+        N, its, ok = true_newton(A, B, G, max_iter=max_iter)
+        return (1.0 - 1e-7) * N, its, ok
+
+    def no_sdp(*args, **kwargs):
+        raise AssertionError("the near miss must be polished, not solved again")
+
+    monkeypatch.setattr(projections, "_dual_newton", shy)
+    monkeypatch.setattr(_projection_sdp, "solve_projection_sdp", no_sdp)
+    res = project(game, L_tilde, zeta=zeta, kind=kind, Sigma=Sigma, W=W)
+    assert res.method == "newton" and res.solver == "" and "polished" in res.message
+    assert res.converged and res.relative_gap <= GAP_RTOL and res.kkt_residual <= OPT_TOL
+    assert metric_distance(kind, Sigma, W, res.L, good.L, L_tilde) <= PATH_TOL
+    # A point shrunk that way is rejected by the same certificate.
+    shrunk = certify(game, L_tilde, (1.0 - 1e-6) * good.L, zeta=zeta, kind=kind, Sigma=Sigma, W=W)
+    assert shrunk.relative_gap > GAP_RTOL
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_barrier_phase_of_the_dual_newton_converges(kind, monkeypatch):
+    """With the first Newton run disabled, the barrier phase alone must
+    bring the dual close enough for the last Newton steps (ill-conditioned
+    weights, condition numbers 100 of Q, Rv, Sigma, W)."""
+    rng = np.random.default_rng(5)
+    game, zeta, Sigma, W, L_tilde = random_problem(rng, 8, 4, cond=100.0)
+    slow = project(game, L_tilde, zeta=zeta, kind=kind, Sigma=Sigma, W=W, method="sdp")
+    monkeypatch.setattr(projections, "NATURAL_FIRST_ITER", 0)
+    res = project(game, L_tilde, zeta=zeta, kind=kind, Sigma=Sigma, W=W)
+    assert res.method == "newton" and res.message == ""
+    assert res.relative_gap <= GAP_RTOL and res.kkt_residual <= NEWTON_KKT_RTOL
+    assert metric_distance(kind, Sigma, W, res.L, slow.L, L_tilde) <= PATH_TOL
