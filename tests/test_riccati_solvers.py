@@ -193,7 +193,7 @@ def test_best_response_L_gradient_is_the_nested_gradient_in_K():
     br = best_response_L(game, K)
     chk = check_gradient(lambda X: best_response_L(game, X).cost, K, br.grad, rtol=1e-6)
     assert chk.passed, chk.relative_error
-    bad = check_gradient(lambda X: best_response_L(game, X).cost, K, br.grad.T.T * 1.01, rtol=1e-6)
+    bad = check_gradient(lambda X: best_response_L(game, X).cost, K, br.grad * 1.01, rtol=1e-6)
     assert not bad.passed
 
 

@@ -102,15 +102,13 @@ def _try_margins(build: Callable[[float], dict], what: str) -> tuple[dict, Any]:
     )
 
 
-def _stein_dual(A_cl: np.ndarray | SteinSolver) -> np.ndarray:
-    """X with ``X - A_cl X A_cl^T = I``."""
-    stein = A_cl if isinstance(A_cl, SteinSolver) else SteinSolver(A_cl)
+def _stein_dual(stein: SteinSolver) -> np.ndarray:
+    """X with ``X - A_cl X A_cl^T = I`` (``stein`` factors ``A_cl``)."""
     return stein.solve(np.eye(stein.n))
 
 
-def _stein_primal(A_cl: np.ndarray | SteinSolver) -> np.ndarray:
-    """Z with ``Z - A_cl^T Z A_cl = I``."""
-    stein = A_cl if isinstance(A_cl, SteinSolver) else SteinSolver(A_cl)
+def _stein_primal(stein: SteinSolver) -> np.ndarray:
+    """Z with ``Z - A_cl^T Z A_cl = I`` (``stein`` factors ``A_cl``)."""
     return stein.solve_transposed(np.eye(stein.n))
 
 
@@ -134,7 +132,7 @@ def certify_stabilizing(game: ZeroSumLQGame, K: Any, L: Any) -> dict:
     if not rho < 1.0:
         raise NotCertifiedError(f"(K, L) is not stabilizing: rho(A - B K - C L) = {rho:.6g} >= 1")
     t0 = time.perf_counter()
-    X = _stein_dual(A_cl)
+    X = _stein_dual(SteinSolver(A_cl))
 
     def build(tau: float) -> dict:
         return _finish(
@@ -348,7 +346,7 @@ def certify_projection(game: ZeroSumLQGame, L_tilde: Any, *, zeta: float, kind: 
             f"in the metric of the {kind.upper()} projection, to the exact projection "
             "P_Omega(L_tilde) is at most the duality gap f(L_hat) - g(Z).",
             dict(params), witness,
-            {"active": res.active, "solver": res.solver, "status": res.status,
+            {"active": res.active, "method": res.method, "solver": res.solver, "status": res.status,
              "relative_gap_float": res.relative_gap, "time": time.perf_counter() - t0})
 
     return _try_margins(build, "projection")[0]
@@ -413,7 +411,7 @@ def certify_nonconvexity(game: ZeroSumLQGame | None = None, *, form: str = "K",
     if not spectral_radius(A_m) > 1:
         raise NotCertifiedError(
             f"the midpoint is stabilizing or on the boundary (rho = {spectral_radius(A_m):.6g})")
-    X1, X2 = _stein_dual(A1), _stein_dual(A2)
+    X1, X2 = _stein_dual(SteinSolver(A1)), _stein_dual(SteinSolver(A2))
     Y, z = _inertia_witness(A_m)
     what = "K for the fixed L" if form == "K" else "L in Omega_ for the fixed K"
 

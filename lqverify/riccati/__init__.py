@@ -11,26 +11,11 @@
   ``equ:Inner_Riccati``) and ``L(K)``, one result type.
 """
 
-from .stein import SteinSolver, solve_stein  # noqa: I001  (no dependence on the rest)
+from . import best_response, dare, gare, stein
+from .best_response import *  # noqa: F401,F403
 from .dare import RiccatiSolution, dare_residual, newton_step, solve_dare
-from .gare import (
-    AssumptionReport,
-    CrossCheck,
-    GameSolution,
-    NON_SOLUTION_RESIDUAL,
-    assumption_report,
-    gare_gains,
-    gare_residual,
-    solve_gare,
-)
-from .best_response import (
-    BestResponse,
-    InnerSolution,
-    best_response_K,
-    best_response_L,
-    inner_riccati_residual,
-    solve_inner,
-)
+from .gare import *  # noqa: F401,F403
+from .stein import SteinSolver, solve_stein
 
 __all__ = [
     "SteinSolver",
@@ -39,18 +24,6 @@ __all__ = [
     "solve_dare",
     "dare_residual",
     "newton_step",
-    "gare_residual",
-    "gare_gains",
-    "AssumptionReport",
-    "assumption_report",
-    "CrossCheck",
-    "GameSolution",
-    "solve_gare",
-    "BestResponse",
-    "InnerSolution",
-    "best_response_K",
-    "best_response_L",
-    "solve_inner",
-    "inner_riccati_residual",
-    "NON_SOLUTION_RESIDUAL",
+    *gare.__all__,
+    *best_response.__all__,
 ]

@@ -25,10 +25,10 @@ import numpy as np
 
 from .._threads import limit_blas_by_size
 from .. import policy as _policy
-from .._linalg import min_eig, relative_residual, spectral_radius, symmetrize
+from .._linalg import min_eig, spectral_radius, symmetrize
 from ..errors import InnerProblemError, InvalidOptionError, NoStabilizingSolutionError
 from ..game import ZeroSumLQGame
-from .dare import METHODS, newton_polish, solve_dare
+from .dare import METHODS, dare_gains, dare_residual, newton_polish, solve_dare
 from .gare import NON_SOLUTION_RESIDUAL
 from .stein import SteinSolver
 
@@ -133,12 +133,8 @@ InnerSolution = BestResponse
 
 def inner_riccati_residual(game: ZeroSumLQGame, L: np.ndarray, P: np.ndarray) -> float:
     """Relative residual of ``equ:Inner_Riccati`` at ``P`` for the given ``L``."""
-    A_L = game.A - game.C @ L
-    Q_L = game.Q - L.T @ game.Rv @ L
-    BPA = game.B.T @ P @ A_L
-    corr = BPA.T @ np.linalg.solve(game.Ru + game.B.T @ P @ game.B, BPA)
-    AtPA = A_L.T @ P @ A_L
-    return relative_residual(Q_L + AtPA - corr - P, Q_L, AtPA, corr, P)
+    return dare_residual(game.A - game.C @ L, game.B, symmetrize(game.Q - L.T @ game.Rv @ L),
+                         game.Ru, P)
 
 
 def _nested_gradient(game: ZeroSumLQGame, L: np.ndarray, P: np.ndarray, Sigma: np.ndarray) -> np.ndarray:
@@ -210,7 +206,7 @@ def best_response_K(game: ZeroSumLQGame, L: Any, *, method: Literal["auto", "sda
         R = game.Ru
         P, residual, its = newton_polish(A_L, game.B, Q_L, R, P0, max_iter=max_newton,
                                          residual=float("inf"))
-        K = np.linalg.solve(R + game.B.T @ P @ game.B, game.B.T @ P @ A_L)
+        K = dare_gains(A_L, game.B, R, P)
         A_cl = A_L - game.B @ K
         rho = spectral_radius(A_cl)
         used, note = "newton", f"Riccati solvers failed ({exc}); Newton from K = 0"

@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
@@ -345,8 +345,7 @@ def solve_dare(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, *,
         # Doubling found a solution that is not the stabilizing one (or
         # lost it to rounding): let QZ judge.
         alt = solve_dare(A, B, Q, R, method="qz", max_newton=max_newton)
-        return RiccatiSolution(**{**alt.__dict__,
-                                  "message": f"doubling gave rho = {rho:.6g}; QZ used"})
+        return replace(alt, message=f"doubling gave rho = {rho:.6g}; QZ used")
     stable = bool(rho < 1.0)
     return RiccatiSolution(P=P, F=F, A_cl=A_cl, spectral_radius=rho, residual=residual,
                            converged=stable, status="converged" if stable else "not_stabilizing",

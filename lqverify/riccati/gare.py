@@ -36,11 +36,11 @@ import numpy as np
 import scipy.linalg
 
 from .._threads import limit_blas_by_size
-from .._linalg import min_eig, spectral_radius, symmetrize
+from .._linalg import min_eig, symmetrize
 from .._linalg import spectral_radius as _spectral_radius
 from ..errors import AssumptionError, InvalidOptionError, NoStabilizingSolutionError
 from ..game import ZeroSumLQGame
-from .dare import METHODS, dare_residual, newton_polish, solve_dare
+from .dare import METHODS, dare_gains, dare_residual, newton_polish, solve_dare
 
 __all__ = [
     "gare_residual",
@@ -385,7 +385,6 @@ def _cross_check(game: ZeroSumLQGame, P: np.ndarray, *, max_iter: int) -> CrossC
     except (np.linalg.LinAlgError, ValueError):
         return CrossCheck(method, False, 0, float("inf"), float("inf"))
     ok = bool(np.isfinite(res) and res <= NON_SOLUTION_RESIDUAL
-              and spectral_radius(game.A - G @ np.linalg.solve(R + G.T @ P_chk @ G,
-                                                               G.T @ P_chk @ game.A)) < 1.0)
+              and _spectral_radius(game.A - G @ dare_gains(game.A, G, R, P_chk)) < 1.0)
     diff = float(np.linalg.norm(P_chk - P) / np.linalg.norm(P))
     return CrossCheck(method, ok, its, res, diff)
