@@ -28,8 +28,7 @@ from .. import policy as _policy
 from .._linalg import min_eig, spectral_radius, symmetrize
 from ..errors import InnerProblemError, InvalidOptionError, NoStabilizingSolutionError
 from ..game import ZeroSumLQGame
-from .dare import METHODS, dare_gains, dare_residual, newton_polish, solve_dare
-from .gare import NON_SOLUTION_RESIDUAL
+from .dare import METHODS, NON_SOLUTION_RESIDUAL, dare_gains, dare_residual, newton_polish, solve_dare
 from .stein import SteinSolver
 
 __all__ = [
@@ -39,7 +38,6 @@ __all__ = [
     "best_response_L",
     "solve_inner",
     "inner_riccati_residual",
-    "NON_SOLUTION_RESIDUAL",
 ]
 
 @dataclass(frozen=True, eq=False)

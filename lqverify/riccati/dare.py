@@ -48,8 +48,6 @@ from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
-import scipy.linalg
-from scipy.linalg.lapack import get_lapack_funcs
 
 from .._linalg import relative_residual, spectral_radius, symmetrize
 from ..errors import InvalidOptionError, NoStabilizingSolutionError
@@ -65,12 +63,17 @@ __all__ = [
     "METHODS",
     "RESIDUAL_TARGET",
     "SDA_MAX_ITER",
+    "NON_SOLUTION_RESIDUAL",
 ]
 
 METHODS = ("auto", "sda", "qz")
 #: Relative residual at or below which no Newton polish is run (a factor
 #: ten below the 1e-12 users are promised; doubling gives 1e-16 to 1e-14).
 RESIDUAL_TARGET = 1e-13
+#: A Riccati "solution" whose relative residual after Newton polishing is
+#: above this is not a solution (a genuine one polishes to ~1e-16; this
+#: leaves room for condition numbers up to ~1e8).
+NON_SOLUTION_RESIDUAL = 1e-8
 #: Doubling steps before falling back to QZ.  Convergence is quadratic
 #: at the rate rho(A_cl)^(2^k): rho = 1 - 1e-6 needs about 25 steps; 60
 #: only fail near-unit-circle spectra, which QZ then judges.
@@ -80,7 +83,6 @@ SDA_TOL = 4.0 * float(np.finfo(float).eps)
 #: Newton stops when the relative change of P falls below this.
 NEWTON_STOP = 8.0 * float(np.finfo(float).eps)
 
-_getrf, _getrs = get_lapack_funcs(("getrf", "getrs"), dtype=np.float64)
 _EPS = float(np.finfo(float).eps)
 
 
@@ -226,11 +228,14 @@ def _sda_steps(A: np.ndarray, G: np.ndarray, H: np.ndarray) -> tuple[np.ndarray,
     norm_A = _fro(A)
     tiny = np.finfo(float).tiny
     for k in range(1, SDA_MAX_ITER + 1):
-        lu, piv, info = _getrf(I + G @ H)
-        d = np.abs(lu.diagonal())
-        if info != 0 or not d.min() > n * _EPS * max(d.max(), 1.0):
-            raise _SDAFailure(f"I + G H is singular at doubling step {k}")
-        V, _ = _getrs(lu, piv, np.concatenate((A, G), axis=1))
+        # numpy's solve (LAPACK gesv), so that the doubling path needs no
+        # scipy import; a nearly singular I + G H shows up as a non-finite
+        # or inaccurate iterate, which the checks below and the final
+        # residual and stability tests of solve_dare send to QZ.
+        try:
+            V = np.linalg.solve(I + G @ H, np.concatenate((A, G), axis=1))
+        except np.linalg.LinAlgError:
+            raise _SDAFailure(f"I + G H is singular at doubling step {k}") from None
         V1, V2 = V[:, :n], V[:, n:]
         dH = A.T @ (H @ V1)
         H = H + dH
@@ -253,6 +258,8 @@ def _sda_steps(A: np.ndarray, G: np.ndarray, H: np.ndarray) -> tuple[np.ndarray,
 
 
 def _qz(A, B, Q, R) -> np.ndarray:
+    import scipy.linalg  # only here: the doubling path needs numpy alone
+
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -341,11 +348,13 @@ def solve_dare(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, *,
         iterations += steps
     A_cl = A - B @ F
     rho = spectral_radius(A_cl)
-    if method == "auto" and not rho < 1.0 and used.startswith("sda"):
-        # Doubling found a solution that is not the stabilizing one (or
-        # lost it to rounding): let QZ judge.
+    if method == "auto" and used.startswith("sda") and not (
+            rho < 1.0 and residual <= NON_SOLUTION_RESIDUAL):
+        # Doubling found a solution that is not the stabilizing one, or none
+        # (e.g. through a nearly singular I + G H): let QZ judge.
         alt = solve_dare(A, B, Q, R, method="qz", max_newton=max_newton)
-        return replace(alt, message=f"doubling gave rho = {rho:.6g}; QZ used")
+        return replace(alt, message=f"doubling gave rho = {rho:.6g}, relative residual "
+                                    f"{residual:.3g}; QZ used")
     stable = bool(rho < 1.0)
     return RiccatiSolution(P=P, F=F, A_cl=A_cl, spectral_radius=rho, residual=residual,
                            converged=stable, status="converged" if stable else "not_stabilizing",

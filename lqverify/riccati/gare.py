@@ -33,14 +33,13 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-import scipy.linalg
 
 from .._threads import limit_blas_by_size
 from .._linalg import min_eig, symmetrize
 from .._linalg import spectral_radius as _spectral_radius
 from ..errors import AssumptionError, InvalidOptionError, NoStabilizingSolutionError
 from ..game import ZeroSumLQGame
-from .dare import METHODS, dare_gains, dare_residual, newton_polish, solve_dare
+from .dare import METHODS, NON_SOLUTION_RESIDUAL, dare_gains, dare_residual, newton_polish, solve_dare
 
 __all__ = [
     "gare_residual",
@@ -50,12 +49,9 @@ __all__ = [
     "CrossCheck",
     "GameSolution",
     "solve_gare",
+    "NON_SOLUTION_RESIDUAL",
 ]
 
-#: A Riccati "solution" whose relative residual after Newton polishing is
-#: above this is not a solution (a genuine one polishes to ~1e-16; this
-#: leaves room for condition numbers up to ~1e8).
-NON_SOLUTION_RESIDUAL = 1e-8
 
 def _stacked(game: ZeroSumLQGame) -> tuple[np.ndarray, np.ndarray]:
     """``G = [B C]`` and ``R = diag(Ru, -Rv)``."""
@@ -374,6 +370,8 @@ def _cross_check(game: ZeroSumLQGame, P: np.ndarray, *, max_iter: int) -> CrossC
     This start does not use the primary solution, so agreement is an
     independent confirmation of it.
     """
+    import scipy.linalg
+
     method = "Newton on the GARE from the LQR solution of (A, B, Q, Ru)"
     G, R = _stacked(game)
     try:

@@ -36,9 +36,9 @@ form of ``S`` (``lambda = (1 + mu) / (1 - mu)``).
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
-import scipy.linalg
-from scipy.linalg.lapack import get_lapack_funcs
 
 from .._linalg import relative_residual, symmetrize
 
@@ -49,7 +49,18 @@ KRONECKER_MAX = 9
 #: Relative residual above which a solution is refined once.
 STEIN_REFINE = 10.0 * float(np.finfo(float).eps)
 
-_getrf, _getrs, _trsyl = get_lapack_funcs(("getrf", "getrs", "trsyl"), dtype=np.float64)
+
+
+@functools.cache
+def _lapack():
+    """scipy's LAPACK wrappers and ``schur``, imported on first use: importing
+    scipy.linalg costs 0.3-1 s of start-up that ``lqverify solve`` (whose
+    doubling solver needs only numpy) should not pay."""
+    import scipy.linalg
+    from scipy.linalg.lapack import get_lapack_funcs
+
+    getrf, getrs, trsyl = get_lapack_funcs(("getrf", "getrs", "trsyl"), dtype=np.float64)
+    return getrf, getrs, trsyl, scipy.linalg.schur
 
 
 class SteinSolver:
@@ -88,6 +99,7 @@ class SteinSolver:
         self._eigenvalues: np.ndarray | None = None
         if n == 0:
             return
+        _getrf, _, _, schur = _lapack()
         if self.method == "kronecker":
             lu, piv, info = _getrf(np.eye(n * n) - np.kron(F, F))
             if info != 0 or not np.all(np.isfinite(lu)):
@@ -100,14 +112,14 @@ class SteinSolver:
                 raise np.linalg.LinAlgError("F has the eigenvalue -1 (Cayley transform undefined)")
             self._lu, self._piv = lu, piv
             S = self._solve_plus(F - np.eye(n))
-            T, U = scipy.linalg.schur(S, output="real", check_finite=False)
+            T, U = schur(S, output="real", check_finite=False)
             self._T, self._U = T, U
 
     # -- the Cayley form ---------------------------------------------------
 
     def _solve_plus(self, M: np.ndarray, trans: int = 0) -> np.ndarray:
         """``(F + I)^{-1} M`` (``trans=1``: ``(F + I)^{-T} M``)."""
-        x, info = _getrs(self._lu, self._piv, M, trans=trans)
+        x, info = _lapack()[1](self._lu, self._piv, M, trans=trans)
         return x
 
     def _cayley(self, W: np.ndarray, transposed: bool) -> np.ndarray:
@@ -116,7 +128,7 @@ class SteinSolver:
         C = -2.0 * self._solve_plus(Y.T, trans=t).T  # (F+I)^{-1} W (F+I)^{-T}
         U, T = self._U, self._T
         Ct = U.T @ C @ U
-        Y, scale, info = _trsyl(T, T, Ct, trana="T" if transposed else "N",
+        Y, scale, info = _lapack()[2](T, T, Ct, trana="T" if transposed else "N",
                                 tranb="N" if transposed else "T")
         if info < 0 or not np.all(np.isfinite(Y)):  # pragma: no cover - LAPACK argument error
             raise np.linalg.LinAlgError("trsyl failed on the Schur form of the Cayley transform")
@@ -128,7 +140,8 @@ class SteinSolver:
         if self.n == 0:
             return np.zeros((0, 0))
         if self.method == "kronecker":
-            x, info = _getrs(self._lu, self._piv, W.reshape(-1), trans=1 if transposed else 0)
+            x, info = _lapack()[1](self._lu, self._piv, W.reshape(-1),
+                                   trans=1 if transposed else 0)
             return x.reshape(W.shape)
         return self._cayley(W, transposed)
 
