@@ -381,11 +381,19 @@ def test_definiteness_is_fast_for_60x60_dense_binary64_data():
     assert time.perf_counter() - t0 < 10.0  # about 0.1 s here; generous for slow CI
 
 
-@pytest.mark.parametrize("q", [2, Fraction(1, 3), Fraction(10**40 + 1), Fraction(1, 10**300), 0, Fraction(9, 4)])
+@pytest.mark.parametrize("q", [2, Fraction(1, 3), Fraction(10**40 + 1), Fraction(1, 10**300), 0, Fraction(9, 4),
+                               Fraction(1, 2**1100), Fraction(3, 2**2200), Fraction(10**5000 + 1, 7)])
 def test_sqrt_upper_is_a_rigorous_upper_bound(q):
     x = sqrt_upper(q)
+    if np.isinf(x):  # only when sqrt(q) is beyond the float range
+        assert q > Fraction(np.finfo(float).max) ** 2
+        return
     assert Fraction(x) ** 2 >= q
-    assert x <= np.sqrt(float(q)) * (1 + 1e-15)  # and tight: within a few ulps
+    if x > 0 and np.isfinite(x):
+        below = np.nextafter(x, 0.0)  # and tight: the float below is not an upper bound
+        assert Fraction(float(below)) ** 2 < q or x == 5e-324
+    if q == Fraction(9, 4):
+        assert x == 1.5  # an exact root is found exactly
 
 
 # ---------------------------------------------------------------- numbers and canonical form

@@ -108,7 +108,8 @@ def fmpq_to_fraction(q: fmpq) -> Fraction:
 def rational_str(q: "fmpq | Fraction | int") -> str:
     """Reduced ``"p/q"`` string of ``q``, or ``"p"`` when ``q`` is an integer."""
     q = to_fmpq(q)
-    return str(int(q.p)) if q.q == 1 else f"{int(q.p)}/{int(q.q)}"
+    # FLINT's own conversion: no Python int-to-str digit limit, and fast.
+    return str(q.p) if q.q == 1 else f"{q.p}/{q.q}"
 
 
 def to_float(q: "fmpq | Fraction | int") -> float:
@@ -122,10 +123,17 @@ def to_float(q: "fmpq | Fraction | int") -> float:
 
 
 def sqrt_upper(q: "fmpq | Fraction | int") -> float:
-    """A float ``x`` with ``x >= sqrt(q)`` exactly, at most a few ulps above.
+    """A float ``x`` with ``x >= sqrt(q)`` exactly, at most one ulp above
+    the correctly rounded square root.
 
-    Proved, not estimated: the returned ``x`` satisfies ``Fraction(x)**2 >= q``
-    in exact arithmetic (``+inf`` if no finite float does).
+    Proved, not estimated: an integer square root gives a dyadic ``u =
+    s / 2^k >= sqrt(q)`` (``s = isqrt(floor(q 4^k)) + 1``, so ``s^2 >= q 4^k``; an exact root is
+    found exactly)
+    with ``k`` chosen so that ``s`` has about 70 bits; ``x`` is ``u``
+    rounded to a float, stepped up once if the rounding went down.  The
+    work does not depend on the magnitude of ``q`` (``2^-1100`` or a
+    10^5-digit numerator take the same few operations), and ``+inf`` is
+    returned when ``sqrt(q)`` exceeds the float range.
 
     Parameters
     ----------
@@ -142,16 +150,20 @@ def sqrt_upper(q: "fmpq | Fraction | int") -> float:
         raise ValueError(f"sqrt_upper needs q >= 0; got {rational_str(q)}")
     if q == 0:
         return 0.0
-    x = to_float(q)
+    p, r = int(q.p), int(q.q)
+    k = max(0, (140 - (p.bit_length() - r.bit_length())) // 2)
+    t = math.isqrt((p << (2 * k)) // r)
+    s = t if t * t * r == p << (2 * k) else t + 1  # exact roots stay exact
+    u = Fraction(s, 1 << k)
+    try:
+        x = float(u)
+    except OverflowError:
+        return math.inf
     if math.isinf(x):
         return math.inf
-    x = math.sqrt(x)
-    while not math.isinf(x):
-        fx = to_fmpq(Fraction(x))
-        if fx * fx >= q:
-            return x
+    if Fraction(x) < u:
         x = math.nextafter(x, math.inf)
-    return math.inf
+    return x
 
 
 # ---------------------------------------------------------------- matrices
