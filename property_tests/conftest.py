@@ -16,6 +16,9 @@ failing example and a ``@reproduce_failure`` blob (``print_blob=True``).
 
 import os
 
+# As in tests/conftest.py: every definiteness decision is made both ways.
+os.environ.setdefault("LQVERIFY_DEFINITENESS_CROSS_CHECK", "1")
+
 from hypothesis import HealthCheck, settings
 
 settings.register_profile(

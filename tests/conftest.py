@@ -1,7 +1,13 @@
 """Shared fixtures.  The paper's games come from ``lqverify.paper_case``;
 tests never read ``../shared``."""
 
+import os
+
 import pytest
+
+# Every definiteness decision the suite makes (every certificate it builds or
+# verifies) is also made by the exact elimination; a disagreement raises.
+os.environ.setdefault("LQVERIFY_DEFINITENESS_CROSS_CHECK", "1")
 
 from lqverify import paper_case, solve_gare
 

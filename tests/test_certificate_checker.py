@@ -22,6 +22,7 @@ import time
 from fractions import Fraction
 from pathlib import Path
 
+import flint
 import numpy as np
 import pytest
 
@@ -361,13 +362,77 @@ def test_definiteness_matches_textbook_ldl_and_eigenvalues():
             M[i][i] += Fraction(rng.randint(-2, 2), 3)
         lam = np.linalg.eigvalsh(np.array(M, dtype=float)).min()
         for kind, strict in (("pd", True), ("psd", False)):
-            res = definiteness(matrix(M), kind)
+            res = definiteness(matrix(M), kind, method="ldl")
             holds, margin, index = naive_ldl(M, strict)
             assert (res.holds, res.index) == (holds, index)
             assert Fraction(int(res.margin.p), int(res.margin.q)) == margin
+            auto = definiteness(matrix(M), kind)
+            assert auto.holds == holds
             # eigenvalues are only a float cross-check: skip the near-singular ones
             if abs(lam) > 1e-9:
                 assert res.holds == (lam > 0)
+
+
+def _exactly_below_lambda_min(M, margin):
+    """``M - margin I >= 0`` decided by the exact elimination alone."""
+    n = M.nrows()
+    shifted = M - matrix([[margin if i == j else 0 for j in range(n)] for i in range(n)])
+    return definiteness(shifted, "psd", method="ldl").holds
+
+
+def _rational_matrix(rng, n, eigenvalues, scale_exponents):
+    """``D V diag(w) V^T D`` rounded to binary64 and read exactly."""
+    V, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    D = np.diag(2.0 ** np.asarray(scale_exponents, dtype=float))
+    M = D @ (V * eigenvalues) @ V.T @ D
+    return matrix(sym_rat((M + M.T) / 2))
+
+
+@pytest.mark.parametrize("n", [1, 2, 5, 17, 40])
+def test_bound_method_agrees_with_elimination_and_its_margin_is_a_proven_lower_bound(n):
+    rng = np.random.default_rng(n)
+    decided_by_bound = 0
+    for trial in range(12):
+        w = rng.uniform(0.1, 10.0, n) * 10.0 ** rng.integers(-6, 3, n)
+        if trial % 3 == 1:
+            w[rng.integers(n)] *= -1  # indefinite (or negative definite when n = 1)
+        if trial % 3 == 2:
+            w[rng.integers(n)] = 0.0  # singular, rounded: either sign, possibly tiny
+        M = _rational_matrix(rng, n, w, rng.integers(-30, 30, n))
+        for kind in ("pd", "psd", "nd", "nsd"):
+            ldl = definiteness(M, kind, method="ldl")
+            bound = definiteness(M, kind, method="bound")
+            auto = definiteness(M, kind)
+            assert auto.holds == ldl.holds
+            # the bound never claims more than the elimination, and its margin
+            # is a lower bound on lambda_min, checked exactly
+            assert not bound.holds or ldl.holds
+            if bound.holds:
+                decided_by_bound += 1
+                target = M if kind in ("pd", "psd") else -M
+                assert bound.margin > 0 and _exactly_below_lambda_min(target, bound.margin)
+    assert decided_by_bound > 0
+
+
+def test_nearly_singular_matrices_fall_back_and_are_decided_correctly():
+    rng = np.random.default_rng(30)
+    n = 12
+    G = matrix(sym_rat(rng.standard_normal((n, n))))
+    base = G * G.transpose() + matrix([[1 if i == j else 0 for j in range(n)] for i in range(n)])
+    u = matrix([[Fraction(int(x), 7)] for x in rng.integers(-9, 9, n)])
+    # base - s u u^T with s = 1 / (u^T base^-1 u) is exactly singular and PSD,
+    # so adding -+ eps I puts lambda_min at exactly -+ eps: eps = 1e-30 of the norm
+    s = 1 / (u.transpose() * base.inv() * u)[0, 0]
+    singular = base - u * u.transpose() * s
+    norm = max(abs(x) for x in singular.entries())
+    eps = norm * flint.fmpq(1, 10**30)
+    I = matrix([[1 if i == j else 0 for j in range(n)] for i in range(n)])
+    assert definiteness(singular, "psd").holds and not definiteness(singular, "pd").holds
+    for M, expect in ((singular + I * eps, True), (singular - I * eps, False)):
+        res = definiteness(M, "pd")
+        assert res.holds is expect and res.method == "ldl"
+        assert definiteness(M, "pd", method="bound").holds is False  # inconclusive this close
+        assert definiteness(M, "psd").holds is expect
 
 
 def test_definiteness_is_fast_for_60x60_dense_binary64_data():
@@ -649,10 +714,17 @@ def test_random_byte_corruption_only_ever_raises_format_errors(tmp_path, nash_ce
 
 
 def test_stabilizing_valid_with_exact_margins():
-    report = verify(stabilizing_cert())
+    report = verify(stabilizing_cert(), method="ldl")
     assert report.valid, failed(report)
     assert check(report, "X_pd").margin_exact == "1"
     assert check(report, "stein_X").margin_exact == "3/4"  # X - Acl X Acl^T = (3/4) I
+    # the default decides by the rounding-error bound: its margins are proven
+    # lower bounds on lambda_min (here 1 and 3/4), not the pivots
+    report = verify(stabilizing_cert())
+    assert report.valid, failed(report)
+    for name, lam in (("X_pd", 1.0), ("stein_X", 0.75)):
+        c = check(report, name)
+        assert c.method == "bound" and 0 < c.margin_float <= lam
 
 
 def test_stabilizing_X_not_pd_fails():

@@ -152,15 +152,22 @@ class Check:
     passed : bool
         Whether it holds exactly.
     margin_exact : str or None
-        A reduced ``"p/q"`` margin: the smallest LDL^T pivot for a
-        definiteness test (positive when a definite test passes), the slack
-        of a scalar inequality; ``None`` when not applicable.
+        A reduced ``"p/q"`` margin.  For a definiteness test decided by the
+        rounding-error bound (``method == "bound"``), a proven lower bound on
+        the smallest eigenvalue (positive); by the exact elimination
+        (``"ldl"``), the smallest LDL^T pivot (positive when a definite test
+        passes, the offending pivot when it fails); by a diagonal entry
+        (``"diagonal"``), that entry.  For a scalar inequality, its slack.
+        ``None`` when not applicable.
     margin_float : float or None
         ``margin_exact`` rounded to a float.
     informational : bool
         Reported but not required for validity.
     detail : str
         Why it failed (or a note), one line.
+    method : str
+        For a definiteness test, what decided it (``"bound"``, ``"ldl"``,
+        ``"diagonal"``, ``"none"``); empty for other checks.
     """
 
     name: str
@@ -170,6 +177,7 @@ class Check:
     margin_float: float | None = None
     informational: bool = False
     detail: str = ""
+    method: str = ""
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict of the fields."""
@@ -181,6 +189,7 @@ class Check:
             "margin_float": self.margin_float,
             "informational": self.informational,
             "detail": self.detail,
+            "method": self.method,
         }
 
 
@@ -291,11 +300,12 @@ def _printable(text: str) -> str:
 class _Checks:
     """Accumulates :class:`Check` objects."""
 
-    def __init__(self) -> None:
+    def __init__(self, method: str = "auto") -> None:
         self.items: list[Check] = []
+        self.method = method
 
     def add(self, name: str, description: str, passed: bool, margin: fmpq | None = None, *,
-            informational: bool = False, detail: str = "") -> bool:
+            informational: bool = False, detail: str = "", method: str = "") -> bool:
         self.items.append(
             Check(
                 name,
@@ -305,15 +315,16 @@ class _Checks:
                 None if margin is None else to_float(margin),
                 informational,
                 detail,
+                method,
             )
         )
         return bool(passed)
 
     def definite(self, name: str, description: str, M: fmpq_mat, kind: str, *,
                  informational: bool = False) -> bool:
-        result = definiteness(M, kind)
+        result = definiteness(M, kind, method=self.method)
         return self.add(name, description, result.holds, result.margin,
-                        informational=informational, detail=result.detail)
+                        informational=informational, detail=result.detail, method=result.method)
 
     def symmetric(self, label: str, M: fmpq_mat) -> bool:
         bad = asymmetry(M)
@@ -587,13 +598,20 @@ _CLAIM_CHECKERS = {
 }
 
 
-def verify(cert: Any) -> VerificationReport:
+def verify(cert: Any, *, method: str = "auto") -> VerificationReport:
     """Verify a certificate exactly.
 
     Parameters
     ----------
     cert : dict, str, bytes or os.PathLike
         The certificate object, its JSON text, or a path to the file.
+    method : {"auto", "bound", "ldl"}, keyword-only
+        How the definiteness tests are decided
+        (:func:`~lqverify.certificates.exact.definiteness`): ``"auto"``
+        (the rounding-error bound, the exact elimination when it is
+        inconclusive), or one method alone.  Every method is exact; they
+        give the same verdicts (``"bound"`` alone may fail to prove a
+        singular or nearly singular matrix definite).
 
     Returns
     -------
@@ -612,8 +630,10 @@ def verify(cert: Any) -> VerificationReport:
     >>> report.valid, [c.name for c in report.failed_checks()]  # doctest: +SKIP
     (True, [])
     """
+    if method not in ("auto", "bound", "ldl"):
+        raise ValueError(f"method must be 'auto', 'bound' or 'ldl'; got {method!r}")
     parsed = cert if isinstance(cert, Certificate) else parse_certificate(cert)
-    out = _Checks()
+    out = _Checks(method)
     derived: dict[str, Any] = {}
     conclusion = _CLAIM_CHECKERS[parsed.claim](parsed, out, derived)
     checks = tuple(out.items)

@@ -4,10 +4,40 @@ Everything here is exact over :math:`\mathbb{Q}`: matrices are FLINT
 ``fmpq_mat`` objects (python-flint), scalars ``fmpq``.  No floating point
 enters a decision; floats appear only in reports (``margin_float``).
 
-The one non-trivial algorithm is :func:`definiteness`, which decides whether
-a symmetric rational matrix is positive (semi)definite by symmetric Gaussian
-elimination without pivoting, :math:`M = L D L^T`.  Sylvester's criterion in
-pivot form says
+:func:`definiteness` decides whether a symmetric rational matrix is
+positive (semi)definite by one of two exact methods.
+
+**The rounding-error bound** (``method="bound"``, tried first).  With
+:math:`T = \operatorname{diag}(2^{e_i})` chosen so that the scaled diagonal
+of :math:`M_s = T M T` lies in :math:`[1/4, 16)` (a congruence: same
+inertia), a floating-point Cholesky factor of :math:`M_s - sI` for a small
+dyadic shift :math:`s > 0` is rounded to a lower-triangular dyadic matrix
+:math:`\tilde R` (entries on the grid :math:`2^{-62}`).  Then
+:math:`E = M_s - sI - \tilde R \tilde R^T` is computed **exactly** (integer
+matrix products in FLINT), and
+
+.. math::
+
+    x^T M_s x = s\|x\|^2 + \|\tilde R^T x\|^2 + x^T E x
+              \ge (s - \|E\|_F)\,\|x\|^2 ,
+
+so :math:`\|E\|_F < s` proves :math:`M_s \succ 0`, hence :math:`M \succ 0`,
+with :math:`\lambda_{\min}(M) \ge (s - r)\, 2^{-2\max_i e_i}` for any
+:math:`r \ge \|E\|_F` (the comparison :math:`\|E\|_F^2 < s^2` is between
+integers; ``r`` comes from :func:`sqrt_upper`).  Nothing about the
+floating-point factorization is trusted: a wrong factor only makes ``E``
+large and the test inconclusive.  The shift is first
+:math:`s = 2^{-44}(n + 8)`, which the rounding errors of a Cholesky
+factorization of a well-scaled matrix stay far below; if that fails, an
+estimate :math:`\hat\lambda` of :math:`\lambda_{\min}(M_s)` (inverse
+iteration with the unshifted factor) gives :math:`s = \hat\lambda / 4`,
+then :math:`\hat\lambda / 64`.  The cost is one or two :math:`n^3/6`
+floating-point factorizations and one integer matrix product.
+
+**Exact elimination** (``method="ldl"``, the fallback when the bound is
+inconclusive: a singular, nearly singular or indefinite matrix).  Symmetric
+Gaussian elimination without pivoting, :math:`M = L D L^T`.  Sylvester's
+criterion in pivot form says
 
 .. math::
 
@@ -25,9 +55,12 @@ entry :math:`S_{kk}=0` next to :math:`S_{kj}\neq 0` gives the negative
 The elimination is done fraction-free (Bareiss) on the integer matrix
 :math:`N = \delta M` (:math:`\delta` the common denominator): every
 intermediate entry is a minor of :math:`N`, an integer, so the cost is
-:math:`n^3/6` big-integer multiply-subtract-exact-divide steps with no gcds.
-A ``60 x 60`` matrix whose entries carry 250-bit denominators takes about one
-second.
+:math:`n^3/6` big-integer multiply-subtract-exact-divide steps with no gcds,
+but the integers grow with ``n`` (a ``60 x 60`` matrix whose entries carry
+250-bit denominators takes about one second; ``d = 150`` took 40 s).
+
+Before either, a diagonal entry decides at once when it can: ``m_ii < 0``
+refutes ``M >= 0`` (``e_i^T M e_i < 0``), ``m_ii = 0`` refutes ``M > 0``.
 
 This module imports only the standard library and ``flint`` (see
 :mod:`lqverify.certificates`).
@@ -36,8 +69,10 @@ This module imports only the standard library and ``flint`` (see
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from fractions import Fraction
+from operator import mul
 from typing import Iterable, Literal, Sequence
 
 import flint
@@ -67,8 +102,10 @@ __all__ = [
 fmpq = flint.fmpq
 fmpz = flint.fmpz
 fmpq_mat = flint.fmpq_mat
+fmpz_mat = flint.fmpz_mat
 
 Kind = Literal["pd", "psd", "nd", "nsd"]
+Method = Literal["auto", "bound", "ldl"]
 
 _KIND_TEXT = {
     "pd": "positive definite",
@@ -256,19 +293,25 @@ class DefinitenessResult:
     symmetric : bool
         Whether the matrix is exactly symmetric; if not, ``holds`` is False.
     margin : fmpq or None
-        The smallest LDL^T pivot of ``M`` (``pd``/``psd``) or of ``-M``
-        (``nd``/``nsd``), over the pivots computed before the verdict: when
-        the property fails this is the offending pivot (``<= 0`` for ``pd``,
-        ``< 0`` or the zero pivot for ``psd``).  It is positive exactly when
-        the definite property holds, and it bounds the extreme eigenvalue
-        from above: every pivot is ``>= lambda_min`` (Cauchy interlacing).
-        ``None`` for a non-symmetric or empty matrix.
+        For ``method == "bound"``: a proven lower bound on the smallest
+        eigenvalue of ``M`` (``pd``/``psd``) or of ``-M`` (``nd``/``nsd``),
+        positive.  For ``method == "ldl"``: the smallest LDL^T pivot, over
+        the pivots computed before the verdict: when the property fails this
+        is the offending pivot (``<= 0`` for ``pd``, ``< 0`` or the zero
+        pivot for ``psd``); it is positive exactly when the definite property
+        holds, and it bounds the extreme eigenvalue from above (every pivot
+        is ``>= lambda_min``, Cauchy interlacing).  For ``method ==
+        "diagonal"``: the offending diagonal entry.  ``None`` for a
+        non-symmetric or empty matrix.
     margin_float : float or None
         ``margin`` rounded to the nearest float.
     index : int or None
         The pivot index at which the test failed, ``None`` if it holds.
     detail : str
         A one-line explanation of a failure (empty when it holds).
+    method : {"bound", "ldl", "diagonal", "none"}
+        What decided: the rounding-error bound, the exact elimination, a
+        diagonal entry, or nothing (non-square, non-symmetric, empty).
     """
 
     kind: Kind
@@ -278,6 +321,7 @@ class DefinitenessResult:
     margin_float: float | None
     index: int | None
     detail: str = ""
+    method: str = "ldl"
 
     @property
     def margin_exact(self) -> str | None:
@@ -338,7 +382,166 @@ def _ldl_scan(M: fmpq_mat, strict: bool) -> tuple[bool, fmpq | None, int | None,
     return True, min_pivot, None, ""
 
 
-def definiteness(M: fmpq_mat, kind: Kind) -> DefinitenessResult:
+#: Set (to anything but "" or "0") to make every ``method="auto"`` decision
+#: also run the exact elimination and raise :class:`AssertionError` if the
+#: two verdicts differ.  The test suites set it, so that every certificate
+#: they build or verify is decided both ways.
+CROSS_CHECK_ENV = "LQVERIFY_DEFINITENESS_CROSS_CHECK"
+
+#: Bits of the grid of the rounded Cholesky factor (its entries are at most
+#: about 4 in magnitude after scaling, so 62 fractional bits keep every
+#: entry to within 2^-63 of the float factor).
+_GRID_BITS = 62
+
+
+def _scaled(M: fmpq_mat) -> tuple[list[int], int, list[int]] | None:
+    """``M_s = T M T`` as integers over one denominator, and the exponents.
+
+    Returns ``(entries, den, e)`` with ``M_s[i][j] = entries[i n + j] / den``
+    and ``T = diag(2^e_i)`` chosen from the diagonal so that ``M_s[i][i]`` is
+    in ``[1/4, 16)``, or None when a diagonal entry is not positive.
+    """
+    n = M.nrows()
+    N, delta = M.numer_denom()
+    a = [int(x) for x in N.entries()]
+    den = int(delta)
+    dbits = den.bit_length()
+    diag = [a[i * n + i] for i in range(n)]
+    if any(x <= 0 for x in diag):
+        return None
+    # m_ii = diag_i / den is within a factor 2 of 2^(bits(diag_i) - bits(den)).
+    e = [(dbits - x.bit_length()) // 2 for x in diag]
+    lo = min(e)
+    shifts = [k - lo for k in e]
+    out = [a[i * n + j] << (shifts[i] + shifts[j]) for i in range(n) for j in range(n)]
+    # den' = den * 2^(-2 lo) when lo < 0, else the entries carry 2^(2 lo).
+    if lo >= 0:
+        out = [x << (2 * lo) for x in out]
+    else:
+        den <<= -2 * lo
+    return out, den, e
+
+
+def _float_cholesky(a: list[list[float]], shift: float) -> list[list[float]] | None:
+    """Rows of the lower Cholesky factor of ``a - shift I`` in floats, or
+    None when a pivot is not positive (or not finite)."""
+    L: list[list[float]] = []
+    for i, ai in enumerate(a):
+        Li: list[float] = []
+        for j in range(i):
+            Lj = L[j]
+            Li.append((ai[j] - sum(map(mul, Li, Lj))) / Lj[j])
+        dval = ai[i] - shift - sum(map(mul, Li, Li))
+        if not (dval > 0.0 and math.isfinite(dval)):
+            return None
+        Li.append(math.sqrt(dval))
+        L.append(Li)
+    return L
+
+
+def _lambda_min_estimate(L: list[list[float]], steps: int = 8) -> float:
+    """Inverse iteration with ``M = L L^T``: an estimate (from above) of the
+    smallest eigenvalue.  Floating point, untrusted: it only chooses a shift."""
+    n = len(L)
+    x = [1.0 / math.sqrt(n)] * n
+    lam = math.inf
+    for _ in range(steps):
+        y = [0.0] * n  # L y = x
+        for i in range(n):
+            Li = L[i]
+            y[i] = (x[i] - sum(map(mul, Li[:i], y))) / Li[i]
+        z = [0.0] * n  # L^T z = y
+        for i in range(n - 1, -1, -1):
+            z[i] = (y[i] - sum(L[k][i] * z[k] for k in range(i + 1, n))) / L[i][i]
+        xz = sum(map(mul, x, z))
+        norm = math.sqrt(sum(map(mul, z, z)))
+        if not (xz > 0 and norm > 0 and math.isfinite(norm)):
+            return 0.0
+        lam = 1.0 / xz  # Rayleigh quotient x^T x / x^T M^-1 x, with |x| = 1
+        x = [v / norm for v in z]
+    return lam
+
+
+def _bound_test(M: fmpq_mat) -> tuple[fmpq, float] | None:
+    """The rounding-error bound of the module docstring: a proven lower bound
+    on ``lambda_min(M)`` (positive) and the shift used, or None when it is
+    inconclusive."""
+    n = M.nrows()
+    sc = _scaled(M)
+    if sc is None:
+        return None
+    ints, den, e = sc
+    try:
+        a = [[ints[i * n + j] / den for j in range(n)] for i in range(n)]
+    except OverflowError:
+        return None
+    if not all(math.isfinite(x) for row in a for x in row):
+        return None
+    N_s = fmpz_mat(n, n, ints)
+    shift = math.ldexp(n + 8, -44)
+    first = _float_cholesky(a, shift)
+    margin = None if first is None else _exact_bound(N_s, den, first, shift)
+    if margin is None:
+        unshifted = _float_cholesky(a, 0.0)
+        if unshifted is None:
+            return None
+        lam = _lambda_min_estimate(unshifted)
+        for div in (4.0, 64.0):
+            shift = lam / div
+            if not shift > 0:
+                break
+            L = _float_cholesky(a, shift)
+            margin = None if L is None else _exact_bound(N_s, den, L, shift)
+            if margin is not None:
+                break
+    if margin is None:
+        return None
+    # lambda_min(M) >= lambda_min(M_s) min_i 2^(-2 e_i)
+    return margin * fmpq(1, 4) ** max(e), shift
+
+
+def _exact_bound(N_s: fmpz_mat, den: int, L: list[list[float]], shift: float) -> fmpq | None:
+    """``s - r`` with ``r >= ||M_s - s I - R R^T||_F`` computed exactly (``R``
+    the factor ``L`` rounded to the grid), when positive; else None."""
+    n = N_s.nrows()
+    k = _GRID_BITS
+    R = fmpz_mat(n, n, [round(math.ldexp(L[i][j], k)) if j <= i else 0
+                        for i in range(n) for j in range(n)])
+    # s = S / 2^(2k), exactly (a float times a power of two is an integer
+    # once the power is large enough; round down to stay a lower shift).
+    S = math.floor(math.ldexp(shift, 2 * k))
+    if S <= 0:
+        return None
+    scale = 1 << (2 * k)
+    # 2^(2k) den E = 2^(2k) N_s - den (R R^T + S I)
+    RRt = R * R.transpose()
+    for i in range(n):
+        RRt[i, i] += S
+    E = N_s * scale - RRt * den
+    norm_sq = sum(x * x for x in E.entries())
+    total = scale * den
+    if not norm_sq < (S * den) ** 2:
+        return None
+    r = Fraction(sqrt_upper(fmpq(int(norm_sq), int(total) ** 2)))
+    margin = Fraction(S, scale) - r
+    if not margin > 0:
+        return None
+    return fmpq(margin.numerator, margin.denominator)
+
+
+def _diagonal_verdict(M: fmpq_mat, strict: bool) -> tuple[fmpq, int, str] | None:
+    """A diagonal entry that refutes the property (``< 0``, or ``= 0`` for a
+    strict test), or None."""
+    for i in range(M.nrows()):
+        m = M[i, i]
+        if m < 0 or (strict and m == 0):
+            word = "negative" if m < 0 else "zero"
+            return m, i, (f"diagonal entry [{i}][{i}] is {word} ({rational_str(m)}), so e_{i}^T M e_{i} "
+                          f"{'<' if m < 0 else '='} 0")
+    return None
+
+
+def definiteness(M: fmpq_mat, kind: Kind, *, method: Method = "auto") -> DefinitenessResult:
     r"""Decide exactly whether a rational matrix is PD, PSD, ND or NSD.
 
     Parameters
@@ -350,11 +553,17 @@ def definiteness(M: fmpq_mat, kind: Kind) -> DefinitenessResult:
         asymmetric matrix is malformed mathematics.
     kind : {"pd", "psd", "nd", "nsd"}
         ``"nd"``/``"nsd"`` test ``-M`` for ``"pd"``/``"psd"``.
+    method : {"auto", "bound", "ldl"}, keyword-only
+        ``"auto"`` (default): the rounding-error bound, then the exact
+        elimination when the bound is inconclusive; ``"bound"``: the bound
+        alone (an inconclusive bound gives ``holds=False`` with a detail
+        saying so, never a wrong "holds"); ``"ldl"``: the exact elimination
+        alone.  Both are exact decisions (see the module docstring); they
+        differ in cost and in what ``margin`` means.
 
     Returns
     -------
     DefinitenessResult
-        With the smallest pivot as the exact margin.
 
     Examples
     --------
@@ -363,13 +572,18 @@ def definiteness(M: fmpq_mat, kind: Kind) -> DefinitenessResult:
     True
     >>> definiteness(matrix([[1, 1], [1, 1]]), "pd").holds
     False
+    >>> r = definiteness(matrix([[2, 1], [1, 2]]), "pd")
+    >>> r.holds, r.method, 0 < r.margin <= 1   # lambda_min = 1
+    (True, 'bound', True)
     """
     if kind not in _KIND_TEXT:
         raise ValueError(f"kind must be one of {sorted(_KIND_TEXT)}; got {kind!r}")
+    if method not in ("auto", "bound", "ldl"):
+        raise ValueError(f"method must be 'auto', 'bound' or 'ldl'; got {method!r}")
     if M.nrows() != M.ncols():
         return DefinitenessResult(
             kind, False, False, None, None, None,
-            f"matrix is not square ({M.nrows()} x {M.ncols()})",
+            f"matrix is not square ({M.nrows()} x {M.ncols()})", "none",
         )
     bad = asymmetry(M)
     if bad is not None:
@@ -377,21 +591,45 @@ def definiteness(M: fmpq_mat, kind: Kind) -> DefinitenessResult:
         return DefinitenessResult(
             kind, False, False, None, None, None,
             f"matrix is not symmetric: entry [{i}][{j}] = {rational_str(M[i, j])} "
-            f"but [{j}][{i}] = {rational_str(M[j, i])}",
+            f"but [{j}][{i}] = {rational_str(M[j, i])}", "none",
         )
-    target = M if kind in ("pd", "psd") else -M
-    holds, margin, index, detail = _ldl_scan(target, strict=kind in ("pd", "nd"))
-    if kind in ("nd", "nsd") and detail:
-        detail = detail + " (elimination of the negated matrix)"
-    return DefinitenessResult(
-        kind,
-        holds,
-        True,
-        margin,
-        None if margin is None else to_float(margin),
-        index,
-        detail,
-    )
+    if M.nrows() == 0:
+        return DefinitenessResult(kind, True, True, None, None, None, "", "none")
+    negated = kind in ("nd", "nsd")
+    strict = kind in ("pd", "nd")
+    target = -M if negated else M
+    suffix = " (elimination of the negated matrix)" if negated else ""
+
+    def result(holds: bool, margin: fmpq | None, index: int | None, detail: str,
+               how: str) -> DefinitenessResult:
+        if negated and detail:
+            detail += suffix if how == "ldl" else " (of the negated matrix)"
+        return DefinitenessResult(kind, holds, True, margin,
+                                  None if margin is None else to_float(margin), index, detail, how)
+
+    cross_check = method == "auto" and os.environ.get(CROSS_CHECK_ENV, "0") not in ("", "0")
+
+    def confirm(holds: bool, how: str) -> None:
+        if cross_check and _ldl_scan(target, strict=strict)[0] != holds:
+            raise AssertionError(
+                f"definiteness: the {how} test says {_KIND_TEXT[kind]} is {holds} but the exact "
+                f"elimination says {not holds} (n = {M.nrows()}): a bug in one of them")
+
+    if method != "ldl":
+        diag = _diagonal_verdict(target, strict)
+        if diag is not None:
+            confirm(False, "diagonal")
+            return result(False, diag[0], diag[1], diag[2], "diagonal")
+        bound = _bound_test(target)
+        if bound is not None:
+            confirm(True, "rounding-error bound")
+            return result(True, bound[0], None, "", "bound")
+        if method == "bound":
+            return result(False, None, None,
+                          "the rounding-error bound is inconclusive (the matrix may be singular, "
+                          "nearly singular or indefinite); the exact elimination decides", "bound")
+    holds, margin, index, detail = _ldl_scan(target, strict=strict)
+    return result(holds, margin, index, detail, "ldl")
 
 
 def is_pd(M: fmpq_mat) -> bool:
