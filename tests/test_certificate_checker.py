@@ -1016,11 +1016,13 @@ def test_checker_runs_as_a_plain_script(tmp_path):
 
 def test_certificate_modules_import_only_the_allowed_modules():
     """A static complement to the closure test: every import statement in
-    the three modules names the standard library, flint or a sibling."""
+    the checker's modules names the standard library, flint or one of these
+    modules (never ``.producer`` or ``._lmi_sdp``, which import numpy)."""
     import ast
 
     allowed = set(sys.stdlib_module_names) | {"flint"}
-    for name in ("__init__.py", "exact.py", "format.py", "checker.py"):
+    closure = ("__init__", "exact", "format", "checker", "_errors", "_numbers", "_canonical", "_schema")
+    for name in (f"{stem}.py" for stem in closure):
         tree = ast.parse((CERT_DIR / name).read_text())
         for node in ast.walk(tree):
             if isinstance(node, ast.Import):
@@ -1029,7 +1031,11 @@ def test_certificate_modules_import_only_the_allowed_modules():
                 if node.level == 2:  # from ..errors import LQVerifyError
                     assert node.module == "errors", (name, node.module)
                     continue
-                roots = [] if node.level == 1 else [node.module.split(".")[0]]
+                if node.level == 1:  # from .exact import ... / from . import checker
+                    siblings = [node.module] if node.module else [a.name for a in node.names]
+                    assert all(s in closure for s in siblings), (name, siblings)
+                    continue
+                roots = [node.module.split(".")[0]]
             else:
                 continue
             for root in roots:

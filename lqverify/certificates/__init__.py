@@ -7,7 +7,8 @@ that prove it; :func:`verify` re-derives every inequality exactly over the
 rationals.  The format is documented in :mod:`.format`, the mathematics of
 each claim in :mod:`.checker`, exact definiteness in :mod:`.exact`.
 
-This package imports only :mod:`.exact`, :mod:`.format` and :mod:`.checker`
+This package imports only :mod:`.exact`, :mod:`.format` (with its private
+``_numbers``, ``_canonical``, ``_schema`` and ``_errors``) and :mod:`.checker`
 (standard library + ``flint``): no numpy, scipy or cvxpy.  The checker names
 (:func:`verify`, :class:`VerificationReport`, :class:`Check`, :func:`main`)
 are loaded on first use, so that ``python -m lqverify.certificates.checker``

@@ -80,9 +80,20 @@ detect accidental corruption and editing after sealing; they are not a
 signature (anyone can re-seal), and they need not be, since a re-sealed
 certificate is still verified from scratch.
 
+Modules
+-------
+This module keeps the parsed form (:class:`Certificate`,
+:func:`parse_certificate`, :func:`load_certificate`, reading sources) and
+re-exports every public name of the format; the rest lives in private
+siblings: ``_numbers`` (the number grammar: :func:`to_fraction`,
+:func:`canonical_number`, ``encode_*``), ``_canonical`` (canonical JSON,
+fingerprints, :func:`seal`, :func:`dumps_certificate`), ``_schema`` (claim
+names, keys and the per-claim field and shape table) and ``_errors``
+(:class:`CertificateFormatError`).
+
 Import closure
 --------------
-This module, :mod:`.exact` and :mod:`.checker` import only the standard
+These modules, :mod:`.exact` and :mod:`.checker` import only the standard
 library, ``flint`` and each other (relatively), so the checker can run
 without numpy, scipy or cvxpy.  :class:`CertificateFormatError` derives from
 :class:`lqverify.errors.LQVerifyError` when the modules are loaded as
@@ -96,21 +107,37 @@ local stand-in class.
 from __future__ import annotations
 
 import copy
-import hashlib
 import json
-import math
-import numbers
 import os
-import re
-import sys
 from dataclasses import dataclass, field
-from decimal import Decimal
-from fractions import Fraction
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
 
-from .exact import fmpq, fmpq_mat, fmpz, to_fmpq
+from ._canonical import (
+    canonical_json,
+    canonical_value,
+    content_fingerprint,
+    dumps_certificate,
+    game_fingerprint,
+    seal,
+)
+from ._errors import CertificateFormatError, _describe, _fail
+from ._numbers import canonical_number, encode_matrix, encode_number, encode_vector, to_fraction
+from ._schema import (
+    CLAIMS,
+    FORMAT_NAME,
+    FORMAT_VERSION,
+    GAME_KEYS,
+    NONCONVEXITY_FORMS,
+    PROJECTION_KINDS,
+    TOP_LEVEL_KEYS,
+    _HEX64,
+    _check_keys,
+    _field_specs,
+    _parse_choice,
+)
+from .exact import fmpq, fmpq_mat, to_fmpq
 
 __all__ = [
     "FORMAT_NAME",
@@ -136,434 +163,6 @@ __all__ = [
     "parse_certificate",
     "load_certificate",
 ]
-
-FORMAT_NAME = "lqverify-certificate"
-FORMAT_VERSION = 1
-CLAIMS = ("stabilizing", "nash", "inner-bound", "projection", "nonconvexity")
-GAME_KEYS = ("A", "B", "C", "Q", "Ru", "Rv", "Sigma0")
-TOP_LEVEL_KEYS = (
-    "format",
-    "version",
-    "claim",
-    "statement",
-    "game",
-    "game_sha256",
-    "parameters",
-    "witness",
-    "producer",
-    "content_sha256",
-)
-PROJECTION_KINDS = ("gd", "ng", "gn")
-NONCONVEXITY_FORMS = ("K", "L")
-
-
-# ---------------------------------------------------------------- errors
-
-
-def _resolve_base_error() -> type[Exception]:
-    """``lqverify.errors.LQVerifyError`` without importing ``lqverify``'s
-    ``__init__`` (which imports numpy and scipy) when loaded standalone."""
-    try:
-        from ..errors import LQVerifyError  # loaded as lqverify.certificates
-        return LQVerifyError
-    except ImportError:  # loaded as a top-level standalone package
-        pass
-    loaded = sys.modules.get("lqverify.errors")
-    if loaded is not None and hasattr(loaded, "LQVerifyError"):
-        return loaded.LQVerifyError
-    path = Path(__file__).resolve().parent.parent / "errors.py"
-    try:
-        import importlib.util
-
-        spec = importlib.util.spec_from_file_location("_lqverify_errors_standalone", path)
-        if spec is not None and spec.loader is not None and path.is_file():
-            module = importlib.util.module_from_spec(spec)
-            spec.loader.exec_module(module)
-            return module.LQVerifyError
-    except Exception:  # noqa: BLE001 - any failure just means "use the stand-in"
-        pass
-
-    class LQVerifyError(Exception):
-        """Stand-in for :class:`lqverify.errors.LQVerifyError` when the
-        checker runs without the lqverify package."""
-
-    return LQVerifyError
-
-
-_LQVerifyError = _resolve_base_error()
-
-
-class CertificateFormatError(_LQVerifyError, ValueError):
-    """A certificate cannot be read as a valid version-1 certificate.
-
-    Raised for an unreadable or non-JSON file, an unknown ``format`` or
-    ``version``, missing or unexpected fields, a bad number or shape, and a
-    fingerprint (``game_sha256`` / ``content_sha256``) that does not match
-    the content.  The CLI maps it to exit status 2; a certificate that is
-    well formed but whose mathematics fails is *not* an error (it yields a
-    :class:`~lqverify.certificates.checker.VerificationReport` with
-    ``valid=False``, exit 1).
-
-    Attributes
-    ----------
-    path : str or None
-        The field path the problem is in (``"witness.X[1][2]"``), if any.
-    """
-
-    def __init__(self, message: str, *, path: str | None = None):
-        super().__init__(message)
-        self.path = path
-
-
-def _fail(message: str, path: str | None = None) -> CertificateFormatError:
-    return CertificateFormatError(message, path=path)
-
-
-def _describe(value: Any) -> str:
-    if value is None:
-        return "null"
-    if isinstance(value, bool):
-        return f"the boolean {str(value).lower()}"
-    if isinstance(value, str):
-        shown = value if len(value) <= 40 else value[:37] + "..."
-        return f"the string {shown!r}"
-    if isinstance(value, Mapping):
-        return "an object"
-    if isinstance(value, (list, tuple)):
-        return f"a list of length {len(value)}"
-    if isinstance(value, (int, float)):
-        return f"the number {value!r}"
-    return f"a {type(value).__name__}"
-
-
-# ---------------------------------------------------------------- numbers
-
-_RATIONAL_RE = re.compile(r"(-?[0-9]+)(?:/([0-9]+))?")
-_HEX_RE = re.compile(
-    r"(-?)0[xX](?=[0-9a-fA-F]|\.[0-9a-fA-F])([0-9a-fA-F]*)(?:\.([0-9a-fA-F]*))?(?:[pP]([+-]?[0-9]+))?"
-)
-
-
-def _parse_number_string(text: str, path: str) -> Fraction:
-    m = _RATIONAL_RE.fullmatch(text)
-    if m is not None:
-        try:
-            p = int(m.group(1))
-            q = int(m.group(2)) if m.group(2) is not None else 1
-        except ValueError as exc:  # more digits than int() allows
-            raise _fail(f"{path}: number string is too long ({exc})", path) from None
-        if q == 0:
-            raise _fail(f"{path}: {text!r} has a zero denominator", path)
-        return Fraction(p, q)
-    m = _HEX_RE.fullmatch(text)
-    if m is not None:
-        sign, whole, frac, exp = m.group(1), m.group(2), m.group(3) or "", m.group(4) or "0"
-        try:
-            exponent = int(exp)
-        except ValueError:
-            raise _fail(f"{path}: hex float {text!r} has an absurd exponent", path) from None
-        mantissa = int((whole + frac) or "0", 16)
-        if mantissa == 0:
-            return Fraction(0)
-        exponent -= 4 * len(frac)
-        top = exponent + mantissa.bit_length()  # value lies in [2^(top-1), 2^top)
-        if top > 1024:
-            raise _fail(f"{path}: hex float {text!r} is larger than any finite binary64 value", path)
-        if top < -1074:
-            raise _fail(f"{path}: hex float {text!r} is smaller than any non-zero binary64 value", path)
-        exact = Fraction(mantissa) * (Fraction(2) ** exponent)
-        try:
-            as_float = float.fromhex(text)
-        except (OverflowError, ValueError):
-            raise _fail(f"{path}: hex float {text!r} is not a finite binary64 value", path) from None
-        if Fraction(abs(as_float)) != exact:
-            raise _fail(
-                f"{path}: hex float {text!r} is not exactly a binary64 value "
-                f"(float.fromhex would round it)",
-                path,
-            )
-        return -exact if sign else exact
-    raise _fail(
-        f"{path}: {text!r} is not a number; use a JSON number, an exact rational "
-        f"string 'p/q' or 'p', or a hex float string like '0x1.8p+1'",
-        path,
-    )
-
-
-def to_fraction(x: Any, *, path: str = "value") -> Fraction:
-    """The exact rational a certificate number denotes.
-
-    Parameters
-    ----------
-    x : int, float, str, Fraction, fmpq, fmpz, Decimal or numbers.Real
-        A JSON value (``int``, ``float``, ``str``) or, for the producer, any
-        exact or binary number (``numpy.float64`` is a ``float``;
-        ``numpy.int64`` and ``numpy.float32`` convert exactly).  A float
-        means its exact binary64 value.
-    path : str, keyword-only
-        The field path used in error messages.
-
-    Returns
-    -------
-    Fraction
-
-    Raises
-    ------
-    CertificateFormatError
-        For a boolean, ``None``, a non-finite float, a malformed string or
-        any other type.
-
-    Examples
-    --------
-    >>> to_fraction(0.5), to_fraction("-3/6"), to_fraction("0x1.8p+1")
-    (Fraction(1, 2), Fraction(-1, 2), Fraction(3, 1))
-    """
-    if isinstance(x, bool):
-        raise _fail(f"{path}: expected a number, found {_describe(x)}", path)
-    if isinstance(x, Fraction):
-        return x
-    if isinstance(x, int):
-        return Fraction(x)
-    if isinstance(x, float):
-        if not math.isfinite(x):
-            raise _fail(f"{path}: expected a finite number, found {x!r}", path)
-        return Fraction(x)
-    if isinstance(x, str):
-        return _parse_number_string(x, path)
-    if isinstance(x, fmpq):
-        return Fraction(int(x.p), int(x.q))
-    if isinstance(x, fmpz):
-        return Fraction(int(x))
-    if isinstance(x, Decimal):
-        if not x.is_finite():
-            raise _fail(f"{path}: expected a finite number, found {x!r}", path)
-        return Fraction(x)
-    if isinstance(x, numbers.Integral):
-        return Fraction(int(x))
-    if isinstance(x, numbers.Rational):
-        return Fraction(int(x.numerator), int(x.denominator))
-    if isinstance(x, numbers.Real):
-        value = float(x)
-        if not math.isfinite(value):
-            raise _fail(f"{path}: expected a finite number, found {x!r}", path)
-        return Fraction(value)
-    raise _fail(f"{path}: expected a number, found {_describe(x)}", path)
-
-
-def canonical_number(x: Any) -> str:
-    """The canonical encoding of a number: reduced ``"p/q"``, or ``"p"``
-    when the denominator is 1.
-
-    Examples
-    --------
-    >>> canonical_number(0.75), canonical_number("6/3"), canonical_number(-0.0)
-    ('3/4', '2', '0')
-    """
-    fr = to_fraction(x)
-    return str(fr.numerator) if fr.denominator == 1 else f"{fr.numerator}/{fr.denominator}"
-
-
-def encode_number(x: Any) -> str:
-    """Encode a number for a certificate file, exactly (the canonical
-    ``"p/q"`` string).
-
-    A float is encoded as its exact binary64 value, so writing
-    ``encode_number(x)`` loses nothing; writing the float itself as a JSON
-    number is equally exact and more readable.
-    """
-    return canonical_number(x)
-
-
-def encode_matrix(rows: Any) -> list[list[str]]:
-    """Encode a matrix (a sequence of rows, or a 2-D array) as rows of
-    exact ``"p/q"`` strings.
-
-    Examples
-    --------
-    >>> encode_matrix([[0.5, 1], [Fraction(1, 3), -2]])
-    [['1/2', '1'], ['1/3', '-2']]
-    """
-    return [[encode_number(x) for x in row] for row in rows]
-
-
-def encode_vector(entries: Any) -> list[str]:
-    """Encode a vector (a sequence or 1-D array) as exact ``"p/q"`` strings."""
-    return [encode_number(x) for x in entries]
-
-
-# ---------------------------------------------------------------- canonical form
-
-
-def _is_number_string(text: str) -> bool:
-    return _RATIONAL_RE.fullmatch(text) is not None or _HEX_RE.fullmatch(text) is not None
-
-
-def _canonical_matrix(rows: Any, path: str, *, allow_empty_columns: bool) -> dict:
-    if not isinstance(rows, (list, tuple)):
-        raise _fail(f"{path} must be a matrix (a list of rows); found {_describe(rows)}", path)
-    if not rows:
-        raise _fail(f"{path} is an empty matrix; it needs at least one row", path)
-    ncols = None
-    entries = []
-    for i, row in enumerate(rows):
-        if not isinstance(row, (list, tuple)):
-            raise _fail(f"{path}[{i}] must be a row (a list of numbers); found {_describe(row)}", path)
-        if ncols is None:
-            ncols = len(row)
-        elif len(row) != ncols:
-            raise _fail(
-                f"{path} is not rectangular: row {i} has {len(row)} entries but row 0 has {ncols}",
-                path,
-            )
-        for j, x in enumerate(row):
-            entries.append(canonical_number(to_fraction(x, path=f"{path}[{i}][{j}]")))
-    if ncols == 0 and not allow_empty_columns:
-        raise _fail(f"{path} has empty rows; a matrix needs at least one column", path)
-    return {"shape": [len(rows), ncols], "entries": entries}
-
-
-def canonical_value(value: Any, path: str = "value") -> Any:
-    """The canonical form of a parameters/witness value, recursively.
-
-    Lists of lists become canonical matrices, lists of numbers canonical
-    vectors, numbers (including number strings) canonical number strings,
-    other strings stay, objects are mapped key by key.
-    """
-    if isinstance(value, Mapping):
-        out = {}
-        for key, item in value.items():
-            if not isinstance(key, str):
-                raise _fail(f"{path}: object keys must be strings; found {key!r}", path)
-            out[key] = canonical_value(item, f"{path}.{key}")
-        return out
-    if isinstance(value, (list, tuple)):
-        if not value:
-            raise _fail(f"{path} is an empty list", path)
-        if all(isinstance(row, (list, tuple)) for row in value):
-            return _canonical_matrix(value, path, allow_empty_columns=True)
-        for i, item in enumerate(value):
-            if isinstance(item, (list, tuple, Mapping)):
-                raise _fail(f"{path}[{i}]: a vector's entries must be numbers; found {_describe(item)}", path)
-        return {
-            "shape": [len(value)],
-            "entries": [canonical_number(to_fraction(x, path=f"{path}[{i}]")) for i, x in enumerate(value)],
-        }
-    if isinstance(value, str) and not _is_number_string(value):
-        return value
-    return canonical_number(to_fraction(value, path=path))
-
-
-def canonical_json(obj: Any) -> str:
-    """``json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=True)``."""
-    return json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False)
-
-
-def _sha256(obj: Any) -> str:
-    return hashlib.sha256(canonical_json(obj).encode("ascii")).hexdigest()
-
-
-def game_fingerprint(game: Mapping[str, Any]) -> str:
-    """SHA-256 of the canonical JSON of the seven game matrices.
-
-    Parameters
-    ----------
-    game : mapping
-        Exactly the keys ``A, B, C, Q, Ru, Rv, Sigma0``, each a matrix (list
-        of rows) of numbers.
-
-    Returns
-    -------
-    str
-        64 lowercase hex digits.
-    """
-    if not isinstance(game, Mapping):
-        raise _fail(f"game must be an object; found {_describe(game)}", "game")
-    _check_keys(game, "game", required=GAME_KEYS, optional=(), context="the game")
-    return _sha256(
-        {k: _canonical_matrix(game[k], f"game.{k}", allow_empty_columns=False) for k in GAME_KEYS}
-    )
-
-
-def content_fingerprint(cert: Mapping[str, Any]) -> str:
-    """SHA-256 of the canonical JSON of ``{"claim", "game_sha256",
-    "parameters", "witness"}`` of a certificate.
-
-    The ``game_sha256`` entry is recomputed from ``cert["game"]`` (not read
-    from the certificate), so this needs only ``claim``, ``game``,
-    ``parameters`` and ``witness``.
-    """
-    claim = cert.get("claim")
-    if not isinstance(claim, str):
-        raise _fail(f"claim must be a string; found {_describe(claim)}", "claim")
-    for key in ("parameters", "witness"):
-        if not isinstance(cert.get(key), Mapping):
-            raise _fail(f"{key} must be an object; found {_describe(cert.get(key))}", key)
-    return _sha256(
-        {
-            "claim": claim,
-            "game_sha256": game_fingerprint(cert.get("game")),
-            "parameters": canonical_value(cert["parameters"], "parameters"),
-            "witness": canonical_value(cert["witness"], "witness"),
-        }
-    )
-
-
-def seal(cert: Mapping[str, Any]) -> dict[str, Any]:
-    """Fill in ``game_sha256`` and ``content_sha256`` and validate.
-
-    Parameters
-    ----------
-    cert : mapping
-        A certificate without (or with stale) fingerprints: ``format``,
-        ``version``, ``claim``, ``statement``, ``game``, ``parameters``,
-        ``witness``, ``producer``.
-
-    Returns
-    -------
-    dict
-        A new dict (keys in the documented order) with both fingerprints,
-        which passes :func:`parse_certificate`.  Its values are the ones
-        given (use :func:`encode_matrix` or floats so that it serializes;
-        :func:`dumps_certificate` also converts ``Fraction``/``fmpq``).
-
-    Raises
-    ------
-    CertificateFormatError
-        If the sealed certificate is not structurally valid, so a producer
-        never writes a file the checker rejects as malformed.
-    """
-    if not isinstance(cert, Mapping):
-        raise _fail(f"certificate must be an object; found {_describe(cert)}")
-    sealed = dict(cert)
-    sealed["game_sha256"] = game_fingerprint(cert.get("game"))
-    sealed["content_sha256"] = content_fingerprint(cert)
-    ordered = {k: sealed[k] for k in TOP_LEVEL_KEYS if k in sealed}
-    ordered.update({k: v for k, v in sealed.items() if k not in ordered})
-    parse_certificate(ordered)
-    return ordered
-
-
-def _json_default(value: Any) -> Any:
-    if isinstance(value, (Fraction, fmpq, fmpz, Decimal)):
-        return encode_number(value)
-    if hasattr(value, "tolist"):  # numpy arrays and scalars, without importing numpy
-        return value.tolist()
-    if isinstance(value, numbers.Integral):
-        return int(value)
-    if isinstance(value, numbers.Real):
-        return float(value)
-    raise TypeError(f"cannot encode a {type(value).__name__} in a certificate")
-
-
-def dumps_certificate(cert: Mapping[str, Any], *, indent: int | None = 1) -> str:
-    """Validate a (sealed) certificate and serialize it as JSON text.
-
-    ``Fraction``/``fmpq``/``fmpz``/``Decimal`` values become exact ``"p/q"``
-    strings and numpy values plain lists/numbers; floats stay JSON floats
-    (exact: ``json`` writes ``repr``, which round-trips).
-    """
-    parse_certificate(cert)
-    return json.dumps(cert, indent=indent, allow_nan=False, default=_json_default) + "\n"
 
 
 # ---------------------------------------------------------------- parsed form
@@ -658,21 +257,6 @@ def _read_source(source: Any) -> tuple[Any, str]:
     )
 
 
-def _check_keys(obj: Mapping[str, Any], path: str, *, required, optional, context: str) -> None:
-    missing = [k for k in required if k not in obj]
-    if missing:
-        names = ", ".join(f"{path}.{k}" for k in missing)
-        raise _fail(f"missing field{'s' if len(missing) > 1 else ''} {names} (required for {context})", path)
-    allowed = set(required) | set(optional)
-    extra = sorted(str(k) for k in obj if k not in allowed)
-    if extra:
-        raise _fail(
-            f"{path} has unexpected field{'s' if len(extra) > 1 else ''} "
-            f"{', '.join(repr(k) for k in extra)}; {context} allows: {', '.join(sorted(allowed))}",
-            path,
-        )
-
-
 def _parse_matrix(
     value: Any,
     path: str,
@@ -732,70 +316,6 @@ def _parse_scalar(value: Any, path: str) -> fmpq:
     return to_fmpq(to_fraction(value, path=path))
 
 
-def _parse_choice(value: Any, path: str, choices: tuple[str, ...]) -> str:
-    if not isinstance(value, str) or value not in choices:
-        raise _fail(
-            f"{path} must be one of {', '.join(repr(c) for c in choices)}; found {_describe(value)}",
-            path,
-        )
-    return value
-
-
-# Field specifications: ("matrix", rows, cols, text) | ("factor", rows, text)
-# | ("vector", n, text) | ("scalar",) | ("choice", choices).
-def _field_specs(claim: str, params: Mapping[str, Any], d: int, m1: int, m2: int):
-    """Required and optional fields of ``parameters`` and ``witness``.
-
-    Returns ``(param_required, param_optional, witness_required, context)``
-    where each is a dict name -> spec; the choice fields (``kind``,
-    ``form``) are parsed first because other fields depend on them.
-    """
-    sq = ("matrix", d, d, "d x d")
-    gain_K = ("matrix", m1, d, "m1 x d")
-    gain_L = ("matrix", m2, d, "m2 x d")
-    scalar = ("scalar",)
-    context = f"claim {claim!r}"
-    if claim == "stabilizing":
-        return {"K": gain_K, "L": gain_L}, {}, {"X": sq}, context
-    if claim == "nash":
-        return (
-            {"K": gain_K, "L": gain_L},
-            {"eps_bound": scalar},
-            {"P_lower": sq, "P_upper": sq},
-            context,
-        )
-    if claim == "inner-bound":
-        return (
-            {"L": gain_L},
-            {},
-            {"K": gain_K, "X": sq, "P_hat": sq, "P_L_lower": sq, "nash_L": gain_L, "P_star_lower": sq},
-            context,
-        )
-    if claim == "projection":
-        if "kind" not in params:
-            raise _fail(f"missing field parameters.kind (required for {context})", "parameters")
-        kind = _parse_choice(params["kind"], "parameters.kind", PROJECTION_KINDS)
-        required = {"L_tilde": gain_L, "zeta": scalar, "kind": ("choice", PROJECTION_KINDS)}
-        if kind in ("ng", "gn"):
-            required["Sigma"] = sq
-        if kind == "gn":
-            required["W"] = ("matrix", m2, m2, "m2 x m2")
-        witness = {"L_hat": gain_L, "Z_factor": ("factor", d + m2, "(d+m2) x r, r >= 0")}
-        return required, {"eps_sq_bound": scalar}, witness, f"{context} with kind {kind!r}"
-    if claim == "nonconvexity":
-        if "form" not in params:
-            raise _fail(f"missing field parameters.form (required for {context})", "parameters")
-        form = _parse_choice(params["form"], "parameters.form", NONCONVEXITY_FORMS)
-        fixed, varying = (gain_L, gain_K) if form == "K" else (gain_K, gain_L)
-        return (
-            {"form": ("choice", NONCONVEXITY_FORMS), "fixed": fixed},
-            {},
-            {"G1": varying, "G2": varying, "X1": sq, "X2": sq, "Y": sq, "z": ("vector", d, "d")},
-            f"{context} with form {form!r}",
-        )
-    raise AssertionError(claim)  # pragma: no cover - claim validated before
-
-
 def _parse_field(value: Any, path: str, spec: tuple) -> Any:
     tag = spec[0]
     if tag == "matrix":
@@ -809,9 +329,6 @@ def _parse_field(value: Any, path: str, spec: tuple) -> Any:
     if tag == "choice":
         return _parse_choice(value, path, spec[1])
     raise AssertionError(tag)  # pragma: no cover
-
-
-_HEX64 = re.compile(r"[0-9a-f]{64}")
 
 
 def _validate(obj: Any, origin: str) -> Certificate:

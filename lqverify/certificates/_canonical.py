@@ -1,0 +1,200 @@
+"""Canonical encoding and fingerprints (private; re-exported by
+:mod:`lqverify.certificates.format`, whose docstring specifies them):
+canonical values and JSON, ``game_sha256``/``content_sha256``, sealing and
+serializing a certificate.  Standard library and ``flint`` only.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import numbers
+from decimal import Decimal
+from fractions import Fraction
+from typing import Any, Mapping
+
+from ._errors import _describe, _fail
+from ._numbers import _is_number_string, canonical_number, encode_number, to_fraction
+from ._schema import GAME_KEYS, TOP_LEVEL_KEYS, _check_keys
+from .exact import fmpq, fmpz
+
+__all__ = [
+    "canonical_json",
+    "canonical_value",
+    "game_fingerprint",
+    "content_fingerprint",
+    "seal",
+    "dumps_certificate",
+]
+
+
+def _canonical_matrix(rows: Any, path: str, *, allow_empty_columns: bool) -> dict:
+    if not isinstance(rows, (list, tuple)):
+        raise _fail(f"{path} must be a matrix (a list of rows); found {_describe(rows)}", path)
+    if not rows:
+        raise _fail(f"{path} is an empty matrix; it needs at least one row", path)
+    ncols = None
+    entries = []
+    for i, row in enumerate(rows):
+        if not isinstance(row, (list, tuple)):
+            raise _fail(f"{path}[{i}] must be a row (a list of numbers); found {_describe(row)}", path)
+        if ncols is None:
+            ncols = len(row)
+        elif len(row) != ncols:
+            raise _fail(
+                f"{path} is not rectangular: row {i} has {len(row)} entries but row 0 has {ncols}",
+                path,
+            )
+        for j, x in enumerate(row):
+            entries.append(canonical_number(to_fraction(x, path=f"{path}[{i}][{j}]")))
+    if ncols == 0 and not allow_empty_columns:
+        raise _fail(f"{path} has empty rows; a matrix needs at least one column", path)
+    return {"shape": [len(rows), ncols], "entries": entries}
+
+
+def canonical_value(value: Any, path: str = "value") -> Any:
+    """The canonical form of a parameters/witness value, recursively.
+
+    Lists of lists become canonical matrices, lists of numbers canonical
+    vectors, numbers (including number strings) canonical number strings,
+    other strings stay, objects are mapped key by key.
+    """
+    if isinstance(value, Mapping):
+        out = {}
+        for key, item in value.items():
+            if not isinstance(key, str):
+                raise _fail(f"{path}: object keys must be strings; found {key!r}", path)
+            out[key] = canonical_value(item, f"{path}.{key}")
+        return out
+    if isinstance(value, (list, tuple)):
+        if not value:
+            raise _fail(f"{path} is an empty list", path)
+        if all(isinstance(row, (list, tuple)) for row in value):
+            return _canonical_matrix(value, path, allow_empty_columns=True)
+        for i, item in enumerate(value):
+            if isinstance(item, (list, tuple, Mapping)):
+                raise _fail(f"{path}[{i}]: a vector's entries must be numbers; found {_describe(item)}", path)
+        return {
+            "shape": [len(value)],
+            "entries": [canonical_number(to_fraction(x, path=f"{path}[{i}]")) for i, x in enumerate(value)],
+        }
+    if isinstance(value, str) and not _is_number_string(value):
+        return value
+    return canonical_number(to_fraction(value, path=path))
+
+
+def canonical_json(obj: Any) -> str:
+    """``json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=True)``."""
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False)
+
+
+def _sha256(obj: Any) -> str:
+    return hashlib.sha256(canonical_json(obj).encode("ascii")).hexdigest()
+
+
+def game_fingerprint(game: Mapping[str, Any]) -> str:
+    """SHA-256 of the canonical JSON of the seven game matrices.
+
+    Parameters
+    ----------
+    game : mapping
+        Exactly the keys ``A, B, C, Q, Ru, Rv, Sigma0``, each a matrix (list
+        of rows) of numbers.
+
+    Returns
+    -------
+    str
+        64 lowercase hex digits.
+    """
+    if not isinstance(game, Mapping):
+        raise _fail(f"game must be an object; found {_describe(game)}", "game")
+    _check_keys(game, "game", required=GAME_KEYS, optional=(), context="the game")
+    return _sha256(
+        {k: _canonical_matrix(game[k], f"game.{k}", allow_empty_columns=False) for k in GAME_KEYS}
+    )
+
+
+def content_fingerprint(cert: Mapping[str, Any]) -> str:
+    """SHA-256 of the canonical JSON of ``{"claim", "game_sha256",
+    "parameters", "witness"}`` of a certificate.
+
+    The ``game_sha256`` entry is recomputed from ``cert["game"]`` (not read
+    from the certificate), so this needs only ``claim``, ``game``,
+    ``parameters`` and ``witness``.
+    """
+    claim = cert.get("claim")
+    if not isinstance(claim, str):
+        raise _fail(f"claim must be a string; found {_describe(claim)}", "claim")
+    for key in ("parameters", "witness"):
+        if not isinstance(cert.get(key), Mapping):
+            raise _fail(f"{key} must be an object; found {_describe(cert.get(key))}", key)
+    return _sha256(
+        {
+            "claim": claim,
+            "game_sha256": game_fingerprint(cert.get("game")),
+            "parameters": canonical_value(cert["parameters"], "parameters"),
+            "witness": canonical_value(cert["witness"], "witness"),
+        }
+    )
+
+
+def seal(cert: Mapping[str, Any]) -> dict[str, Any]:
+    """Fill in ``game_sha256`` and ``content_sha256`` and validate.
+
+    Parameters
+    ----------
+    cert : mapping
+        A certificate without (or with stale) fingerprints: ``format``,
+        ``version``, ``claim``, ``statement``, ``game``, ``parameters``,
+        ``witness``, ``producer``.
+
+    Returns
+    -------
+    dict
+        A new dict (keys in the documented order) with both fingerprints,
+        which passes :func:`parse_certificate`.  Its values are the ones
+        given (use :func:`encode_matrix` or floats so that it serializes;
+        :func:`dumps_certificate` also converts ``Fraction``/``fmpq``).
+
+    Raises
+    ------
+    CertificateFormatError
+        If the sealed certificate is not structurally valid, so a producer
+        never writes a file the checker rejects as malformed.
+    """
+    if not isinstance(cert, Mapping):
+        raise _fail(f"certificate must be an object; found {_describe(cert)}")
+    sealed = dict(cert)
+    sealed["game_sha256"] = game_fingerprint(cert.get("game"))
+    sealed["content_sha256"] = content_fingerprint(cert)
+    ordered = {k: sealed[k] for k in TOP_LEVEL_KEYS if k in sealed}
+    ordered.update({k: v for k, v in sealed.items() if k not in ordered})
+    from .format import parse_certificate  # format imports this module
+
+    parse_certificate(ordered)
+    return ordered
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, (Fraction, fmpq, fmpz, Decimal)):
+        return encode_number(value)
+    if hasattr(value, "tolist"):  # numpy arrays and scalars, without importing numpy
+        return value.tolist()
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    if isinstance(value, numbers.Real):
+        return float(value)
+    raise TypeError(f"cannot encode a {type(value).__name__} in a certificate")
+
+
+def dumps_certificate(cert: Mapping[str, Any], *, indent: int | None = 1) -> str:
+    """Validate a (sealed) certificate and serialize it as JSON text.
+
+    ``Fraction``/``fmpq``/``fmpz``/``Decimal`` values become exact ``"p/q"``
+    strings and numpy values plain lists/numbers; floats stay JSON floats
+    (exact: ``json`` writes ``repr``, which round-trips).
+    """
+    from .format import parse_certificate  # format imports this module
+
+    parse_certificate(cert)
+    return json.dumps(cert, indent=indent, allow_nan=False, default=_json_default) + "\n"

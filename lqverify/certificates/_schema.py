@@ -1,0 +1,125 @@
+"""The certificate schema (private; re-exported by
+:mod:`lqverify.certificates.format`): the format's name and version, the
+claim names, the top-level and game keys, and per claim the required and
+optional fields of ``parameters`` and ``witness`` with their shapes (the
+table in :mod:`lqverify.certificates.format`'s docstring).  Standard library
+only.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any, Mapping
+
+from ._errors import _describe, _fail
+
+__all__ = [
+    "FORMAT_NAME",
+    "FORMAT_VERSION",
+    "CLAIMS",
+    "GAME_KEYS",
+    "TOP_LEVEL_KEYS",
+    "PROJECTION_KINDS",
+    "NONCONVEXITY_FORMS",
+]
+
+FORMAT_NAME = "lqverify-certificate"
+FORMAT_VERSION = 1
+CLAIMS = ("stabilizing", "nash", "inner-bound", "projection", "nonconvexity")
+GAME_KEYS = ("A", "B", "C", "Q", "Ru", "Rv", "Sigma0")
+TOP_LEVEL_KEYS = (
+    "format",
+    "version",
+    "claim",
+    "statement",
+    "game",
+    "game_sha256",
+    "parameters",
+    "witness",
+    "producer",
+    "content_sha256",
+)
+PROJECTION_KINDS = ("gd", "ng", "gn")
+NONCONVEXITY_FORMS = ("K", "L")
+
+
+_HEX64 = re.compile(r"[0-9a-f]{64}")  # a fingerprint
+
+
+def _check_keys(obj: Mapping[str, Any], path: str, *, required, optional, context: str) -> None:
+    missing = [k for k in required if k not in obj]
+    if missing:
+        names = ", ".join(f"{path}.{k}" for k in missing)
+        raise _fail(f"missing field{'s' if len(missing) > 1 else ''} {names} (required for {context})", path)
+    allowed = set(required) | set(optional)
+    extra = sorted(str(k) for k in obj if k not in allowed)
+    if extra:
+        raise _fail(
+            f"{path} has unexpected field{'s' if len(extra) > 1 else ''} "
+            f"{', '.join(repr(k) for k in extra)}; {context} allows: {', '.join(sorted(allowed))}",
+            path,
+        )
+
+
+def _parse_choice(value: Any, path: str, choices: tuple[str, ...]) -> str:
+    if not isinstance(value, str) or value not in choices:
+        raise _fail(
+            f"{path} must be one of {', '.join(repr(c) for c in choices)}; found {_describe(value)}",
+            path,
+        )
+    return value
+
+
+# Field specifications: ("matrix", rows, cols, text) | ("factor", rows, text)
+# | ("vector", n, text) | ("scalar",) | ("choice", choices).
+def _field_specs(claim: str, params: Mapping[str, Any], d: int, m1: int, m2: int):
+    """Required and optional fields of ``parameters`` and ``witness``.
+
+    Returns ``(param_required, param_optional, witness_required, context)``
+    where each is a dict name -> spec; the choice fields (``kind``,
+    ``form``) are parsed first because other fields depend on them.
+    """
+    sq = ("matrix", d, d, "d x d")
+    gain_K = ("matrix", m1, d, "m1 x d")
+    gain_L = ("matrix", m2, d, "m2 x d")
+    scalar = ("scalar",)
+    context = f"claim {claim!r}"
+    if claim == "stabilizing":
+        return {"K": gain_K, "L": gain_L}, {}, {"X": sq}, context
+    if claim == "nash":
+        return (
+            {"K": gain_K, "L": gain_L},
+            {"eps_bound": scalar},
+            {"P_lower": sq, "P_upper": sq},
+            context,
+        )
+    if claim == "inner-bound":
+        return (
+            {"L": gain_L},
+            {},
+            {"K": gain_K, "X": sq, "P_hat": sq, "P_L_lower": sq, "nash_L": gain_L, "P_star_lower": sq},
+            context,
+        )
+    if claim == "projection":
+        if "kind" not in params:
+            raise _fail(f"missing field parameters.kind (required for {context})", "parameters")
+        kind = _parse_choice(params["kind"], "parameters.kind", PROJECTION_KINDS)
+        required = {"L_tilde": gain_L, "zeta": scalar, "kind": ("choice", PROJECTION_KINDS)}
+        if kind in ("ng", "gn"):
+            required["Sigma"] = sq
+        if kind == "gn":
+            required["W"] = ("matrix", m2, m2, "m2 x m2")
+        witness = {"L_hat": gain_L, "Z_factor": ("factor", d + m2, "(d+m2) x r, r >= 0")}
+        return required, {"eps_sq_bound": scalar}, witness, f"{context} with kind {kind!r}"
+    if claim == "nonconvexity":
+        if "form" not in params:
+            raise _fail(f"missing field parameters.form (required for {context})", "parameters")
+        form = _parse_choice(params["form"], "parameters.form", NONCONVEXITY_FORMS)
+        fixed, varying = (gain_L, gain_K) if form == "K" else (gain_K, gain_L)
+        return (
+            {"form": ("choice", NONCONVEXITY_FORMS), "fixed": fixed},
+            {},
+            {"G1": varying, "G2": varying, "X1": sq, "X2": sq, "Y": sq, "z": ("vector", d, "d")},
+            f"{context} with form {form!r}",
+        )
+    raise AssertionError(claim)  # pragma: no cover - claim validated before
