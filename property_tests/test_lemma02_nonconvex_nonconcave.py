@@ -131,7 +131,7 @@ def test_similar_instances_certify_exactly(T, form):
 
 @pytest.mark.parametrize("form", ["K", "L"])
 def test_broken_tampered_certificate_is_rejected(form):
-    cert = copy.deepcopy(certify_nonconvexity(form=form))
+    cert = copy.deepcopy(certify_nonconvexity(form=form).certificate)
     cert["witness"]["G2"] = copy.deepcopy(cert["witness"]["G1"])  # midpoint := G1, stabilizing
     bad = seal(cert)  # fresh fingerprints: only the mathematics can reject it
     report = verify(bad)

@@ -93,7 +93,7 @@ def _set(obj, path, value):
 def nash_cert():
     from lqverify import paper_case
 
-    return certify_nash(paper_case(1))
+    return certify_nash(paper_case(1)).certificate
 
 
 def test_tampering_any_single_number_is_detected(nash_cert, tmp_path, capsys):
@@ -154,7 +154,7 @@ def test_random_byte_corruption_never_crashes(nash_cert, tmp_path, capsys):
 
 @pytest.mark.parametrize("form", ["K", "L"])
 def test_canonical_lemma2_certificates(form):
-    cert = certify_nonconvexity(form=form)
+    cert = certify_nonconvexity(form=form).certificate
     report = verify(cert)
     assert report.valid
     assert cert["producer"]["midpoint_spectral_radius"] == pytest.approx(np.sqrt(5), rel=1e-12)

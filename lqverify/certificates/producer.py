@@ -1,13 +1,24 @@
 """The (untrusted) producer of certificates.
 
 Each ``certify_*`` function computes a witness in floating point (Riccati
-and Stein solutions, the SDP projections, SDPs of the value bounds as a
-cross-check), backs it off into the interior of its cone by a margin that
-rounding cannot undo, writes every number as an exact hex float, seals the
-certificate (``game_sha256``, ``content_sha256``) and runs the exact checker
-on it before returning it.  If the checker rejects it at every margin tried,
-the result is :class:`lqverify.errors.NotCertifiedError` -- never a weaker
-claim under the same name.
+and Stein solutions, the projection's multiplier), backs it off into the
+interior of its cone by a margin ``tau`` that rounding cannot undo, writes
+every number as an exact hex float, seals the certificate (``game_sha256``,
+``content_sha256``) and runs the exact checker on it once before returning
+it as a :class:`Certified` (the certificate and the checker's report).
+
+The margin is chosen from the float slack, not by trial: the claim's
+matrices are formed in floating point at a few candidate margins and the
+smallest ``tau`` whose matrices have a scaled smallest eigenvalue well above
+the checker's rounding-error floor (:func:`_slack_target`) is used; only if
+the exact check still rejects it is ``tau`` raised (at most
+``len(MARGIN_RETRIES)`` more verifications).  If the checker rejects every
+try, the result is :class:`lqverify.errors.NotCertifiedError` -- never a
+weaker claim under the same name.
+
+The value-bound SDPs of the nash claim are a cross-check on request
+(``sdp_check=True``, CLI ``--sdp-check``): their outcome is recorded beside
+the certificate and never blocks one the exact check accepts.
 
 The checker (:mod:`lqverify.certificates.checker`) recomputes everything
 from the game and the witness in exact rational arithmetic; nothing the
@@ -18,7 +29,8 @@ producer computed is trusted.  The mathematics of each claim is in
 from __future__ import annotations
 
 import time
-from typing import Any, Callable
+from dataclasses import dataclass
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -31,11 +43,12 @@ from ..generators import as_generator
 from ..policy import validate_policy
 from ..errors import NoStabilizingSolutionError
 from ..riccati import GameSolution, SteinSolver, best_response_L, solve_gare, solve_inner
-from .checker import verify
+from .checker import VerificationReport, verify
 from .format import FORMAT_NAME, FORMAT_VERSION, seal
 
 __all__ = [
     "CLAIMS",
+    "Certified",
     "certify_stabilizing",
     "certify_nash",
     "certify_inner_bound",
@@ -49,8 +62,57 @@ __all__ = [
 
 CLAIMS = ("stabilizing", "nash", "inner-bound", "projection", "nonconvexity")
 
-#: Back-off margins tried, relative to the scale of the witness.
-MARGINS = (1e-12, 1e-11, 1e-10, 1e-9, 1e-8, 1e-7)
+#: Candidate back-off margins, relative to the scale of the witness, three
+#: per decade: the smallest whose float slack clears :func:`_slack_target`
+#: is tried first.
+MARGINS = tuple(float(f"{10.0 ** (k / 3):.3g}") for k in range(-36, -17))
+
+#: Up to this order the exact elimination is cheap (milliseconds), so the
+#: margin need not clear the rounding-error bound's floor.
+SMALL_ORDER = 32
+
+#: Factors by which ``tau`` is raised when the exact check rejects it anyway.
+MARGIN_RETRIES = (10.0, 100.0)
+
+
+@dataclass(frozen=True, eq=False)
+class Certified:
+    """A certificate and the exact checker's report on it.
+
+    Attributes
+    ----------
+    certificate : dict
+        The sealed certificate (``json.dump`` it to write the file).
+    report : VerificationReport
+        :func:`lqverify.certificates.verify` of it (``report.valid`` is
+        True: an invalid certificate is never returned).
+    margin : float or None
+        The back-off margin ``tau`` used (None where the witness needs none).
+    verifications : int
+        How many times the exact checker ran (1 unless the float slack
+        misjudged the margin).
+    sdp_check : dict or None
+        The nash claim's value-bound SDP cross-check when asked for
+        (``status``: ``"agrees"``, ``"disagrees"`` or ``"failed"``, with
+        the objectives and the message); None otherwise.
+    """
+
+    certificate: dict
+    report: VerificationReport
+    margin: float | None = None
+    verifications: int = 1
+    sdp_check: dict | None = None
+
+    @property
+    def claim(self) -> str:
+        """The certificate's claim."""
+        return self.certificate["claim"]
+
+    def dumps(self, *, indent: int | None = 1) -> str:
+        """The certificate as JSON text (what ``lqverify certify`` writes)."""
+        import json
+
+        return json.dumps(self.certificate, indent=indent) + "\n"
 
 # Fazel et al. (2018), as in the proof of Lemma 2 (subsec:proof_nonconvex_nonconcave):
 # with A = I, B = C = I the closed loops I - G_i are nilpotent, while the
@@ -84,22 +146,91 @@ def _finish(game: ZeroSumLQGame, claim: str, statement: str, parameters: dict, w
     return seal(cert)
 
 
-def _try_margins(build: Callable[[float], dict], what: str) -> tuple[dict, Any]:
-    """Build with growing margins until the exact checker accepts."""
-    last = None
+def _slack_target(n: int) -> float:
+    """The scaled smallest eigenvalue a checked matrix of order ``n`` should
+    have: 4 times the first shift ``(n + 8) 2^-44`` of the checker's
+    rounding-error bound (:mod:`lqverify.certificates.exact`), so that the
+    bound decides it with one factorization instead of the exact
+    elimination (the rounding error of that factorization is about
+    ``sqrt(n) 2^-53``, far below the shift)."""
+    return 4.0 * (n + 8) * 2.0**-44
+
+
+def _scaled_lambda_min(M: np.ndarray) -> float:
+    """``lambda_min(D M D)`` with ``D = diag(m_ii)^(-1/2)``, the scaling the
+    checker applies (up to powers of two); ``-inf`` for a non-positive
+    diagonal."""
+    M = symmetrize(np.atleast_2d(M))
+    diag = np.diag(M)
+    if not np.all(diag > 0):
+        return -np.inf
+    D = 1.0 / np.sqrt(diag)
+    return float(np.linalg.eigvalsh(M * D[:, None] * D[None, :])[0])
+
+
+def _enough_slack(matrices: Sequence[np.ndarray]) -> bool:
+    return all(_scaled_lambda_min(M) >= _slack_target(M.shape[0]) for M in matrices)
+
+
+def _first_margin(slack: Callable[[float], Sequence[np.ndarray]] | None) -> float:
+    """The smallest of :data:`MARGINS` at which every matrix ``slack(tau)``
+    returns (the claim's ``> 0`` / ``>= 0`` matrices, in float, negated
+    for ``<= 0``) clears :func:`_slack_target`; the largest if none does.
+
+    Matrices of order at most :data:`SMALL_ORDER` are decided cheaply by
+    the exact elimination whatever their slack, so there the smallest
+    margin is tried first (a tighter eps); the retries cover rounding."""
+    if slack is None:
+        return MARGINS[0]
+    matrices = slack(MARGINS[0])
+    if max(M.shape[0] for M in matrices) <= SMALL_ORDER:
+        return MARGINS[0]
     for tau in MARGINS:
+        if _enough_slack(slack(tau)):
+            return tau
+    return MARGINS[-1]
+
+
+def _certified(build: Callable[[float], dict], what: str, *,
+               slack: Callable[[float], Sequence[np.ndarray]] | None = None,
+               uses_margin: bool = True, sdp_check: dict | None = None) -> Certified:
+    """Build at the margin the float slack asks for and verify once; raise
+    the margin (at most ``len(MARGIN_RETRIES)`` times) only if the exact
+    checker rejects it."""
+    tau0 = _first_margin(slack) if uses_margin else MARGINS[0]
+    taus = [tau0] + ([tau0 * f for f in MARGIN_RETRIES] if uses_margin else [])
+    last = None
+    for count, tau in enumerate(taus, start=1):
         cert = build(tau)
+        if uses_margin:
+            cert["producer"]["margin_used"] = tau
+            cert = seal(cert)
         report = verify(cert)
         if report.valid:
-            cert["producer"]["margin_used"] = tau
-            return seal(cert), report
+            return Certified(cert, report, tau if uses_margin else None, count, sdp_check)
         last = report
     failed = ", ".join(c.name for c in last.failed_checks()) if last is not None else "?"
+    tried = f"margins {', '.join(f'{t:g}' for t in taus)}" if uses_margin else "its witness"
     raise NotCertifiedError(
-        f"{what}: the exact checker rejects the witness at every margin up to "
-        f"{MARGINS[-1]:g} (failing: {failed}); the claim does not hold with a margin that "
-        "survives rounding"
+        f"{what}: the exact checker rejects the witness at {tried} (failing: {failed}); the "
+        "claim does not hold with a margin that survives rounding"
     )
+
+
+def _m_lower(game: ZeroSumLQGame, P: np.ndarray, L: np.ndarray) -> np.ndarray:
+    """The checker's lower LMI matrix in floats (``checker._m_lower``)."""
+    A_L = game.A - game.C @ L
+    PA, PB = P @ A_L, P @ game.B
+    return np.block([[A_L.T @ PA - P + game.Q - L.T @ game.Rv @ L, A_L.T @ PB],
+                     [game.B.T @ PA, game.Ru + game.B.T @ PB]])
+
+
+def _m_upper(game: ZeroSumLQGame, P: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """The checker's upper LMI matrix in floats (``checker._m_upper``)."""
+    A_K = game.A - game.B @ K
+    PA, PC = P @ A_K, P @ game.C
+    return np.block([[A_K.T @ PA - P + game.Q + K.T @ game.Ru @ K, A_K.T @ PC],
+                     [game.C.T @ PA, game.C.T @ PC - game.Rv]])
 
 
 def _stein_dual(stein: SteinSolver) -> np.ndarray:
@@ -118,8 +249,11 @@ def _stein_primal(stein: SteinSolver) -> np.ndarray:
 
 
 @limit_blas_by_size
-def certify_stabilizing(game: ZeroSumLQGame, K: Any, L: Any) -> dict:
+def certify_stabilizing(game: ZeroSumLQGame, K: Any, L: Any) -> Certified:
     """Certificate that ``(K, L)`` is stabilizing (Stein witness ``X``).
+
+    ``X - A_cl X A_cl^T = I`` in floats, so both checked matrices are
+    about as definite as ``I`` and no back-off is needed.
 
     Raises
     ------
@@ -143,7 +277,7 @@ def certify_stabilizing(game: ZeroSumLQGame, K: Any, L: Any) -> dict:
             {"method": "Stein equation X - A_cl X A_cl^T = I", "spectral_radius": rho,
              "time": time.perf_counter() - t0})
 
-    return _try_margins(build, "stabilizing")[0]
+    return _certified(build, "stabilizing", uses_margin=False)
 
 
 # ---------------------------------------------------------------------------
@@ -178,7 +312,7 @@ def _nash_witness(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray):
 
 @limit_blas_by_size
 def certify_nash(game: ZeroSumLQGame, K: Any = None, L: Any = None, *,
-                 solution: GameSolution | None = None, sdp_check: bool = True) -> dict:
+                 solution: GameSolution | None = None, sdp_check: bool = False) -> Certified:
     """Certificate that ``(K, L)`` (default ``(K*, L*)``) is an eps-Nash
     equilibrium and that the game's lower and upper values lie in
     ``[tr(P_lower Sigma0), tr(P_upper Sigma0)]``.
@@ -187,15 +321,18 @@ def certify_nash(game: ZeroSumLQGame, K: Any = None, L: Any = None, *,
     SDP ``max tr(P Sigma0)`` under the lower LMI) minus ``delta X`` with
     ``X - A_cl^T X A_cl = I``; ``P_upper`` is player 2's Riccati solution
     against ``K`` (the optimum of ``min tr(P Sigma0)`` under the upper LMI)
-    plus ``delta Y``.  With ``sdp_check`` the two SDPs are solved by
-    Clarabel and must agree with the Riccati optima to ``1e-6`` relative.
+    plus ``delta Y``.  With ``sdp_check`` the two SDPs are also solved by
+    Clarabel and compared with the Riccati optima (``1e-6`` relative); the
+    outcome is ``Certified.sdp_check`` (and the ``producer`` block), and a
+    failed or disagreeing SDP does not block the certificate: the exact
+    check decides.
 
     Raises
     ------
     NotCertifiedError
         ``Q - L^T Rv L`` is not positive definite (e.g. Case 2, where
         Assumption 1 (ii) fails), player 2's problem against ``K`` is
-        unbounded, an SDP is not solved to optimality, or no margin works.
+        unbounded, or no margin works.
     """
     t0 = time.perf_counter()
     if K is None or L is None:
@@ -206,30 +343,21 @@ def certify_nash(game: ZeroSumLQGame, K: Any = None, L: Any = None, *,
     P_lo, X_l, P_up, X_u, margin_ii = _nash_witness(game, K, L)
     producer: dict[str, Any] = {"method": "Riccati optima backed off along Stein directions",
                                 "lambda_min_Q_minus_LtRvL": margin_ii}
-    if sdp_check:
-        from ._lmi_sdp import value_bound_sdp
-
-        lo = value_bound_sdp(game, L, side="lower")
-        up = value_bound_sdp(game, K, side="upper")
-        v_lo = float(np.trace(P_lo @ game.Sigma0))
-        v_up = float(np.trace(P_up @ game.Sigma0))
-        for name, sdp, v in (("lower", lo, v_lo), ("upper", up, v_up)):
-            if abs(sdp["objective"] - v) > 1e-6 * max(abs(v), 1.0):
-                raise NotCertifiedError(
-                    f"the {name} value-bound SDP ({sdp['objective']:.12g}) disagrees with the "
-                    f"Riccati optimum ({v:.12g}); refusing to certify"
-                )
-        producer["sdp"] = {
-            "solver": lo["solver"],
-            "lower": {"status": lo["status"], "objective": lo["objective"], "time": lo["time"]},
-            "upper": {"status": up["status"], "objective": up["objective"], "time": up["time"]},
-        }
+    sdp = _sdp_cross_check(game, K, L, P_lo, P_up) if sdp_check else None
+    if sdp is not None:
+        producer["sdp_check"] = sdp
     scale_l = np.linalg.norm(P_lo, 2) / np.linalg.norm(X_l, 2)
     scale_u = max(np.linalg.norm(P_up, 2), 1.0) / np.linalg.norm(X_u, 2)
 
+    def witnesses(tau: float) -> tuple[np.ndarray, np.ndarray]:
+        return (symmetrize(P_lo - tau * scale_l * X_l), symmetrize(P_up + tau * scale_u * X_u))
+
+    def slack(tau: float) -> list[np.ndarray]:
+        P_lower, P_upper = witnesses(tau)
+        return [_m_lower(game, P_lower, L), -_m_upper(game, P_upper, K)]
+
     def build(tau: float) -> dict:
-        P_lower = symmetrize(P_lo - tau * scale_l * X_l)
-        P_upper = symmetrize(P_up + tau * scale_u * X_u)
+        P_lower, P_upper = witnesses(tau)
         eps = float(np.trace((P_upper - P_lower) @ game.Sigma0))
         producer["time"] = time.perf_counter() - t0
         producer["eps_float"] = eps
@@ -244,7 +372,38 @@ def certify_nash(game: ZeroSumLQGame, K: Any = None, L: Any = None, *,
             {"K": _hex(K), "L": _hex(L)},
             {"P_lower": _hex(P_lower), "P_upper": _hex(P_upper)}, dict(producer))
 
-    return _try_margins(build, "nash")[0]
+    return _certified(build, "nash", slack=slack, sdp_check=sdp)
+
+
+def _sdp_cross_check(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray, P_lo: np.ndarray,
+                     P_up: np.ndarray) -> dict:
+    """The value-bound SDPs (cvxpy + Clarabel) against the Riccati optima:
+    an independent float cross-check, reported, never deciding."""
+    from ._lmi_sdp import value_bound_sdp
+
+    out: dict[str, Any] = {"status": "agrees", "rtol": 1e-6}
+    riccati = {"lower": float(np.trace(P_lo @ game.Sigma0)),
+               "upper": float(np.trace(P_up @ game.Sigma0))}
+    for side, gain in (("lower", L), ("upper", K)):
+        try:
+            res = value_bound_sdp(game, gain, side=side)
+        except Exception as exc:  # noqa: BLE001 - a cross-check's failure is reported
+            out[side] = {"status": "failed", "message": f"{type(exc).__name__}: {exc}"}
+            out["status"] = "failed"
+            continue
+        v = riccati[side]
+        entry = {"status": res["status"], "objective": res["objective"], "riccati": v,
+                 "time": res["time"], "solver": res["solver"]}
+        obj = res["objective"]
+        if not (isinstance(obj, float) and np.isfinite(obj)) or res["status"] != "optimal":
+            entry["message"] = f"the SDP ended with status {res['status']!r}"
+            out["status"] = "failed"
+        elif abs(obj - v) > 1e-6 * max(abs(v), 1.0):
+            entry["message"] = f"the SDP optimum {obj:.12g} differs from the Riccati one {v:.12g}"
+            if out["status"] == "agrees":
+                out["status"] = "disagrees"
+        out[side] = entry
+    return out
 
 
 # ---------------------------------------------------------------------------
@@ -254,7 +413,7 @@ def certify_nash(game: ZeroSumLQGame, K: Any = None, L: Any = None, *,
 
 @limit_blas_by_size
 def certify_inner_bound(game: ZeroSumLQGame, L: Any, *, solution: GameSolution | None = None
-                        ) -> dict:
+                        ) -> Certified:
     """Certificate of Lemma 7 (``lemma:optim_of_KL``) at ``L``:
     ``Q - L^T Rv L <= P_L* <= P*``.
 
@@ -285,11 +444,21 @@ def certify_inner_bound(game: ZeroSumLQGame, L: Any, *, solution: GameSolution |
     sc = np.linalg.norm(P_KL_, 2) / np.linalg.norm(Z, 2)
     sc_s = np.linalg.norm(Ps_lo, 2) / np.linalg.norm(X_s, 2)
     gap = float(np.linalg.eigvalsh(Ps_lo - P_KL_)[0])
+    A_cl = game.A - game.B @ K - game.C @ L
+    Q_KL = game.Q + K.T @ game.Ru @ K - L.T @ game.Rv @ L
+    Q_L = game.Q - L.T @ game.Rv @ L
+
+    def witnesses(tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return (symmetrize(P_KL_ + tau * sc * Z), symmetrize(P_KL_ - tau * sc * Z),
+                symmetrize(Ps_lo - tau * sc_s * X_s))
+
+    def slack(tau: float) -> list[np.ndarray]:
+        P_hat, P_L_lower, P_star_lower = witnesses(tau)
+        return [P_hat - A_cl.T @ P_hat @ A_cl - Q_KL, _m_lower(game, P_L_lower, L),
+                P_L_lower - Q_L, _m_lower(game, P_star_lower, sol.L), P_star_lower - P_hat]
 
     def build(tau: float) -> dict:
-        P_hat = symmetrize(P_KL_ + tau * sc * Z)
-        P_L_lower = symmetrize(P_KL_ - tau * sc * Z)
-        P_star_lower = symmetrize(Ps_lo - tau * sc_s * X_s)
+        P_hat, P_L_lower, P_star_lower = witnesses(tau)
         return _finish(
             game, "inner-bound",
             "Lemma 7 (lemma:optim_of_KL) at the given L: Q - L^T Rv L <= P_L* <= P*, where "
@@ -300,7 +469,7 @@ def certify_inner_bound(game: ZeroSumLQGame, L: Any, *, solution: GameSolution |
              "nash_L": _hex(sol.L), "P_star_lower": _hex(P_star_lower)},
             {"lambda_min_Pstar_minus_PL_float": gap, "time": time.perf_counter() - t0})
 
-    return _try_margins(build, "inner-bound")[0]
+    return _certified(build, "inner-bound", slack=slack)
 
 
 # ---------------------------------------------------------------------------
@@ -310,7 +479,7 @@ def certify_inner_bound(game: ZeroSumLQGame, L: Any, *, solution: GameSolution |
 
 @limit_blas_by_size
 def certify_projection(game: ZeroSumLQGame, L_tilde: Any, *, zeta: float, kind: str = "gd",
-                       Sigma: Any = None, W: Any = None) -> dict:
+                       Sigma: Any = None, W: Any = None) -> Certified:
     """Certificate that ``L_hat`` is within ``eps`` of ``P_Omega(L_tilde)``
     in the projection's metric (``equ:def_proj_GD``, ``_NG``, ``_GN``).
 
@@ -337,8 +506,15 @@ def certify_projection(game: ZeroSumLQGame, L_tilde: Any, *, zeta: float, kind: 
     if kind == "gn":
         params["W"] = _hex(symmetrize(np.asarray(W, dtype=float)))
 
+    def L_hat_at(tau: float) -> np.ndarray:
+        return res.L if not res.active else (1.0 - tau) * res.L
+
+    def slack(tau: float) -> list[np.ndarray]:
+        L_hat = L_hat_at(tau)
+        return [game.Q - zeta * np.eye(game.d) - L_hat.T @ game.Rv @ L_hat]
+
     def build(tau: float) -> dict:
-        L_hat = res.L if not res.active else (1.0 - tau) * res.L
+        L_hat = L_hat_at(tau)
         witness = {"L_hat": _hex(L_hat), "Z_factor": [[float(x).hex() for x in row] for row in Y]}
         return _finish(
             game, "projection",
@@ -349,7 +525,8 @@ def certify_projection(game: ZeroSumLQGame, L_tilde: Any, *, zeta: float, kind: 
             {"active": res.active, "method": res.method, "solver": res.solver, "status": res.status,
              "relative_gap_float": res.relative_gap, "time": time.perf_counter() - t0})
 
-    return _try_margins(build, "projection")[0]
+    return _certified(build, "projection", slack=slack if res.active else None,
+                      uses_margin=bool(res.active))
 
 
 # ---------------------------------------------------------------------------
@@ -382,7 +559,7 @@ def _inertia_witness(A_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def certify_nonconvexity(game: ZeroSumLQGame | None = None, *, form: str = "K",
-                         fixed: Any = None, G1: Any = None, G2: Any = None) -> dict:
+                         fixed: Any = None, G1: Any = None, G2: Any = None) -> Certified:
     """Certificate of Lemma 2 (``lemma:nonconvex_nonconcave``): two
     stabilizing gains whose midpoint is not stabilizing.
 
@@ -425,7 +602,7 @@ def certify_nonconvexity(game: ZeroSumLQGame | None = None, *, form: str = "K",
              "z": [float(x).hex() for x in z]},
             {"midpoint_spectral_radius": spectral_radius(A_m), "time": time.perf_counter() - t0})
 
-    return _try_margins(build, "nonconvexity")[0]
+    return _certified(build, "nonconvexity", uses_margin=False)
 
 
 def search_nonconvexity(game: ZeroSumLQGame, *, form: str = "K", fixed: Any = None,
