@@ -193,12 +193,16 @@ def _first_margin(slack: Callable[[float], Sequence[np.ndarray]] | None) -> floa
 
 def _certified(build: Callable[[float], dict], what: str, *,
                slack: Callable[[float], Sequence[np.ndarray]] | None = None,
-               uses_margin: bool = True, sdp_check: dict | None = None) -> Certified:
+               uses_margin: bool = True, sdp_check: dict | None = None,
+               taus: Sequence[float] | None = None) -> Certified:
     """Build at the margin the float slack asks for and verify once; raise
     the margin (at most ``len(MARGIN_RETRIES)`` times) only if the exact
-    checker rejects it."""
-    tau0 = _first_margin(slack) if uses_margin else MARGINS[0]
-    taus = [tau0] + ([tau0 * f for f in MARGIN_RETRIES] if uses_margin else [])
+    checker rejects it.  ``taus`` gives the margins to try instead."""
+    if taus is not None:
+        taus = list(taus)
+    else:
+        tau0 = _first_margin(slack) if uses_margin else MARGINS[0]
+        taus = [tau0] + ([tau0 * f for f in MARGIN_RETRIES] if uses_margin else [])
     last = None
     for count, tau in enumerate(taus, start=1):
         cert = build(tau)
@@ -312,7 +316,8 @@ def _nash_witness(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray):
 
 @limit_blas_by_size
 def certify_nash(game: ZeroSumLQGame, K: Any = None, L: Any = None, *,
-                 solution: GameSolution | None = None, sdp_check: bool = False) -> Certified:
+                 solution: GameSolution | None = None, sdp_check: bool = False,
+                 digits: int | None = None) -> Certified:
     """Certificate that ``(K, L)`` (default ``(K*, L*)``) is an eps-Nash
     equilibrium and that the game's lower and upper values lie in
     ``[tr(P_lower Sigma0), tr(P_upper Sigma0)]``.
@@ -327,19 +332,37 @@ def certify_nash(game: ZeroSumLQGame, K: Any = None, L: Any = None, *,
     failed or disagreeing SDP does not block the certificate: the exact
     check decides.
 
+    With ``digits = N`` the witnesses are exact rationals beyond binary64
+    (:mod:`lqverify.certificates._refine`): the saddle gains (when ``K``,
+    ``L`` are not given) and both Riccati solutions are refined by Newton's
+    method with exactly computed residuals, the back-off is ``10^-(N+4)``
+    relative, and the certificate carries ``eps_bound = 10^-N
+    tr(P_upper Sigma0)``, which the checker verifies: ``eps / value <=
+    10^-N``, and ``P_lower <= P* <= P_upper`` that narrow.
+
     Raises
     ------
     NotCertifiedError
         ``Q - L^T Rv L`` is not positive definite (e.g. Case 2, where
         Assumption 1 (ii) fails), player 2's problem against ``K`` is
-        unbounded, or no margin works.
+        unbounded, no margin works, or (with ``digits``) the refinement
+        stalls or the given gains are too far from the saddle point for
+        ``eps <= 10^-N`` of the value.
     """
     t0 = time.perf_counter()
+    if digits is not None and not (isinstance(digits, int) and not isinstance(digits, bool)
+                                   and 1 <= digits <= 10_000):
+        raise InvalidOptionError(f"digits must be an integer from 1 to 10000; got {digits!r}")
+    given = K is not None and L is not None
+    sol = None
     if K is None or L is None:
         sol = solve_gare(game) if solution is None else solution
         K = sol.K if K is None else K
         L = sol.L if L is None else L
     K, L = validate_policy(game, K, L)
+    if digits is not None:
+        return _certify_nash_digits(game, K, L, digits, refine_saddle=not given,
+                                    P_star=None if sol is None else sol.P, t0=t0)
     P_lo, X_l, P_up, X_u, margin_ii = _nash_witness(game, K, L)
     producer: dict[str, Any] = {"method": "Riccati optima backed off along Stein directions",
                                 "lambda_min_Q_minus_LtRvL": margin_ii}
@@ -362,17 +385,109 @@ def certify_nash(game: ZeroSumLQGame, K: Any = None, L: Any = None, *,
         producer["time"] = time.perf_counter() - t0
         producer["eps_float"] = eps
         return _finish(
-            game, "nash",
-            "(K, L) is an eps-Nash equilibrium of the zero-sum LQ game with E[x0 x0^T] = "
-            "Sigma0, against all causal policies of the opponent: no policy of player 1 "
-            "lowers the expected cost below tr(P_lower Sigma0) when player 2 plays v = -L x, "
-            "no policy of player 2 raises it above tr(P_upper Sigma0) when player 1 plays "
-            "u = -K x; the lower and upper values of the game lie in [tr(P_lower Sigma0), "
-            "tr(P_upper Sigma0)] and eps = tr((P_upper - P_lower) Sigma0).",
+            game, "nash", _NASH_STATEMENT,
             {"K": _hex(K), "L": _hex(L)},
             {"P_lower": _hex(P_lower), "P_upper": _hex(P_upper)}, dict(producer))
 
     return _certified(build, "nash", slack=slack, sdp_check=sdp)
+
+
+_NASH_STATEMENT = (
+    "(K, L) is an eps-Nash equilibrium of the zero-sum LQ game with E[x0 x0^T] = "
+    "Sigma0, against all causal policies of the opponent: no policy of player 1 "
+    "lowers the expected cost below tr(P_lower Sigma0) when player 2 plays v = -L x, "
+    "no policy of player 2 raises it above tr(P_upper Sigma0) when player 1 plays "
+    "u = -K x; the lower and upper values of the game lie in [tr(P_lower Sigma0), "
+    "tr(P_upper Sigma0)] and eps = tr((P_upper - P_lower) Sigma0).")
+
+
+def _certify_nash_digits(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray, digits: int, *,
+                         refine_saddle: bool, P_star: np.ndarray | None, t0: float) -> Certified:
+    """The nash certificate with exact rational witnesses (``digits``)."""
+    import math
+    from fractions import Fraction
+
+    from . import _refine as mp
+
+    if not float(np.linalg.eigvalsh(game.Q - L.T @ game.Rv @ L)[0]) > 0:
+        raise NotCertifiedError("Q - L^T Rv L is not positive definite: no nash certificate "
+                                "exists for this L")
+    A, B, C, Q, Ru, Rv = (mp.to_exact(M) for M in (game.A, game.B, game.C, game.Q, game.Ru,
+                                                    game.Rv))
+    m1 = game.m1
+    grid = math.ceil((digits + 12) * math.log2(10)) + 8
+    res_tol = Fraction(1, 10 ** (digits + 12))
+    if refine_saddle:
+        BB = mp.to_exact(np.hstack([game.B, game.C]))
+        RR = mp.to_exact(np.block([[game.Ru, np.zeros((m1, game.m2))],
+                                   [np.zeros((game.m2, m1)), -game.Rv]]))
+        P0 = solve_gare(game).P if P_star is None else P_star
+        _, F, _ = mp.refine_dare(A, BB, Q, RR, P0, rtol=Fraction(1, 10 ** (digits + 8)),
+                                 what="the GARE (saddle gains)")
+        rows = F.tolist()
+        Kq = mp.round_to(fmpq_mat_rows(rows[:m1]), grid)
+        Lq = mp.round_to(fmpq_mat_rows(rows[m1:]), grid)
+    else:
+        Kq, Lq = mp.to_exact(K), mp.to_exact(L)
+    K_f, L_f = mp.to_float(Kq), mp.to_float(Lq)
+    inner = solve_inner(game, L_f)
+    upper = _upper_riccati(game, K_f)
+    A_L, Q_L = A - C * Lq, Q - Lq.transpose() * Rv * Lq
+    A_K, Q_K = A - B * Kq, Q + Kq.transpose() * Ru * Kq
+    P_L, F_l, res_l = mp.refine_dare(A_L, B, Q_L, Ru, inner.P, rtol=res_tol,
+                                     what="player 1's Riccati equation against L")
+    P_K, F_u, res_u = mp.refine_dare(A_K, C, Q_K, -Rv, upper.P, rtol=res_tol,
+                                     what="player 2's Riccati equation against K")
+    X_l = mp.to_exact(_stein_primal(SteinSolver(mp.to_float(A_L - B * F_l))))
+    X_u = mp.to_exact(_stein_primal(SteinSolver(mp.to_float(A_K - C * F_u))))
+    s_l = mp.max_abs(P_L) / mp.max_abs(X_l)
+    s_u = max(mp.max_abs(P_K), 1) / mp.max_abs(X_u)
+    fine = math.ceil((digits + 14) * math.log2(10)) + 8
+    sigma0 = mp.to_exact(game.Sigma0)
+
+    def build(tau: float) -> dict:
+        t = flint_fmpq(Fraction(tau))
+        P_lower = mp.round_to(P_L - X_l * (t * s_l), fine)
+        P_upper = mp.round_to(P_K + X_u * (t * s_u), fine)
+        upper_value = _trace(P_upper * sigma0)
+        eps_bound = upper_value * flint_fmpq(Fraction(1, 10 ** digits))
+        eps = _trace((P_upper - P_lower) * sigma0)
+        producer = {"method": "Riccati solutions refined by Newton's method with exact residuals, "
+                              "backed off along Stein directions (exact rational witnesses)",
+                    "digits": digits, "refined_saddle_gains": refine_saddle,
+                    "residual_lower": float(res_l), "residual_upper": float(res_u),
+                    "eps_float": float(eps), "time": time.perf_counter() - t0}
+        return _finish(game, "nash", _NASH_STATEMENT,
+                       {"K": mp.rational_strings(Kq), "L": mp.rational_strings(Lq),
+                        "eps_bound": _rational_str(eps_bound)},
+                       {"P_lower": mp.rational_strings(P_lower),
+                        "P_upper": mp.rational_strings(P_upper)}, producer)
+
+    taus = tuple(10.0 ** -(digits + k) for k in (4, 3, 2))
+    return _certified(build, f"nash (digits={digits})", taus=taus)
+
+
+def fmpq_mat_rows(rows: list) -> Any:
+    import flint
+
+    return flint.fmpq_mat(len(rows), len(rows[0]), [x for row in rows for x in row])
+
+
+def flint_fmpq(x: Any) -> Any:
+    import flint
+
+    return flint.fmpq(x.numerator, x.denominator)
+
+
+def _trace(M: Any) -> Any:
+    total = M[0, 0] * 0
+    for k in range(M.nrows()):
+        total += M[k, k]
+    return total
+
+
+def _rational_str(q: Any) -> str:
+    return str(q.p) if q.q == 1 else f"{q.p}/{q.q}"
 
 
 def _sdp_cross_check(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray, P_lo: np.ndarray,
@@ -412,8 +527,8 @@ def _sdp_cross_check(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray, P_lo: np
 
 
 @limit_blas_by_size
-def certify_inner_bound(game: ZeroSumLQGame, L: Any, *, solution: GameSolution | None = None
-                        ) -> Certified:
+def certify_inner_bound(game: ZeroSumLQGame, L: Any, *, solution: GameSolution | None = None,
+                        digits: int | None = None) -> Certified:
     """Certificate of Lemma 7 (``lemma:optim_of_KL``) at ``L``:
     ``Q - L^T Rv L <= P_L* <= P*``.
 
@@ -422,25 +537,141 @@ def certify_inner_bound(game: ZeroSumLQGame, L: Any, *, solution: GameSolution |
     lower bound ``P_star_lower <= P*`` from the lower half of a nash
     certificate at ``L*``.
 
+    The binary64 witnesses are tried first; when they cannot resolve
+    ``lambda_min(P* - P_L*)`` (the order ``P_star_lower >= P_hat`` fails at
+    every margin), or when ``digits`` is given, the witnesses are exact
+    rationals refined beyond binary64 (:mod:`._refine`): ``P_L*`` and
+    ``P*``'s lower bound by Newton's method with exact residuals, ``K(L)``
+    and ``L*`` as refined rationals, back-offs of ``10^-(digits+4)``
+    (``digits`` runs through :data:`INNER_BOUND_DIGITS` in that fallback).
+
     Raises
     ------
     NotCertifiedError
-        ``L`` is not in ``Omega_`` or too close to ``L*`` for the margin
-        ``P* - P_L*`` to survive rounding ("not certified").
+        ``L`` is not in ``Omega_``, or too close to ``L*`` for the margin
+        ``P* - P_L*`` to be resolved even by the refined witnesses ("not
+        certified").
     """
     t0 = time.perf_counter()
+    if digits is not None and not (isinstance(digits, int) and not isinstance(digits, bool)
+                                   and 1 <= digits <= 10_000):
+        raise InvalidOptionError(f"digits must be an integer from 1 to 10000; got {digits!r}")
     _, L = validate_policy(game, np.zeros((game.m1, game.d)), L)
     margin = float(np.linalg.eigvalsh(game.Q - L.T @ game.Rv @ L)[0])
     if not margin > 0:
         raise NotCertifiedError(
             f"L is not in Omega_ (lambda_min(Q - L^T Rv L) = {margin:.6g}); Lemma 7 needs it")
     sol = solve_gare(game) if solution is None else solution
+    margin_star = float(np.linalg.eigvalsh(game.Q - sol.L.T @ game.Rv @ sol.L)[0])
+    if not margin_star > 0:
+        raise NotCertifiedError(
+            f"Q - L*^T Rv L* is not positive definite (lambda_min = {margin_star:.6g}): the lower "
+            "bound P_star_lower <= P* comes from player 1's problem against L*, which needs L* in "
+            "Omega_ (Assumption 1 (ii)); no inner-bound certificate exists for this game")
+    if digits is not None:
+        return _certify_inner_bound_digits(game, L, sol, digits, t0=t0, fallback=False)
+    try:
+        return _certify_inner_bound_binary64(game, L, sol, t0=t0)
+    except _UnresolvedGap as exc:
+        first = str(exc)
+    last: NotCertifiedError | None = None
+    for digits in INNER_BOUND_DIGITS:
+        try:
+            return _certify_inner_bound_digits(game, L, sol, digits, t0=t0, fallback=True)
+        except NotCertifiedError as exc:
+            last = exc
+    raise NotCertifiedError(f"{first}; with exact rational witnesses ({INNER_BOUND_DIGITS[-1]} "
+                            f"digits): {last}") from None
+
+
+class _UnresolvedGap(NotCertifiedError):
+    """Binary64 witnesses cannot resolve ``lambda_min(P* - P_L*)``."""
+
+
+#: Digits of the refined witnesses tried, in turn, when binary64 ones cannot
+#: resolve the margins (``lambda_min(P* - P_L*)``, or ``P_L* - Q_L`` nearly
+#: singular as in DAREX 13, where its smallest pivot is 3e-27).
+INNER_BOUND_DIGITS = (30, 60)
+
+
+def _certify_inner_bound_digits(game: ZeroSumLQGame, L: np.ndarray, sol: GameSolution,
+                                digits: int, *, t0: float, fallback: bool) -> Certified:
+    """Lemma 7's certificate with exact rational witnesses."""
+    import math
+    from fractions import Fraction
+
+    from . import _refine as mp
+
+    A, B, C, Q, Ru, Rv = (mp.to_exact(M) for M in (game.A, game.B, game.C, game.Q, game.Ru,
+                                                    game.Rv))
+    m1 = game.m1
+    grid = math.ceil((digits + 12) * math.log2(10)) + 8
+    fine = math.ceil((digits + 14) * math.log2(10)) + 8
+    res_tol = Fraction(1, 10 ** (digits + 12))
+    Lq = mp.to_exact(L)
+    # player 1's Riccati equation against L: P_L* and K(L), refined
+    A_L, Q_L = A - C * Lq, Q - Lq.transpose() * Rv * Lq
+    inner = solve_inner(game, L)
+    P_L, F, res_l = mp.refine_dare(A_L, B, Q_L, Ru, inner.P, rtol=res_tol,
+                                   what="player 1's Riccati equation against L")
+    Kq = mp.round_to(F, grid)
+    A_cl = mp.to_float(A_L - B * Kq)
+    stein = SteinSolver(A_cl)
+    X = mp.to_exact(_stein_dual(stein))
+    Z = mp.to_exact(_stein_primal(stein))
+    # L*, refined from the GARE, and player 1's Riccati solution against it
+    BB = mp.to_exact(np.hstack([game.B, game.C]))
+    RR = mp.to_exact(np.block([[game.Ru, np.zeros((m1, game.m2))],
+                               [np.zeros((game.m2, m1)), -game.Rv]]))
+    _, F_star, _ = mp.refine_dare(A, BB, Q, RR, sol.P, rtol=Fraction(1, 10 ** (digits + 8)),
+                                  what="the GARE (L*)")
+    L_star = mp.round_to(fmpq_mat_rows(F_star.tolist()[m1:]), grid)
+    A_s, Q_s = A - C * L_star, Q - L_star.transpose() * Rv * L_star
+    P_s, F_s, res_s = mp.refine_dare(A_s, B, Q_s, Ru, sol.P, rtol=res_tol,
+                                     what="player 1's Riccati equation against L*")
+    X_s = mp.to_exact(_stein_primal(SteinSolver(mp.to_float(A_s - B * F_s))))
+    sc = mp.max_abs(P_L) / mp.max_abs(Z)
+    sc_s = mp.max_abs(P_s) / mp.max_abs(X_s)
+    gap = float(np.linalg.eigvalsh(mp.to_float(P_s - P_L))[0])
+
+    def build(tau: float) -> dict:
+        t = flint_fmpq(Fraction(tau))
+        P_hat = mp.round_to(P_L + Z * (t * sc), fine)
+        P_L_lower = mp.round_to(P_L - Z * (t * sc), fine)
+        P_star_lower = mp.round_to(P_s - X_s * (t * sc_s), fine)
+        return _finish(
+            game, "inner-bound", _INNER_BOUND_STATEMENT,
+            {"L": _hex(L)},
+            {"K": mp.rational_strings(Kq), "X": mp.rational_strings(X),
+             "P_hat": mp.rational_strings(P_hat), "P_L_lower": mp.rational_strings(P_L_lower),
+             "nash_L": mp.rational_strings(L_star),
+             "P_star_lower": mp.rational_strings(P_star_lower)},
+            {"method": "Riccati solutions refined by Newton's method with exact residuals "
+                       "(exact rational witnesses)" + (" after binary64 ones could not resolve "
+                                                       "lambda_min(P* - P_L*)" if fallback else ""),
+             "digits": digits, "residuals": [float(res_l), float(res_s)],
+             "lambda_min_Pstar_minus_PL_float": gap, "time": time.perf_counter() - t0})
+
+    taus = tuple(10.0 ** -(digits + k) for k in (4, 3, 2))
+    return _certified(build, f"inner-bound (digits={digits})", taus=taus)
+
+
+_INNER_BOUND_STATEMENT = (
+    "Lemma 7 (lemma:optim_of_KL) at the given L: Q - L^T Rv L <= P_L* <= P*, where "
+    "x0^T P_L* x0 is the optimal cost of player 1 against v = -L x and x0^T P* x0 is "
+    "the lower value of the game from x0.")
+
+
+def _certify_inner_bound_binary64(game: ZeroSumLQGame, L: np.ndarray, sol: GameSolution, *,
+                                  t0: float) -> Certified:
+    """Lemma 7's certificate with binary64 witnesses."""
     inner = solve_inner(game, L)
     K = inner.K
     X = _stein_dual(inner.stein)
     Z = _stein_primal(inner.stein)
     P_KL_ = inner.P
-    Ps_lo, X_s, _, _, _ = _nash_witness(game, sol.K, sol.L)
+    inner_star = solve_inner(game, sol.L)
+    Ps_lo, X_s = inner_star.P, _stein_primal(inner_star.stein)
     sc = np.linalg.norm(P_KL_, 2) / np.linalg.norm(Z, 2)
     sc_s = np.linalg.norm(Ps_lo, 2) / np.linalg.norm(X_s, 2)
     gap = float(np.linalg.eigvalsh(Ps_lo - P_KL_)[0])
@@ -453,23 +684,34 @@ def certify_inner_bound(game: ZeroSumLQGame, L: Any, *, solution: GameSolution |
                 symmetrize(Ps_lo - tau * sc_s * X_s))
 
     def slack(tau: float) -> list[np.ndarray]:
+        # (not P_star_lower - P_hat: it shrinks as tau grows; checked below)
         P_hat, P_L_lower, P_star_lower = witnesses(tau)
         return [P_hat - A_cl.T @ P_hat @ A_cl - Q_KL, _m_lower(game, P_L_lower, L),
-                P_L_lower - Q_L, _m_lower(game, P_star_lower, sol.L), P_star_lower - P_hat]
+                P_L_lower - Q_L, _m_lower(game, P_star_lower, sol.L)]
+
+    tau = _first_margin(slack)
+    P_hat, _, P_star_lower = witnesses(tau)
+    resolved = _scaled_lambda_min(P_star_lower - P_hat) >= _slack_target(game.d)
+    if not resolved:
+        raise _UnresolvedGap(
+            f"inner-bound: binary64 witnesses cannot resolve lambda_min(P* - P_L*) = {gap:.3g} "
+            f"(at the margin {tau:g} the order P_star_lower >= P_hat is below rounding)")
 
     def build(tau: float) -> dict:
         P_hat, P_L_lower, P_star_lower = witnesses(tau)
         return _finish(
-            game, "inner-bound",
-            "Lemma 7 (lemma:optim_of_KL) at the given L: Q - L^T Rv L <= P_L* <= P*, where "
-            "x0^T P_L* x0 is the optimal cost of player 1 against v = -L x and x0^T P* x0 is "
-            "the lower value of the game from x0.",
+            game, "inner-bound", _INNER_BOUND_STATEMENT,
             {"L": _hex(L)},
             {"K": _hex(K), "X": _hex(X), "P_hat": _hex(P_hat), "P_L_lower": _hex(P_L_lower),
              "nash_L": _hex(sol.L), "P_star_lower": _hex(P_star_lower)},
             {"lambda_min_Pstar_minus_PL_float": gap, "time": time.perf_counter() - t0})
 
-    return _certified(build, "inner-bound", slack=slack)
+    try:
+        return _certified(build, "inner-bound", taus=[tau] + [tau * f for f in MARGIN_RETRIES])
+    except NotCertifiedError as exc:
+        if "P_star_lower_above_P_hat" in str(exc):
+            raise _UnresolvedGap(str(exc)) from None
+        raise
 
 
 # ---------------------------------------------------------------------------

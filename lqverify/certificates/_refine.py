@@ -1,0 +1,175 @@
+r"""Multiprecision witnesses for the producer: Riccati solutions refined
+beyond binary64 by Newton's method with exactly computed residuals.
+
+Every equation the certificates need is one discrete algebraic Riccati
+equation (DARE) with a possibly indefinite input weight,
+
+.. math::
+
+    \mathcal R(P) = Q + A^T P A - A^T P B\,S^{-1} B^T P A - P = 0,
+    \qquad S = R + B^T P B,
+
+the game's GARE (``equ:GARE``: ``B = [B C]``, ``R = diag(Ru, -Rv)``),
+player 1's inner equation for a fixed ``L`` (``equ:Inner_Riccati``:
+``A - C L``, ``B``, ``Q - L^T Rv L``, ``Ru``) and player 2's against a fixed
+``K`` (``A - B K``, ``C``, ``Q + K^T Ru K``, ``-Rv``).  Its Fréchet
+derivative at ``P`` is ``X -> A_F^T X A_F - X`` with the closed loop
+``A_F = A - B F``, ``F = S^-1 B^T P A`` (the terms in ``dF`` cancel), so a
+Newton step solves the Stein equation
+
+.. math::
+
+    \Delta - A_F^T \Delta A_F = \mathcal R(P).
+
+Here ``R(P)`` is computed **exactly** in rational arithmetic (FLINT), and
+only the correction ``Delta`` is solved in binary64
+(:class:`lqverify.riccati.SteinSolver`) and added exactly: mixed-precision
+Newton (iterative refinement).  Each step gains about
+``-log10(kappa u)`` digits (``u = 2^-53``, ``kappa`` the conditioning of
+the Stein operator) until the requested residual is reached; nothing here
+is trusted -- the checker re-derives every claimed inequality exactly.
+
+This module is the producer's (it uses numpy); the checker never imports it.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from typing import Iterable
+
+import flint
+import numpy as np
+
+from ..errors import NotCertifiedError
+from ..riccati import SteinSolver
+
+__all__ = ["to_exact", "to_float", "exact_dare_residual", "refine_dare", "gains", "round_to",
+           "rational_strings", "max_abs"]
+
+fmpq = flint.fmpq
+fmpq_mat = flint.fmpq_mat
+
+
+def to_exact(M: np.ndarray | Iterable) -> fmpq_mat:
+    """The binary64 matrix ``M`` as exact rationals."""
+    M = np.atleast_2d(np.asarray(M, dtype=float))
+    flat = [fmpq(*float(x).as_integer_ratio()) for x in M.ravel()]
+    return fmpq_mat(M.shape[0], M.shape[1], flat)
+
+
+def to_float(M: fmpq_mat) -> np.ndarray:
+    """Nearest binary64 matrix (each entry correctly rounded)."""
+    return np.array([[int(x.p) / int(x.q) for x in row] for row in M.tolist()], dtype=float)
+
+
+def max_abs(M: fmpq_mat) -> fmpq:
+    """``max |m_ij|``, exactly."""
+    best = fmpq(0)
+    for x in M.entries():
+        if abs(x) > best:
+            best = abs(x)
+    return best
+
+
+def round_to(M: fmpq_mat, bits: int) -> fmpq_mat:
+    """``M`` rounded entrywise to the dyadic grid ``2^-bits`` (keeps the
+    witnesses' integers small; the rounding is part of what is checked)."""
+    scale = 1 << bits
+    flat = []
+    for x in M.entries():
+        p, q = int(x.p), int(x.q)
+        flat.append(fmpq((2 * p * scale + q) // (2 * q), scale))
+    return fmpq_mat(M.nrows(), M.ncols(), flat)
+
+
+def _sym(M: fmpq_mat) -> fmpq_mat:
+    return (M + M.transpose()) * fmpq(1, 2)
+
+
+def gains(A: fmpq_mat, B: fmpq_mat, R: fmpq_mat, P: fmpq_mat) -> fmpq_mat:
+    """``F = (R + B^T P B)^-1 B^T P A``, exactly."""
+    Bt = B.transpose()
+    return (R + Bt * P * B).inv() * (Bt * P * A)
+
+
+def exact_dare_residual(A: fmpq_mat, B: fmpq_mat, Q: fmpq_mat, R: fmpq_mat,
+                        P: fmpq_mat) -> tuple[fmpq_mat, fmpq_mat]:
+    """``(R(P), F)``: the exact DARE residual of the module docstring and the
+    gain ``F`` at ``P``."""
+    F = gains(A, B, R, P)
+    At = A.transpose()
+    PA = P * A
+    # A^T P A - A^T P B F = A^T P (A - B F)
+    res = Q + At * (PA - P * B * F) - P
+    return _sym(res), F
+
+
+def refine_dare(A: fmpq_mat, B: fmpq_mat, Q: fmpq_mat, R: fmpq_mat, P0: np.ndarray | fmpq_mat, *,
+                rtol: float | Fraction, max_steps: int = 30, what: str = "Riccati equation"
+                ) -> tuple[fmpq_mat, fmpq_mat, fmpq]:
+    """Refine a binary64 solution ``P0`` of the DARE until
+    ``max|R(P)| <= rtol max|P|`` (exactly).
+
+    Parameters
+    ----------
+    A, B, Q, R : fmpq_mat
+        The equation's data, exact (e.g. :func:`to_exact` of binary64 data,
+        or a closed loop with a refined gain).
+    P0 : ndarray or fmpq_mat
+        An approximate stabilizing solution (e.g. from :func:`lqverify.solve_gare`).
+    rtol : float or Fraction
+        The relative residual to reach (may be far below binary64's 1e-16).
+    max_steps : int
+        Newton steps allowed.
+
+    Returns
+    -------
+    P : fmpq_mat
+        The refined solution (exactly symmetric).
+    F : fmpq_mat
+        The gain at ``P``.
+    residual : fmpq
+        ``max|R(P)| / max|P|``, exactly.
+
+    Raises
+    ------
+    NotCertifiedError
+        If the residual stops decreasing (the solution is not stabilizing or
+        the Stein operator too ill-conditioned for binary64 corrections).
+    """
+    import math
+
+    Aq, Bq, Qq, Rq = A, B, Q, R
+    P = _sym(P0 if isinstance(P0, fmpq_mat) else to_exact(P0))
+    target = Fraction(rtol)
+    # P is kept on a dyadic grid 2^-20 finer than the target residual, so
+    # its integers stay small (a correction's float adds up to 53 new bits
+    # at an arbitrary exponent otherwise)
+    scale0 = float(max_abs(P)) or 1.0
+    bits = max(60, math.ceil(-math.log2(float(target) * scale0)) + 20)
+    P = round_to(P, bits)
+    prev = None
+    for _ in range(max_steps + 1):
+        res, F = exact_dare_residual(Aq, Bq, Qq, Rq, P)
+        scale = max_abs(P)
+        rel = max_abs(res) / scale if scale != 0 else max_abs(res)
+        if Fraction(int(rel.p), int(rel.q)) <= target:
+            return P, F, rel
+        if prev is not None and not rel < prev * fmpq(1, 2):
+            break
+        prev = rel
+        A_F = to_float(Aq - Bq * F)
+        delta = SteinSolver(A_F).solve_transposed(to_float(res))
+        if not np.all(np.isfinite(delta)):
+            break
+        P = round_to(_sym(P + to_exact((delta + delta.T) / 2)), bits)
+    raise NotCertifiedError(
+        f"{what}: Newton refinement with exact residuals stalled at relative residual "
+        f"{float(prev) if prev is not None else float('nan'):.3g} (asked {float(target):.3g}); "
+        "the solution may not be stabilizing, or the equation is too ill-conditioned for "
+        "binary64 corrections")
+
+
+def rational_strings(M: fmpq_mat) -> list[list[str]]:
+    """Rows of ``"p/q"`` (or ``"p"``) strings: the certificate's exact form."""
+    return [[str(x.p) if x.q == 1 else f"{x.p}/{x.q}" for x in row] for row in M.tolist()]
