@@ -351,8 +351,11 @@ def _cmd_certify(args: argparse.Namespace) -> int:
 
 def _cmd_verify(args: argparse.Namespace) -> int:
     from .certificates.checker import verify
+    from .certificates.format import CheckerLimits
 
-    report = verify(Path(args.certificate))
+    given = {name: getattr(args, name) for name in ("max_bytes", "max_dim", "max_digits")}
+    limits = CheckerLimits(**{name: value for name, value in given.items() if value is not None})
+    report = verify(Path(args.certificate), limits=limits)
     if args.json:
         print(json.dumps(report.to_dict(), indent=1))
     else:
@@ -487,6 +490,14 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("verify", help="check a certificate in exact arithmetic")
     p.add_argument("certificate", metavar="CERT.json")
     p.add_argument("--json", action="store_true")
+    # The checker's limits (certificates.format.CheckerLimits; the defaults
+    # are stated here so that building the parser does not import FLINT).
+    p.add_argument("--max-bytes", dest="max_bytes", type=_positive_int, default=None, metavar="N",
+                   help="read at most N bytes (default 67108864, 64 MiB)")
+    p.add_argument("--max-dim", dest="max_dim", type=_positive_int, default=None, metavar="N",
+                   help="largest d, m1, m2 and Z_factor width (default 2000)")
+    p.add_argument("--max-digits", dest="max_digits", type=_positive_int, default=None, metavar="N",
+                   help="longest number, in characters (default 1000000)")
     p.set_defaults(func=_cmd_verify)
 
     p = sub.add_parser("report", help="run the property checks and write theorem-checks.md")

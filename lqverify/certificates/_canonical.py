@@ -13,8 +13,8 @@ from decimal import Decimal
 from fractions import Fraction
 from typing import Any, Mapping
 
-from ._errors import _describe, _fail
-from ._numbers import _is_number_string, canonical_number, encode_number, to_fraction
+from ._errors import CheckerLimits, _describe, _fail
+from ._numbers import _BIG_BITS, _Reject, _exact, _int_text, _is_number_string, encode_number
 from ._schema import GAME_KEYS, TOP_LEVEL_KEYS, _check_keys
 from .exact import fmpq, fmpz
 
@@ -26,6 +26,15 @@ __all__ = [
     "seal",
     "dumps_certificate",
 ]
+
+
+def _text(x: Any, path: str) -> str:
+    """The canonical text of a number (no digit limit: the parser has
+    applied the limits before a fingerprint is computed)."""
+    try:
+        return _exact(x)[1]
+    except _Reject as exc:
+        raise exc.error(path) from None
 
 
 def _canonical_matrix(rows: Any, path: str, *, allow_empty_columns: bool) -> dict:
@@ -46,7 +55,10 @@ def _canonical_matrix(rows: Any, path: str, *, allow_empty_columns: bool) -> dic
                 path,
             )
         for j, x in enumerate(row):
-            entries.append(canonical_number(to_fraction(x, path=f"{path}[{i}][{j}]")))
+            try:
+                entries.append(_exact(x)[1])
+            except _Reject as exc:
+                raise exc.error(f"{path}[{i}][{j}]") from None
     if ncols == 0 and not allow_empty_columns:
         raise _fail(f"{path} has empty rows; a matrix needs at least one column", path)
     return {"shape": [len(rows), ncols], "entries": entries}
@@ -63,7 +75,7 @@ def canonical_value(value: Any, path: str = "value") -> Any:
         out = {}
         for key, item in value.items():
             if not isinstance(key, str):
-                raise _fail(f"{path}: object keys must be strings; found {key!r}", path)
+                raise _fail(f"{path}: object keys must be strings; found {_describe(key)}", path)
             out[key] = canonical_value(item, f"{path}.{key}")
         return out
     if isinstance(value, (list, tuple)):
@@ -76,11 +88,11 @@ def canonical_value(value: Any, path: str = "value") -> Any:
                 raise _fail(f"{path}[{i}]: a vector's entries must be numbers; found {_describe(item)}", path)
         return {
             "shape": [len(value)],
-            "entries": [canonical_number(to_fraction(x, path=f"{path}[{i}]")) for i, x in enumerate(value)],
+            "entries": [_text(x, f"{path}[{i}]") for i, x in enumerate(value)],
         }
     if isinstance(value, str) and not _is_number_string(value):
         return value
-    return canonical_number(to_fraction(value, path=path))
+    return _text(value, path)
 
 
 def canonical_json(obj: Any) -> str:
@@ -138,7 +150,7 @@ def content_fingerprint(cert: Mapping[str, Any]) -> str:
     )
 
 
-def seal(cert: Mapping[str, Any]) -> dict[str, Any]:
+def seal(cert: Mapping[str, Any], *, limits: CheckerLimits | None = None) -> dict[str, Any]:
     """Fill in ``game_sha256`` and ``content_sha256`` and validate.
 
     Parameters
@@ -147,6 +159,9 @@ def seal(cert: Mapping[str, Any]) -> dict[str, Any]:
         A certificate without (or with stale) fingerprints: ``format``,
         ``version``, ``claim``, ``statement``, ``game``, ``parameters``,
         ``witness``, ``producer``.
+    limits : CheckerLimits, optional, keyword-only
+        The limits the validation applies (default :data:`DEFAULT_LIMITS`,
+        the checker's).
 
     Returns
     -------
@@ -160,7 +175,8 @@ def seal(cert: Mapping[str, Any]) -> dict[str, Any]:
     ------
     CertificateFormatError
         If the sealed certificate is not structurally valid, so a producer
-        never writes a file the checker rejects as malformed.
+        never writes a file the checker rejects as malformed
+        (:class:`CertificateLimitError` if it is beyond ``limits``).
     """
     if not isinstance(cert, Mapping):
         raise _fail(f"certificate must be an object; found {_describe(cert)}")
@@ -171,7 +187,7 @@ def seal(cert: Mapping[str, Any]) -> dict[str, Any]:
     ordered.update({k: v for k, v in sealed.items() if k not in ordered})
     from .format import parse_certificate  # format imports this module
 
-    parse_certificate(ordered)
+    parse_certificate(ordered, limits=limits)
     return ordered
 
 
@@ -187,14 +203,37 @@ def _json_default(value: Any) -> Any:
     raise TypeError(f"cannot encode a {type(value).__name__} in a certificate")
 
 
-def dumps_certificate(cert: Mapping[str, Any], *, indent: int | None = 1) -> str:
+def _json_ready(value: Any) -> Any:
+    """``value`` with every integer too long for Python's int-to-str
+    conversion replaced by its exact decimal string (same number, same
+    canonical form, so the fingerprints do not change)."""
+    if isinstance(value, int) and not isinstance(value, bool):
+        return _int_text(value) if value.bit_length() >= _BIG_BITS else value
+    if isinstance(value, Mapping):
+        return {key: _json_ready(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_ready(item) for item in value]
+    return value
+
+
+def dumps_certificate(cert: Mapping[str, Any], *, indent: int | None = 1,
+                      limits: CheckerLimits | None = None) -> str:
     """Validate a (sealed) certificate and serialize it as JSON text.
 
     ``Fraction``/``fmpq``/``fmpz``/``Decimal`` values become exact ``"p/q"``
     strings and numpy values plain lists/numbers; floats stay JSON floats
-    (exact: ``json`` writes ``repr``, which round-trips).
+    (exact: ``json`` writes ``repr``, which round-trips); an integer over
+    Python's int-to-str limit (4,300 digits) becomes its exact decimal
+    string.  ``limits`` as for :func:`seal`.
     """
     from .format import parse_certificate  # format imports this module
 
-    parse_certificate(cert)
-    return json.dumps(cert, indent=indent, allow_nan=False, default=_json_default) + "\n"
+    parse_certificate(cert, limits=limits)
+    try:
+        text = json.dumps(cert, indent=indent, allow_nan=False, default=_json_default)
+    except ValueError as exc:  # an int beyond sys.get_int_max_str_digits()
+        if "digits" not in str(exc):
+            raise
+        text = json.dumps(_json_ready(cert), indent=indent, allow_nan=False,
+                          default=lambda v: _json_ready(_json_default(v)))
+    return text + "\n"

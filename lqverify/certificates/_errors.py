@@ -1,5 +1,5 @@
-"""The certificate modules' error class (private; the public names are
-re-exported by :mod:`lqverify.certificates.format`).
+"""The certificate modules' errors and the checker's limits (private; the
+public names are re-exported by :mod:`lqverify.certificates.format`).
 
 :class:`CertificateFormatError` derives from
 :class:`lqverify.errors.LQVerifyError` when the modules are loaded as
@@ -13,10 +13,11 @@ local stand-in class.  Standard library only.
 from __future__ import annotations
 
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
-__all__ = ["CertificateFormatError"]
+__all__ = ["CertificateFormatError", "CertificateLimitError", "CheckerLimits", "DEFAULT_LIMITS"]
 
 
 def _resolve_base_error() -> type[Exception]:
@@ -74,8 +75,95 @@ class CertificateFormatError(_LQVerifyError, ValueError):
         self.path = path
 
 
+class CertificateLimitError(CertificateFormatError):
+    """A certificate is beyond the checker's limits (:class:`CheckerLimits`):
+    too many bytes, a dimension above ``max_dim`` or a number longer than
+    ``max_digits``.  It is not a judgement of the certificate, which was
+    not checked; the message says which limit and how to raise it.  A
+    :class:`CertificateFormatError` (exit status 2).
+
+    Attributes
+    ----------
+    limit : str
+        ``"max_bytes"``, ``"max_dim"`` or ``"max_digits"``.
+    path : str or None
+        The field path, if known.
+    """
+
+    def __init__(self, message: str, *, limit: str, path: str | None = None):
+        super().__init__(message, path=path)
+        self.limit = limit
+
+
+RAISE_LIMITS_HINT = "raise with --max-bytes / --max-dim / --max-digits"
+
+
+@dataclass(frozen=True, kw_only=True)
+class CheckerLimits:
+    """What the checker agrees to read; anything beyond is refused with a
+    :class:`CertificateLimitError` before the work it would cost is done.
+
+    The defaults admit every certificate lqverify produces up to ``d = 500``
+    (a ``d = 500`` *nash* certificate is about 30 MB) with room to spare;
+    raise them for larger inputs (``--max-bytes``, ``--max-dim``,
+    ``--max-digits`` on the command line).  Keyword-only.
+
+    Attributes
+    ----------
+    max_bytes : int
+        The largest file or text read, in bytes (default 64 MiB =
+        67,108,864).  A file is read in one call of at most ``max_bytes + 1``
+        bytes, so an endless input (``/dev/zero``) is refused quickly.
+    max_dim : int
+        The largest free dimension: ``d`` (rows of ``game.A``), ``m1``
+        (columns of ``game.B``), ``m2`` (columns of ``game.C``) and the
+        number ``r`` of columns of ``witness.Z_factor`` (default 2000); every
+        other dimension is fixed by these.
+    max_digits : int
+        The longest number, in characters of its text (sign included): a
+        JSON integer literal or a number string (``"p/q"``, hex); a number
+        given in memory (``int``, ``Fraction``, ``fmpq``) is measured by its
+        canonical ``"p/q"`` text (default 1,000,000).  JSON float literals
+        are not limited: whatever their length, one is read in linear time
+        as a binary64 value.
+    """
+
+    max_bytes: int = 64 * 1024 * 1024
+    max_dim: int = 2000
+    max_digits: int = 1_000_000
+
+    def __post_init__(self) -> None:
+        for name in ("max_bytes", "max_dim", "max_digits"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"CheckerLimits.{name} must be a positive integer; got {value!r}")
+
+
+DEFAULT_LIMITS = CheckerLimits()
+
+
+def _beyond(what: str, limit: str, path: str | None = None) -> CertificateLimitError:
+    """``beyond the checker's limits (<what>); raise with ...``."""
+    return CertificateLimitError(f"beyond the checker's limits ({what}); {RAISE_LIMITS_HINT}",
+                                 limit=limit, path=path)
+
+
+def _prefixed(exc: CertificateFormatError, prefix: str) -> CertificateFormatError:
+    """The same error (same class and attributes) with ``prefix: `` in front
+    of its message."""
+    new = type(exc).__new__(type(exc))
+    new.__dict__.update(exc.__dict__)
+    new.args = (f"{prefix}: {exc}",)
+    return new
+
+
 def _fail(message: str, path: str | None = None) -> CertificateFormatError:
     return CertificateFormatError(message, path=path)
+
+
+def _shown(text: str, limit: int = 40) -> str:
+    """``repr(text)``, shortened to about ``limit`` characters."""
+    return repr(text if len(text) <= limit else text[: limit - 3] + "...")
 
 
 def _describe(value: Any) -> str:
@@ -84,12 +172,15 @@ def _describe(value: Any) -> str:
     if isinstance(value, bool):
         return f"the boolean {str(value).lower()}"
     if isinstance(value, str):
-        shown = value if len(value) <= 40 else value[:37] + "..."
-        return f"the string {shown!r}"
+        return f"the string {_shown(value)}"
     if isinstance(value, Mapping):
         return "an object"
     if isinstance(value, (list, tuple)):
         return f"a list of length {len(value)}"
-    if isinstance(value, (int, float)):
+    if isinstance(value, int):
+        bits = abs(value).bit_length()
+        # repr of an int over 4,300 digits raises (int_max_str_digits)
+        return f"the number {value!r}" if bits <= 128 else f"an integer of {bits} bits"
+    if isinstance(value, float):
         return f"the number {value!r}"
     return f"a {type(value).__name__}"

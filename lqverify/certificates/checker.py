@@ -131,7 +131,14 @@ from .exact import (  # noqa: E402
     block,
     asymmetry,
 )
-from .format import CertificateFormatError, Certificate, parse_certificate  # noqa: E402
+from .format import (  # noqa: E402
+    DEFAULT_LIMITS,
+    Certificate,
+    CertificateFormatError,
+    CertificateLimitError,
+    CheckerLimits,
+    parse_certificate,
+)
 
 __all__ = ["Check", "VerificationReport", "verify", "main"]
 
@@ -598,7 +605,7 @@ _CLAIM_CHECKERS = {
 }
 
 
-def verify(cert: Any, *, method: str = "auto") -> VerificationReport:
+def verify(cert: Any, *, method: str = "auto", limits: CheckerLimits | None = None) -> VerificationReport:
     """Verify a certificate exactly.
 
     Parameters
@@ -612,6 +619,10 @@ def verify(cert: Any, *, method: str = "auto") -> VerificationReport:
         inconclusive), or one method alone.  Every method is exact; they
         give the same verdicts (``"bound"`` alone may fail to prove a
         singular or nearly singular matrix definite).
+    limits : CheckerLimits, optional, keyword-only
+        The most bytes, the largest dimension and the longest number read
+        (default :data:`~lqverify.certificates.format.DEFAULT_LIMITS`);
+        beyond them the certificate is refused unread.
 
     Returns
     -------
@@ -622,7 +633,8 @@ def verify(cert: Any, *, method: str = "auto") -> VerificationReport:
     ------
     CertificateFormatError
         If the input is not a structurally valid version-1 certificate or
-        a fingerprint does not match.
+        a fingerprint does not match (:class:`CertificateLimitError`, a
+        subclass, if it is beyond ``limits``).
 
     Examples
     --------
@@ -632,7 +644,7 @@ def verify(cert: Any, *, method: str = "auto") -> VerificationReport:
     """
     if method not in ("auto", "bound", "ldl"):
         raise ValueError(f"method must be 'auto', 'bound' or 'ldl'; got {method!r}")
-    parsed = cert if isinstance(cert, Certificate) else parse_certificate(cert)
+    parsed = cert if isinstance(cert, Certificate) else parse_certificate(cert, limits=limits)
     out = _Checks(method)
     derived: dict[str, Any] = {}
     conclusion = _CLAIM_CHECKERS[parsed.claim](parsed, out, derived)
@@ -653,8 +665,36 @@ def verify(cert: Any, *, method: str = "auto") -> VerificationReport:
     )
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, found {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, found {text!r}")
+    return value
+
+
+def add_limit_options(parser: argparse.ArgumentParser) -> None:
+    """``--max-bytes``, ``--max-dim``, ``--max-digits`` (the fields of
+    :class:`~lqverify.certificates.format.CheckerLimits`), shared with
+    ``lqverify verify``."""
+    parser.add_argument("--max-bytes", type=_positive_int, default=DEFAULT_LIMITS.max_bytes, metavar="N",
+                        help=f"read at most N bytes (default {DEFAULT_LIMITS.max_bytes}, 64 MiB)")
+    parser.add_argument("--max-dim", type=_positive_int, default=DEFAULT_LIMITS.max_dim, metavar="N",
+                        help=f"largest d, m1, m2 and Z_factor width (default {DEFAULT_LIMITS.max_dim})")
+    parser.add_argument("--max-digits", type=_positive_int, default=DEFAULT_LIMITS.max_digits, metavar="N",
+                        help=f"longest number, in characters (default {DEFAULT_LIMITS.max_digits})")
+
+
+def limits_from_args(args: argparse.Namespace) -> CheckerLimits:
+    """The :class:`CheckerLimits` of parsed :func:`add_limit_options`."""
+    return CheckerLimits(max_bytes=args.max_bytes, max_dim=args.max_dim, max_digits=args.max_digits)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Command-line entry point: ``checker CERT.json [--json]``.
+    """Command-line entry point:
+    ``checker CERT.json [--json] [--max-bytes N] [--max-dim N] [--max-digits N]``.
 
     Prints the statement, every check with its margin, the derived
     quantities and the conclusion (or, with ``--json``, the report as JSON).
@@ -662,8 +702,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        0 valid, 1 a check fails, 2 malformed certificate (one line on
-        stderr).
+        0 valid, 1 a check fails, 2 malformed certificate or beyond the
+        limits (one line on stderr), 3 an internal error (one line, never a
+        traceback).
     """
     parser = argparse.ArgumentParser(
         prog="lqverify-check",
@@ -671,13 +712,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("certificate", help="certificate JSON file ('-' reads standard input)")
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
+    add_limit_options(parser)
     args = parser.parse_args(argv)
+    limits = limits_from_args(args)
     try:
-        source: Any = sys.stdin.buffer.read() if args.certificate == "-" else Path(args.certificate)
-        report = verify(source)
+        source: Any = (sys.stdin.buffer.read(limits.max_bytes + 1) if args.certificate == "-"
+                       else Path(args.certificate))
+        report = verify(source, limits=limits)
+    except CertificateLimitError as exc:
+        print(f"lqverify-check: not checked: {exc}", file=sys.stderr)
+        return 2
     except CertificateFormatError as exc:
         print(f"lqverify-check: malformed certificate: {exc}", file=sys.stderr)
         return 2
+    except MemoryError:
+        print("lqverify-check: not checked: beyond the checker's limits (out of memory); "
+              "lower --max-bytes / --max-dim / --max-digits or free memory", file=sys.stderr)
+        return 2
+    except Exception as exc:  # noqa: BLE001 - one line, never a traceback
+        text = " ".join(str(exc).split())[:300]
+        print(f"lqverify-check: internal error ({type(exc).__name__}: {text}); please report it",
+              file=sys.stderr)
+        return 3
     if args.json:
         print(json.dumps(report.to_dict(), indent=2))
     else:

@@ -115,6 +115,7 @@ from types import MappingProxyType
 from typing import Any, Mapping
 
 from ._canonical import (
+    _sha256,
     canonical_json,
     canonical_value,
     content_fingerprint,
@@ -122,8 +123,27 @@ from ._canonical import (
     game_fingerprint,
     seal,
 )
-from ._errors import CertificateFormatError, _describe, _fail
-from ._numbers import canonical_number, encode_matrix, encode_number, encode_vector, to_fraction
+from ._errors import (
+    DEFAULT_LIMITS,
+    CertificateFormatError,
+    CertificateLimitError,
+    CheckerLimits,
+    _beyond,
+    _describe,
+    _fail,
+    _prefixed,
+    _shown,
+)
+from ._numbers import (
+    _SMALL_TEXT,
+    _exact,
+    _Reject,
+    canonical_number,
+    encode_matrix,
+    encode_number,
+    encode_vector,
+    to_fraction,
+)
 from ._schema import (
     CLAIMS,
     FORMAT_NAME,
@@ -137,7 +157,7 @@ from ._schema import (
     _field_specs,
     _parse_choice,
 )
-from .exact import fmpq, fmpq_mat, to_fmpq
+from .exact import fmpq, fmpq_mat, fmpz
 
 __all__ = [
     "FORMAT_NAME",
@@ -148,6 +168,9 @@ __all__ = [
     "PROJECTION_KINDS",
     "NONCONVEXITY_FORMS",
     "CertificateFormatError",
+    "CertificateLimitError",
+    "CheckerLimits",
+    "DEFAULT_LIMITS",
     "Certificate",
     "to_fraction",
     "canonical_number",
@@ -216,45 +239,89 @@ def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in pairs:
         if key in out:
-            raise _fail(f"duplicate key {key!r} in a JSON object")
+            raise _fail(f"duplicate key {_shown(key)} in a JSON object")
         out[key] = value
     return out
 
 
-def _parse_json_text(text: str | bytes, origin: str) -> Any:
-    if isinstance(text, (bytes, bytearray)):
+def _json_int_hook(max_digits: int):
+    """``parse_int`` for :func:`json.loads`: the literal's length is checked
+    first, and an integer of any size is converted by FLINT (``int(text)``
+    refuses more than 4,300 digits and is quadratic).  Float literals keep
+    json's own parser: whatever their length, reading one is linear and
+    yields a binary64 value, so ``max_digits`` does not apply to them."""
+
+    def parse_int(text: str) -> int:
+        if len(text) > max_digits:
+            raise _beyond(f"a JSON integer has {len(text)} characters, more than max_digits = {max_digits}",
+                          "max_digits")
+        return int(text) if len(text) <= _SMALL_TEXT else int(fmpz(text))
+
+    return parse_int
+
+
+def _parse_json_text(text: str | bytes, origin: str, limits: CheckerLimits) -> Any:
+    if isinstance(text, (bytes, bytearray, memoryview)):
+        if len(text) > limits.max_bytes:
+            raise _beyond(f"{origin} has more than max_bytes = {limits.max_bytes} bytes", "max_bytes")
         try:
-            text = bytes(text).decode("utf-8-sig")
+            text = bytes(text).decode("utf-8-sig")  # one leading UTF-8 BOM is ignored
         except UnicodeDecodeError as exc:
             raise _fail(f"{origin} is not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    else:
+        if len(text) > limits.max_bytes or (
+            4 * len(text) > limits.max_bytes
+            and len(text.encode("utf-8", "surrogatepass")) > limits.max_bytes
+        ):
+            raise _beyond(f"{origin} has more than max_bytes = {limits.max_bytes} bytes (as UTF-8)",
+                          "max_bytes")
+        if text.startswith("\ufeff"):
+            text = text[1:]  # as for bytes: one leading BOM is ignored
     try:
-        return json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_no_duplicate_keys)
+        return json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_no_duplicate_keys,
+                          parse_int=_json_int_hook(limits.max_digits))
     except CertificateFormatError as exc:
-        raise _fail(f"{origin}: {exc}") from None
+        raise _prefixed(exc, origin) from None
     except RecursionError:
         raise _fail(f"{origin} is nested too deeply to be a certificate") from None
-    except ValueError as exc:  # JSONDecodeError, or an integer with too many digits
+    except ValueError as exc:  # JSONDecodeError
         raise _fail(f"{origin} is not valid JSON ({exc})") from None
 
 
-def _read_source(source: Any) -> tuple[Any, str]:
+def _looks_like_json(text: str) -> bool:
+    return text.lstrip().lstrip("\ufeff").lstrip()[:1] in ("{", "[")
+
+
+def _read_source(source: Any, limits: CheckerLimits) -> tuple[Any, str]:
     if isinstance(source, Mapping):
         return source, "certificate"
-    if isinstance(source, (bytes, bytearray)):
-        return _parse_json_text(source, "certificate text"), "certificate text"
-    if isinstance(source, str) and source.lstrip()[:1] in ("{", "["):
-        return _parse_json_text(source, "certificate text"), "certificate text"
+    if isinstance(source, (bytes, bytearray, memoryview)):
+        return _parse_json_text(source, "certificate text", limits), "certificate text"
+    if isinstance(source, str) and _looks_like_json(source):
+        return _parse_json_text(source, "certificate text", limits), "certificate text"
     if isinstance(source, (str, os.PathLike)):
         path = Path(source)
+        origin = f"certificate file {_shown(str(path), 200)}"
         try:
-            data = path.read_bytes()
+            with open(path, "rb") as handle:
+                data = handle.read(limits.max_bytes + 1)  # never more: /dev/zero ends here
         except OSError as exc:
             raise _fail(f"cannot read certificate file {str(path)!r}: {exc.strerror or exc}") from None
-        return _parse_json_text(data, f"certificate file {str(path)!r}"), str(path)
+        return _parse_json_text(data, origin, limits), str(path)
     raise TypeError(
         "a certificate must be given as a dict, JSON text (str or bytes) or a path; "
         f"found {type(source).__name__}"
     )
+
+
+# A parsed field is (value, canonical form): the canonical form is what the
+# fingerprints hash (the same as ``canonical_value`` of the raw field), made
+# in the same pass so that every number is converted once.
+
+
+def _free_dim(n: int, what: str, path: str, limits: CheckerLimits) -> None:
+    if n > limits.max_dim:
+        raise _beyond(f"{path} has {n} {what}, more than max_dim = {limits.max_dim}", "max_dim", path)
 
 
 def _parse_matrix(
@@ -262,13 +329,18 @@ def _parse_matrix(
     path: str,
     shape: tuple[int | None, int | None],
     shape_text: str,
+    limits: CheckerLimits,
     *,
     allow_empty_columns: bool = False,
-) -> fmpq_mat:
+) -> tuple[fmpq_mat, dict]:
     if not isinstance(value, (list, tuple)):
         raise _fail(f"{path} must be a matrix (a list of rows); found {_describe(value)}", path)
     if not value:
         raise _fail(f"{path} is an empty matrix; expected shape {shape_text}", path)
+    want_r, want_c = shape
+    nrows = len(value)
+    if want_r is None:
+        _free_dim(nrows, "rows", path, limits)
     ncols = None
     for i, row in enumerate(value):
         if not isinstance(row, (list, tuple)):
@@ -280,10 +352,10 @@ def _parse_matrix(
                 f"{path} is not rectangular: row {i} has {len(row)} entries but row 0 has {ncols}",
                 path,
             )
-    nrows = len(value)
     if ncols == 0 and not allow_empty_columns:
         raise _fail(f"{path} has empty rows; expected shape {shape_text}", path)
-    want_r, want_c = shape
+    if want_c is None:
+        _free_dim(ncols, "columns", path, limits)
     if (want_r is not None and nrows != want_r) or (want_c is not None and ncols != want_c):
         shown = tuple("r" if s is None else s for s in shape)
         raise _fail(
@@ -291,15 +363,20 @@ def _parse_matrix(
             f"[{shape_text}] but found ({nrows}, {ncols})",
             path,
         )
-    entries = [
-        to_fmpq(to_fraction(x, path=f"{path}[{i}][{j}]"))
-        for i, row in enumerate(value)
-        for j, x in enumerate(row)
-    ]
-    return fmpq_mat(nrows, ncols, entries)
+    entries, texts = [], []
+    max_digits = limits.max_digits
+    for i, row in enumerate(value):
+        for j, x in enumerate(row):
+            try:
+                q, text = _exact(x, max_digits)
+            except _Reject as exc:
+                raise exc.error(f"{path}[{i}][{j}]") from None
+            entries.append(q)
+            texts.append(text)
+    return fmpq_mat(nrows, ncols, entries), {"shape": [nrows, ncols], "entries": texts}
 
 
-def _parse_vector(value: Any, path: str, n: int, shape_text: str) -> fmpq_mat:
+def _parse_vector(value: Any, path: str, n: int, shape_text: str, limits: CheckerLimits) -> tuple[fmpq_mat, dict]:
     if not isinstance(value, (list, tuple)):
         raise _fail(f"{path} must be a vector (a list of numbers); found {_describe(value)}", path)
     for i, x in enumerate(value):
@@ -307,31 +384,43 @@ def _parse_vector(value: Any, path: str, n: int, shape_text: str) -> fmpq_mat:
             raise _fail(f"{path}[{i}]: a vector's entries must be numbers; found {_describe(x)}", path)
     if len(value) != n:
         raise _fail(f"{path} must have length {n} [{shape_text}]; found length {len(value)}", path)
-    return fmpq_mat(n, 1, [to_fmpq(to_fraction(x, path=f"{path}[{i}]")) for i, x in enumerate(value)])
+    entries, texts = [], []
+    for i, x in enumerate(value):
+        try:
+            q, text = _exact(x, limits.max_digits)
+        except _Reject as exc:
+            raise exc.error(f"{path}[{i}]") from None
+        entries.append(q)
+        texts.append(text)
+    return fmpq_mat(n, 1, entries), {"shape": [n], "entries": texts}
 
 
-def _parse_scalar(value: Any, path: str) -> fmpq:
+def _parse_scalar(value: Any, path: str, limits: CheckerLimits) -> tuple[fmpq, str]:
     if isinstance(value, (list, tuple, Mapping)):
         raise _fail(f"{path} must be a number; found {_describe(value)}", path)
-    return to_fmpq(to_fraction(value, path=path))
+    try:
+        return _exact(value, limits.max_digits)
+    except _Reject as exc:
+        raise exc.error(path) from None
 
 
-def _parse_field(value: Any, path: str, spec: tuple) -> Any:
+def _parse_field(value: Any, path: str, spec: tuple, limits: CheckerLimits) -> tuple[Any, Any]:
     tag = spec[0]
     if tag == "matrix":
-        return _parse_matrix(value, path, (spec[1], spec[2]), spec[3])
+        return _parse_matrix(value, path, (spec[1], spec[2]), spec[3], limits)
     if tag == "factor":
-        return _parse_matrix(value, path, (spec[1], None), spec[2], allow_empty_columns=True)
+        return _parse_matrix(value, path, (spec[1], None), spec[2], limits, allow_empty_columns=True)
     if tag == "vector":
-        return _parse_vector(value, path, spec[1], spec[2])
+        return _parse_vector(value, path, spec[1], spec[2], limits)
     if tag == "scalar":
-        return _parse_scalar(value, path)
+        return _parse_scalar(value, path, limits)
     if tag == "choice":
-        return _parse_choice(value, path, spec[1])
+        choice = _parse_choice(value, path, spec[1])
+        return choice, choice  # a choice ("gd", "K") is not a number string: kept as is
     raise AssertionError(tag)  # pragma: no cover
 
 
-def _validate(obj: Any, origin: str) -> Certificate:
+def _validate(obj: Any, origin: str, limits: CheckerLimits) -> Certificate:
     if not isinstance(obj, Mapping):
         raise _fail(f"{origin}: a certificate must be a JSON object; found {_describe(obj)}")
     if "format" not in obj:
@@ -355,7 +444,7 @@ def _validate(obj: Any, origin: str) -> Certificate:
         raise _fail(f"{origin}: missing field{'s' if len(missing) > 1 else ''} {', '.join(missing)}")
     extra = sorted(str(k) for k in obj if k not in TOP_LEVEL_KEYS)
     if extra:
-        raise _fail(f"{origin}: unexpected field{'s' if len(extra) > 1 else ''} {', '.join(repr(k) for k in extra)}")
+        raise _fail(f"{origin}: unexpected field{'s' if len(extra) > 1 else ''} {', '.join(_shown(k) for k in extra)}")
     claim = obj["claim"]
     if not isinstance(claim, str) or claim not in CLAIMS:
         raise _fail(
@@ -375,24 +464,20 @@ def _validate(obj: Any, origin: str) -> Certificate:
     if not isinstance(raw_game, Mapping):
         raise _fail(f"{origin}: game must be an object; found {_describe(raw_game)}", "game")
     _check_keys(raw_game, "game", required=GAME_KEYS, optional=(), context="the game")
-    A = _parse_matrix(raw_game["A"], "game.A", (None, None), "d x d")
+    A, canon_A = _parse_matrix(raw_game["A"], "game.A", (None, None), "d x d", limits)
     d = A.nrows()
     if A.ncols() != d:
         raise _fail(f"Incompatible dimensions of game.A; expected a square matrix but found ({d}, {A.ncols()})", "game.A")
-    B = _parse_matrix(raw_game["B"], "game.B", (d, None), "d x m1")
-    C = _parse_matrix(raw_game["C"], "game.C", (d, None), "d x m2")
+    B, canon_B = _parse_matrix(raw_game["B"], "game.B", (d, None), "d x m1", limits)
+    C, canon_C = _parse_matrix(raw_game["C"], "game.C", (d, None), "d x m2", limits)
     m1, m2 = B.ncols(), C.ncols()
-    game = {
-        "A": A,
-        "B": B,
-        "C": C,
-        "Q": _parse_matrix(raw_game["Q"], "game.Q", (d, d), "d x d"),
-        "Ru": _parse_matrix(raw_game["Ru"], "game.Ru", (m1, m1), "m1 x m1"),
-        "Rv": _parse_matrix(raw_game["Rv"], "game.Rv", (m2, m2), "m2 x m2"),
-        "Sigma0": _parse_matrix(raw_game["Sigma0"], "game.Sigma0", (d, d), "d x d"),
-    }
+    parsed_game = {"A": (A, canon_A), "B": (B, canon_B), "C": (C, canon_C)}
+    for name, shape, text in (("Q", (d, d), "d x d"), ("Ru", (m1, m1), "m1 x m1"),
+                              ("Rv", (m2, m2), "m2 x m2"), ("Sigma0", (d, d), "d x d")):
+        parsed_game[name] = _parse_matrix(raw_game[name], f"game.{name}", shape, text, limits)
+    game = {name: parsed_game[name][0] for name in GAME_KEYS}
 
-    sections = {}
+    sections, canon = {}, {}
     for key in ("parameters", "witness"):
         if not isinstance(obj[key], Mapping):
             raise _fail(f"{origin}: {key} must be an object; found {_describe(obj[key])}", key)
@@ -401,18 +486,22 @@ def _validate(obj: Any, origin: str) -> Certificate:
         raw = obj[key]
         _check_keys(raw, key, required=tuple(required), optional=tuple(optional), context=context)
         specs = {**required, **optional}
-        sections[key] = MappingProxyType(
-            {name: _parse_field(raw[name], f"{key}.{name}", specs[name]) for name in raw}
-        )
+        parsed = {name: _parse_field(raw[name], f"{key}.{name}", specs[name], limits) for name in raw}
+        sections[key] = MappingProxyType({name: value for name, (value, _) in parsed.items()})
+        canon[key] = {name: form for name, (_, form) in parsed.items()}
 
-    game_hash = game_fingerprint(raw_game)
+    # = game_fingerprint(raw_game) and content_fingerprint(obj), from the
+    # canonical forms made while parsing
+    game_hash = _sha256({name: parsed_game[name][1] for name in GAME_KEYS})
     if game_hash != obj["game_sha256"]:
         raise _fail(
             f"{origin}: game_sha256 mismatch: the certificate records {obj['game_sha256']} but its "
             f"game hashes to {game_hash} (the game was changed after sealing)",
             "game_sha256",
         )
-    content_hash = content_fingerprint(obj)
+    content_hash = _sha256(
+        {"claim": claim, "game_sha256": game_hash, "parameters": canon["parameters"], "witness": canon["witness"]}
+    )
     if content_hash != obj["content_sha256"]:
         raise _fail(
             f"{origin}: content_sha256 mismatch: the certificate records {obj['content_sha256']} but "
@@ -435,7 +524,7 @@ def _validate(obj: Any, origin: str) -> Certificate:
     )
 
 
-def parse_certificate(source: Any) -> Certificate:
+def parse_certificate(source: Any, *, limits: CheckerLimits | None = None) -> Certificate:
     """Read, validate and fingerprint-check a certificate, parsing its
     numbers exactly.
 
@@ -443,7 +532,11 @@ def parse_certificate(source: Any) -> Certificate:
     ----------
     source : dict, str, bytes or os.PathLike
         A decoded certificate object, JSON text (a ``str`` whose first
-        non-blank character is ``{`` or ``[``, or ``bytes``), or a file path.
+        non-blank character after an optional BOM is ``{`` or ``[``, or
+        ``bytes``), or a file path.
+    limits : CheckerLimits, optional, keyword-only
+        The most bytes, the largest dimension and the longest number read
+        (default :data:`DEFAULT_LIMITS`: 64 MiB, 2000, 10^6 characters).
 
     Returns
     -------
@@ -451,21 +544,29 @@ def parse_certificate(source: Any) -> Certificate:
 
     Raises
     ------
+    CertificateLimitError
+        If the input is beyond ``limits`` (before the work it would cost).
     CertificateFormatError
         For anything that makes the input not a valid version-1 certificate
         (see the module docstring); the message names the field.
     """
-    obj, origin = _read_source(source)
-    return _validate(obj, origin)
+    if limits is None:
+        limits = DEFAULT_LIMITS
+    elif not isinstance(limits, CheckerLimits):
+        raise TypeError(f"limits must be a CheckerLimits; found {type(limits).__name__}")
+    obj, origin = _read_source(source, limits)
+    return _validate(obj, origin, limits)
 
 
-def load_certificate(source: Any) -> dict[str, Any]:
+def load_certificate(source: Any, *, limits: CheckerLimits | None = None) -> dict[str, Any]:
     """Read a certificate, validate its structure and fingerprints, and
     return the JSON object (a deep copy of the input when given a dict).
 
     Parameters
     ----------
     source : dict, str, bytes or os.PathLike
+        As for :func:`parse_certificate`.
+    limits : CheckerLimits, optional, keyword-only
         As for :func:`parse_certificate`.
 
     Returns
@@ -479,5 +580,5 @@ def load_certificate(source: Any) -> dict[str, Any]:
     CertificateFormatError
         As for :func:`parse_certificate`.
     """
-    cert = parse_certificate(source)
+    cert = parse_certificate(source, limits=limits)
     return copy.deepcopy(dict(cert.raw))
