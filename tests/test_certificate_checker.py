@@ -408,10 +408,23 @@ def test_bound_method_agrees_with_elimination_and_its_margin_is_a_proven_lower_b
             # is a lower bound on lambda_min, checked exactly
             assert not bound.holds or ldl.holds
             if bound.holds:
-                decided_by_bound += 1
+                decided_by_bound += bound.method == "bound"
                 target = M if kind in ("pd", "psd") else -M
                 assert bound.margin > 0 and _exactly_below_lambda_min(target, bound.margin)
-    assert decided_by_bound > 0
+    assert decided_by_bound > 0 or n == 1  # (a 1 x 1 matrix is diagonal: decided by its entry)
+
+
+def test_diagonal_matrices_are_decided_by_their_entries():
+    res = definiteness(matrix([[3, 0], [0, Fraction(1, 7)]]), "pd")
+    assert res.holds and res.method == "diagonal" and res.margin == Fraction(1, 7)
+    res = definiteness(matrix([[3, 0], [0, 0]]), "psd")
+    assert res.holds and res.method == "diagonal" and res.margin == 0
+    assert not definiteness(matrix([[3, 0], [0, 0]]), "pd").holds
+    res = definiteness(matrix([[-2, 0], [0, -1]]), "nd")
+    assert res.holds and res.margin == 1  # the margin of -M
+    # one off-diagonal entry and it is not diagonal any more
+    res = definiteness(matrix([[1, 2], [2, 1]]), "psd")
+    assert not res.holds and res.method == "ldl"
 
 
 def test_nearly_singular_matrices_fall_back_and_are_decided_correctly():
@@ -718,13 +731,13 @@ def test_stabilizing_valid_with_exact_margins():
     assert report.valid, failed(report)
     assert check(report, "X_pd").margin_exact == "1"
     assert check(report, "stein_X").margin_exact == "3/4"  # X - Acl X Acl^T = (3/4) I
-    # the default decides by the rounding-error bound: its margins are proven
-    # lower bounds on lambda_min (here 1 and 3/4), not the pivots
+    # the default decides by the diagonal or the rounding-error bound: its
+    # margins are proven lower bounds on lambda_min (here 1 and 3/4), not pivots
     report = verify(stabilizing_cert())
     assert report.valid, failed(report)
     for name, lam in (("X_pd", 1.0), ("stein_X", 0.75)):
         c = check(report, name)
-        assert c.method == "bound" and 0 < c.margin_float <= lam
+        assert c.method in ("bound", "diagonal") and 0 < c.margin_float <= lam
 
 
 def test_stabilizing_X_not_pd_fails():

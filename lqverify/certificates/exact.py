@@ -59,8 +59,10 @@ intermediate entry is a minor of :math:`N`, an integer, so the cost is
 but the integers grow with ``n`` (a ``60 x 60`` matrix whose entries carry
 250-bit denominators takes about one second; ``d = 150`` took 40 s).
 
-Before either, a diagonal entry decides at once when it can: ``m_ii < 0``
-refutes ``M >= 0`` (``e_i^T M e_i < 0``), ``m_ii = 0`` refutes ``M > 0``.
+Before either, the diagonal decides at once when it can: ``m_ii < 0``
+refutes ``M >= 0`` (``e_i^T M e_i < 0``), ``m_ii = 0`` refutes ``M > 0``,
+and a diagonal matrix (``Sigma0 = I``, ``Ru``, ...) is decided by its entries,
+its eigenvalues (``method = "diagonal"``, margin the smallest entry).
 
 This module imports only the standard library and ``flint`` (see
 :mod:`lqverify.certificates`).
@@ -301,7 +303,8 @@ class DefinitenessResult:
         pivot for ``psd``); it is positive exactly when the definite property
         holds, and it bounds the extreme eigenvalue from above (every pivot
         is ``>= lambda_min``, Cauchy interlacing).  For ``method ==
-        "diagonal"``: the offending diagonal entry.  ``None`` for a
+        "diagonal"``: the offending diagonal entry, or for a diagonal
+        matrix its smallest entry (its smallest eigenvalue).  ``None`` for a
         non-symmetric or empty matrix.
     margin_float : float or None
         ``margin`` rounded to the nearest float.
@@ -310,8 +313,9 @@ class DefinitenessResult:
     detail : str
         A one-line explanation of a failure (empty when it holds).
     method : {"bound", "ldl", "diagonal", "none"}
-        What decided: the rounding-error bound, the exact elimination, a
-        diagonal entry, or nothing (non-square, non-symmetric, empty).
+        What decided: the rounding-error bound, the exact elimination, the
+        diagonal (a refuting entry, or a diagonal matrix), or nothing
+        (non-square, non-symmetric, empty).
     """
 
     kind: Kind
@@ -529,6 +533,12 @@ def _exact_bound(N_s: fmpz_mat, den: int, L: list[list[float]], shift: float) ->
     return fmpq(margin.numerator, margin.denominator)
 
 
+def _is_diagonal(M: fmpq_mat) -> bool:
+    """Whether every off-diagonal entry is zero."""
+    n = M.nrows()
+    return all(x == 0 for k, x in enumerate(M.entries()) if k // n != k % n)
+
+
 def _diagonal_verdict(M: fmpq_mat, strict: bool) -> tuple[fmpq, int, str] | None:
     """A diagonal entry that refutes the property (``< 0``, or ``= 0`` for a
     strict test), or None."""
@@ -620,6 +630,11 @@ def definiteness(M: fmpq_mat, kind: Kind, *, method: Method = "auto") -> Definit
         if diag is not None:
             confirm(False, "diagonal")
             return result(False, diag[0], diag[1], diag[2], "diagonal")
+        if _is_diagonal(target):
+            # its eigenvalues are its diagonal entries, none of which refutes
+            smallest = min(target[i, i] for i in range(target.nrows()))
+            confirm(True, "diagonal")
+            return result(True, smallest, None, "", "diagonal")
         bound = _bound_test(target)
         if bound is not None:
             confirm(True, "rounding-error bound")
