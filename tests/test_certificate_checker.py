@@ -410,13 +410,14 @@ def test_bound_method_agrees_with_elimination_and_its_margin_is_a_proven_lower_b
             if bound.holds:
                 decided_by_bound += bound.method == "bound"
                 target = M if kind in ("pd", "psd") else -M
-                assert bound.margin > 0 and _exactly_below_lambda_min(target, bound.margin)
+                assert bound.margin > 0 or (bound.method == "diagonal" and kind in ("psd", "nsd"))
+                assert _exactly_below_lambda_min(target, bound.margin)
     assert decided_by_bound > 0 or n == 1  # (a 1 x 1 matrix is diagonal: decided by its entry)
 
 
 def test_diagonal_matrices_are_decided_by_their_entries():
     res = definiteness(matrix([[3, 0], [0, Fraction(1, 7)]]), "pd")
-    assert res.holds and res.method == "diagonal" and res.margin == Fraction(1, 7)
+    assert res.holds and res.method == "diagonal" and res.margin == flint.fmpq(1, 7)
     res = definiteness(matrix([[3, 0], [0, 0]]), "psd")
     assert res.holds and res.method == "diagonal" and res.margin == 0
     assert not definiteness(matrix([[3, 0], [0, 0]]), "pd").holds
