@@ -126,13 +126,14 @@ def game_fingerprint(game: Mapping[str, Any]) -> str:
     )
 
 
-def content_fingerprint(cert: Mapping[str, Any]) -> str:
+def content_fingerprint(cert: Mapping[str, Any], *, game_sha256: str | None = None) -> str:
     """SHA-256 of the canonical JSON of ``{"claim", "game_sha256",
     "parameters", "witness"}`` of a certificate.
 
     The ``game_sha256`` entry is recomputed from ``cert["game"]`` (not read
     from the certificate), so this needs only ``claim``, ``game``,
-    ``parameters`` and ``witness``.
+    ``parameters`` and ``witness``; a caller that has just computed it
+    passes it as ``game_sha256``.
     """
     claim = cert.get("claim")
     if not isinstance(claim, str):
@@ -143,14 +144,15 @@ def content_fingerprint(cert: Mapping[str, Any]) -> str:
     return _sha256(
         {
             "claim": claim,
-            "game_sha256": game_fingerprint(cert.get("game")),
+            "game_sha256": game_fingerprint(cert.get("game")) if game_sha256 is None else game_sha256,
             "parameters": canonical_value(cert["parameters"], "parameters"),
             "witness": canonical_value(cert["witness"], "witness"),
         }
     )
 
 
-def seal(cert: Mapping[str, Any], *, limits: CheckerLimits | None = None) -> dict[str, Any]:
+def seal(cert: Mapping[str, Any], *, limits: CheckerLimits | None = None,
+         validate: bool = True) -> dict[str, Any]:
     """Fill in ``game_sha256`` and ``content_sha256`` and validate.
 
     Parameters
@@ -162,6 +164,10 @@ def seal(cert: Mapping[str, Any], *, limits: CheckerLimits | None = None) -> dic
     limits : CheckerLimits, optional, keyword-only
         The limits the validation applies (default :data:`DEFAULT_LIMITS`,
         the checker's).
+    validate : bool, keyword-only
+        Parse the sealed certificate before returning it (default).  The
+        producer, which verifies every certificate right after sealing it,
+        passes False so as not to parse it twice.
 
     Returns
     -------
@@ -182,12 +188,13 @@ def seal(cert: Mapping[str, Any], *, limits: CheckerLimits | None = None) -> dic
         raise _fail(f"certificate must be an object; found {_describe(cert)}")
     sealed = dict(cert)
     sealed["game_sha256"] = game_fingerprint(cert.get("game"))
-    sealed["content_sha256"] = content_fingerprint(cert)
+    sealed["content_sha256"] = content_fingerprint(cert, game_sha256=sealed["game_sha256"])
     ordered = {k: sealed[k] for k in TOP_LEVEL_KEYS if k in sealed}
     ordered.update({k: v for k, v in sealed.items() if k not in ordered})
-    from .format import parse_certificate  # format imports this module
+    if validate:
+        from .format import parse_certificate  # format imports this module
 
-    parse_certificate(ordered, limits=limits)
+        parse_certificate(ordered, limits=limits)
     return ordered
 
 

@@ -143,7 +143,7 @@ def _finish(game: ZeroSumLQGame, claim: str, statement: str, parameters: dict, w
         "producer": {"lqverify": __version__, **producer},
         "content_sha256": "",
     }
-    return seal(cert)
+    return cert  # sealed by _certified, once, after the margin is recorded
 
 
 def _slack_target(n: int) -> float:
@@ -208,7 +208,8 @@ def _certified(build: Callable[[float], dict], what: str, *,
         cert = build(tau)
         if uses_margin:
             cert["producer"]["margin_used"] = tau
-            cert = seal(cert)
+        # verify() parses it next, so seal() need not validate it as well
+        cert = seal(cert, validate=False)
         report = verify(cert)
         if report.valid:
             return Certified(cert, report, tau if uses_margin else None, count, sdp_check)
