@@ -104,7 +104,7 @@ class CheckerLimits:
     :class:`CertificateLimitError` before the work it would cost is done.
 
     The defaults admit every certificate lqverify produces up to ``d = 500``
-    (a ``d = 500`` *nash* certificate is about 30 MB) with room to spare;
+    (a ``d = 500`` *nash* certificate of binary64 witnesses is about 35 MB) with room to spare;
     raise them for larger inputs (``--max-bytes``, ``--max-dim``,
     ``--max-digits`` on the command line).  Keyword-only.
 

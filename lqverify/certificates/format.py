@@ -37,26 +37,41 @@ nonconvexity  ``form`` in ``K|L``, ``fixed``: ``L (m2,d)`` for form   ``G1``, ``
 
 Numbers
 -------
-Every matrix entry and scalar is one of
+Every matrix entry and scalar is one of (the full grammar is in
+``lqverify.certificates._numbers`` and ``docs/certificates.md``)
 
-* a JSON integer (any size);
+* a JSON integer, of any size;
 * a JSON float, meaning its **exact binary64 value** ``Fraction(float)``
-  (Python's ``json`` yields exactly the float the decimal text denotes, so
-  ``0.1`` means ``3602879701896397/36028797018963968``);
-* a string ``"p/q"`` or ``"p"`` (ASCII decimal integers, optional leading
-  ``-`` on ``p``, ``q > 0``, no spaces);
-* a string C99 hex float such as ``"0x1.8p+1"`` (what ``float.hex`` writes),
-  which must be exactly a finite binary64 value (it is read with
-  ``float.fromhex``; a hex string that would round is rejected, so that a
-  number always means exactly what is written).
+  (Python's ``json`` yields exactly the float the decimal text rounds to,
+  so ``0.1`` means ``3602879701896397/36028797018963968``);
+* a string ``"p/q"`` or ``"p"`` (ASCII decimal integers, leading zeros
+  allowed, optional leading ``-`` on ``p``, ``q > 0``, no spaces);
+* a hex string such as ``"0x1.8p+1"`` (what ``float.hex`` writes; the ``p``
+  exponent may be omitted, meaning ``p+0``: ``"0x1.8"`` is 3/2), which must
+  be exactly a finite binary64 value: one that would round (more than 53
+  significant bits, below the subnormal grid) or lies beyond the float
+  range is rejected, so that a number always means exactly what is written.
 
-Booleans, ``null``, ``NaN``/``Infinity`` (and floats that overflow to
-infinity, such as ``1e400``), decimal strings such as ``"0.5"``, duplicate
-object keys, ragged or empty matrices and wrong shapes are rejected with a
+A leading ``+`` (``"+2"``, ``"+0x1p0"``) is rejected; one leading UTF-8
+byte-order mark of the file is ignored.  Booleans, ``null``,
+``NaN``/``Infinity`` (and floats that overflow to infinity, such as
+``1e400``), decimal strings such as ``"0.5"``, duplicate object keys,
+ragged or empty matrices and wrong shapes are rejected with a
 :class:`CertificateFormatError` naming the field path
 (``"witness.X[1][2]"``).  A matrix is a non-empty list of equally long,
 non-empty rows; only ``witness.Z_factor`` may have zero columns.  A vector is
 a non-empty list of numbers.
+
+Limits
+------
+:class:`CheckerLimits` (``max_bytes`` 64 MiB, ``max_dim`` 2000,
+``max_digits`` 10^6 characters per JSON integer or number string, all
+inclusive) bounds what :func:`parse_certificate` reads; beyond them it
+raises :class:`CertificateLimitError` ("beyond the checker's limits (...);
+raise with --max-bytes / --max-dim / --max-digits") before doing the work:
+a file is read with a single ``read(max_bytes + 1)``, the free dimensions
+(``d``, ``m1``, ``m2``, the columns of ``Z_factor``) are checked before any
+entry is converted, a number's length before it is converted.
 
 Canonical encoding and fingerprints
 -----------------------------------
