@@ -398,24 +398,36 @@ CROSS_CHECK_ENV = "LQVERIFY_DEFINITENESS_CROSS_CHECK"
 _GRID_BITS = 62
 
 
-def _scaled(M: fmpq_mat) -> tuple[list[int], int, list[int]] | None:
-    """``M_s = T M T`` as integers over one denominator, and the exponents.
+def _scaled(M: fmpq_mat) -> tuple[fmpz_mat, list[int], int, list[int]] | None:
+    """``M_s = T M T`` as an integer matrix over one denominator, and the
+    exponents.
 
-    Returns ``(entries, den, e)`` with ``M_s[i][j] = entries[i n + j] / den``
-    and ``T = diag(2^e_i)`` chosen from the diagonal so that ``M_s[i][i]`` is
-    in ``[1/4, 16)``, or None when a diagonal entry is not positive.
+    Returns ``(N_s, entries, den, e)`` with ``M_s = N_s / den`` (``entries``
+    its row-major Python integers) and ``T = diag(2^e_i)`` chosen from the
+    diagonal so that ``M_s[i][i]`` is in ``[1/4, 16)``, or in ``[1/64, 16)``
+    with one exponent for all when the diagonal spans less than a factor 64
+    (then FLINT scales, no Python loop); None when a diagonal entry is not
+    positive.
     """
     n = M.nrows()
     N, delta = M.numer_denom()
-    a = [int(x) for x in N.entries()]
     den = int(delta)
     dbits = den.bit_length()
-    diag = [a[i * n + i] for i in range(n)]
+    diag = [int(N[i, i]) for i in range(n)]
     if any(x <= 0 for x in diag):
         return None
     # m_ii = diag_i / den is within a factor 2 of 2^(bits(diag_i) - bits(den)).
     e = [(dbits - x.bit_length()) // 2 for x in diag]
-    lo = min(e)
+    lo, hi = min(e), max(e)
+    if hi - lo <= 2:
+        e = [hi] * n
+        if hi >= 0:
+            N_s = N * (1 << (2 * hi))
+        else:
+            N_s = N
+            den <<= -2 * hi
+        return N_s, [int(x) for x in N_s.entries()], den, e
+    a = [int(x) for x in N.entries()]
     shifts = [k - lo for k in e]
     out = [a[i * n + j] << (shifts[i] + shifts[j]) for i in range(n) for j in range(n)]
     # den' = den * 2^(-2 lo) when lo < 0, else the entries carry 2^(2 lo).
@@ -423,7 +435,7 @@ def _scaled(M: fmpq_mat) -> tuple[list[int], int, list[int]] | None:
         out = [x << (2 * lo) for x in out]
     else:
         den <<= -2 * lo
-    return out, den, e
+    return fmpz_mat(n, n, out), out, den, e
 
 
 def _float_cholesky(a: list[list[float]], shift: float) -> list[list[float]] | None:
@@ -474,14 +486,13 @@ def _bound_test(M: fmpq_mat) -> tuple[fmpq, float] | None:
     sc = _scaled(M)
     if sc is None:
         return None
-    ints, den, e = sc
+    N_s, ints, den, e = sc
     try:
         a = [[ints[i * n + j] / den for j in range(n)] for i in range(n)]
     except OverflowError:
         return None
     if not all(math.isfinite(x) for row in a for x in row):
         return None
-    N_s = fmpz_mat(n, n, ints)
     shift = math.ldexp(n + 8, -44)
     first = _float_cholesky(a, shift)
     margin = None if first is None else _exact_bound(N_s, den, first, shift)
