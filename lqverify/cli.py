@@ -261,7 +261,7 @@ def _matrix_arg(text: str | None, flag: str) -> np.ndarray | None:
     return M
 
 
-def _certify_one(game: ZeroSumLQGame, claim: str, args: argparse.Namespace) -> dict:
+def _certify_one(game: ZeroSumLQGame, claim: str, args: argparse.Namespace):
     from .certificates import producer as prod
 
     K = _matrix_arg(args.K, "--K")
@@ -273,11 +273,11 @@ def _certify_one(game: ZeroSumLQGame, claim: str, args: argparse.Namespace) -> d
             L = sol.L if L is None else L
         return prod.certify_stabilizing(game, K, L)
     if claim == "nash":
-        return prod.certify_nash(game, K, L)
+        return prod.certify_nash(game, K, L, sdp_check=args.sdp_check, digits=args.digits)
     if claim == "inner-bound":
         if L is None:
             L = 0.5 * solve_gare(game).L
-        return prod.certify_inner_bound(game, L)
+        return prod.certify_inner_bound(game, L, digits=args.digits)
     if claim == "projection":
         from .projections import default_zeta
 
@@ -307,7 +307,6 @@ def _certify_one(game: ZeroSumLQGame, claim: str, args: argparse.Namespace) -> d
 
 
 def _cmd_certify(args: argparse.Namespace) -> int:
-    from .certificates.checker import verify
     from .certificates.producer import CLAIMS
 
     claims = CLAIMS if args.claim == "all" else (args.claim,)
@@ -327,22 +326,29 @@ def _cmd_certify(args: argparse.Namespace) -> int:
         else:
             note = ""
         try:
-            cert = _certify_one(game, claim, args)
+            result = _certify_one(game, claim, args)
         except LQVerifyError as exc:
             if args.claim != "all" or isinstance(exc, ValueError):
                 raise
             failures.append(f"{claim}: {_one_line(exc)}")
             print(f"{claim}: NOT CERTIFIED - {_one_line(exc)}")
             continue
-        report = verify(cert)
+        # The producer verified it exactly, once; its report is used here.
+        report = result.report
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(cert, indent=1) + "\n")
+        path.write_text(result.dumps())
         extra = ""
         if "eps_float" in report.derived:
             extra = f", eps = {report.derived['eps_float']:.3g}"
         if not report.valid:  # pragma: no cover - the producer verifies before returning
             raise LQVerifyError(f"{claim}: the produced certificate does not verify")
         print(f"{claim}: certified{note}{extra}; wrote {path}")
+        if result.sdp_check is not None:
+            sdp = result.sdp_check
+            why = "; ".join(sdp[side]["message"] for side in ("lower", "upper")
+                            if "message" in sdp.get(side, {}))
+            print(f"{claim}: SDP cross-check {sdp['status']}" + (f" ({why})" if why else "")
+                  + " -- the certificate above is decided by the exact check, not by the SDP")
     if failures:
         print("lqverify certify: " + "; ".join(failures), file=sys.stderr)
         return EXIT_FAILS
@@ -485,6 +491,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="nonconvexity: search GAME for a witness instead of the canonical one")
     p.add_argument("--budget", type=_positive_int, default=2000)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--digits", type=_positive_int, default=None, metavar="N",
+                   help="nash, inner-bound: exact rational witnesses refined beyond binary64; "
+                        "nash: eps below 10^-N of the value (checked as eps_bound)")
+    p.add_argument("--sdp-check", dest="sdp_check", action="store_true",
+                   help="nash: also solve the value-bound SDPs (cvxpy + Clarabel) as a float "
+                        "cross-check; reported beside the certificate, never instead of it")
     p.set_defaults(func=_cmd_certify)
 
     p = sub.add_parser("verify", help="check a certificate in exact arithmetic")

@@ -1054,3 +1054,14 @@ def test_certificate_modules_import_only_the_allowed_modules():
                 continue
             for root in roots:
                 assert root in allowed, (name, root)
+
+
+def test_json_report_is_strict_json_even_for_margins_beyond_binary64():
+    big = 10**400
+    report = verify(stabilizing_cert(X=((big, 0), (0, big))))
+    assert report.valid
+    c = check(report, "X_pd")
+    assert c.margin_float == float("inf")  # the report object keeps the float view
+    text = json.dumps(report.to_dict(), allow_nan=False)  # raises on Infinity/NaN
+    row = next(r for r in json.loads(text)["checks"] if r["name"] == "X_pd")
+    assert row["margin_float"] is None and len(row["margin_exact"]) > 400

@@ -114,6 +114,7 @@ if __name__ == "__main__" and not __package__:
 # bootstrap above; Python >= 3.10 evaluates these annotations natively.)
 import argparse  # noqa: E402
 import json  # noqa: E402
+import math  # noqa: E402
 import sys  # noqa: E402
 from dataclasses import dataclass  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -187,13 +188,15 @@ class Check:
     method: str = ""
 
     def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready dict of the fields."""
+        """A JSON-ready dict of the fields (a float beyond the binary64
+        range is ``None``: strict JSON has no infinity; the exact value is
+        ``margin_exact``)."""
         return {
             "name": self.name,
             "description": self.description,
             "passed": self.passed,
             "margin_exact": self.margin_exact,
-            "margin_float": self.margin_float,
+            "margin_float": _json_float(self.margin_float),
             "informational": self.informational,
             "detail": self.detail,
             "method": self.method,
@@ -251,7 +254,8 @@ class VerificationReport:
             "conclusion": self.conclusion,
             "checks": [c.to_dict() for c in self.checks],
             "failed_checks": [c.name for c in self.failed_checks()],
-            "derived": dict(self.derived),
+            "derived": {k: _json_float(v) if isinstance(v, float) else v
+                        for k, v in self.derived.items()},
             "game_sha256": self.game_sha256,
             "content_sha256": self.content_sha256,
         }
@@ -296,6 +300,11 @@ class VerificationReport:
         else:
             lines.append("INVALID: failed check(s): " + ", ".join(c.name for c in failed))
         return "\n".join(lines)
+
+
+def _json_float(x: float | None) -> float | None:
+    """``x``, or None when it is not finite (strict JSON has no Infinity)."""
+    return x if x is None or math.isfinite(x) else None
 
 
 def _printable(text: str) -> str:
@@ -433,6 +442,10 @@ def _verify_nash(cert: Certificate, out: _Checks, derived: dict) -> str:
     _derive(derived, "lower", lower)
     _derive(derived, "upper", upper)
     _derive(derived, "eps", eps)
+    # The checks give x'Pl x <= (lower and upper value from x) <= x'Pu x for
+    # every x, so Pu - Pl >= 0 and its trace bounds its spectral norm: the
+    # width of the Loewner enclosure Pl <= P* <= Pu.
+    _derive(derived, "enclosure_width", trace(Pu - Pl))
     out.add("eps_nonnegative", "eps = tr(P_upper Sigma0) - tr(P_lower Sigma0) >= 0 (implied by the checks above)",
             eps >= 0, eps)
     if "eps_bound" in p:
@@ -447,7 +460,11 @@ def _verify_nash(cert: Certificate, out: _Checks, derived: dict) -> str:
         f"(K, L) is stabilizing and an eps-Nash equilibrium with eps = {to_float(eps):.6g}{bound_text} "
         f"over all causal opponent policies: C(u, L) >= lower for every causal u and C(K, v) <= upper "
         f"for every causal v, so lower <= C(K, L) <= upper; the lower and upper values of the game lie "
-        f"in [lower, upper] = [{to_float(lower):.12g}, {to_float(upper):.12g}]."
+        f"in [lower, upper] = [{to_float(lower):.12g}, {to_float(upper):.12g}].  The same holds from "
+        f"every initial state x0 (lower and upper value functions between x0^T P_lower x0 and "
+        f"x0^T P_upper x0), so when the game has a value with value matrix P* (Assumption 1): "
+        f"P_lower <= P* <= P_upper in the Loewner order, an enclosure of width "
+        f"||P_upper - P_lower||_2 <= tr(P_upper - P_lower) = {to_float(trace(Pu - Pl)):.6g}."
     )
 
 
@@ -610,8 +627,9 @@ def verify(cert: Any, *, method: str = "auto", limits: CheckerLimits | None = No
 
     Parameters
     ----------
-    cert : dict, str, bytes or os.PathLike
-        The certificate object, its JSON text, or a path to the file.
+    cert : dict, str, bytes, os.PathLike or Certified
+        The certificate object, its JSON text, a path to the file, or a
+        producer's result (its ``certificate`` is verified afresh).
     method : {"auto", "bound", "ldl"}, keyword-only
         How the definiteness tests are decided
         (:func:`~lqverify.certificates.exact.definiteness`): ``"auto"``
@@ -644,6 +662,9 @@ def verify(cert: Any, *, method: str = "auto", limits: CheckerLimits | None = No
     """
     if method not in ("auto", "bound", "ldl"):
         raise ValueError(f"method must be 'auto', 'bound' or 'ldl'; got {method!r}")
+    inner = getattr(cert, "certificate", None)  # a producer's Certified (duck-typed:
+    if isinstance(inner, dict):                 # the checker does not import the producer)
+        cert = inner
     parsed = cert if isinstance(cert, Certificate) else parse_certificate(cert, limits=limits)
     out = _Checks(method)
     derived: dict[str, Any] = {}

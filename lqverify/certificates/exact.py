@@ -154,11 +154,12 @@ def rational_str(q: "fmpq | Fraction | int") -> str:
 def to_float(q: "fmpq | Fraction | int") -> float:
     """Nearest float to ``q`` (correctly rounded); ``+-inf`` beyond the
     float range."""
-    fr = fmpq_to_fraction(to_fmpq(q))
+    q = to_fmpq(q)
+    p, d = int(q.p), int(q.q)  # already reduced: no gcd (quadratic on long integers)
     try:
-        return float(fr)
+        return p / d  # correctly rounded true division
     except OverflowError:
-        return math.inf if fr > 0 else -math.inf
+        return math.inf if p > 0 else -math.inf
 
 
 def sqrt_upper(q: "fmpq | Fraction | int") -> float:
