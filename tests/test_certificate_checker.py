@@ -1065,3 +1065,39 @@ def test_json_report_is_strict_json_even_for_margins_beyond_binary64():
     text = json.dumps(report.to_dict(), allow_nan=False)  # raises on Infinity/NaN
     row = next(r for r in json.loads(text)["checks"] if r["name"] == "X_pd")
     assert row["margin_float"] is None and len(row["margin_exact"]) > 400
+
+
+def test_trace_product_is_the_trace_of_the_product():
+    from lqverify.certificates.exact import trace, trace_product
+
+    rng = random.Random(3)
+    for r, c in ((1, 1), (2, 3), (4, 4)):
+        A = matrix([[Fraction(rng.randint(-9, 9), rng.randint(1, 9)) for _ in range(c)] for _ in range(r)])
+        B = matrix([[Fraction(rng.randint(-9, 9), rng.randint(1, 9)) for _ in range(r)] for _ in range(c)])
+        assert trace_product(A, B) == trace(A * B)
+    with pytest.raises(ValueError):
+        trace_product(matrix([[1, 2]]), matrix([[1, 2]]))
+
+
+def test_lmi_matrices_match_their_definitions():
+    """checker._m_lower/_m_upper expand A_L = A - C L around A; compare with
+    the matrices written as in docs/certificates.md."""
+    from lqverify.certificates.checker import _m_lower, _m_upper
+    from lqverify.certificates.exact import block
+
+    rng = random.Random(11)
+
+    def rnd(r, c):
+        return matrix([[Fraction(rng.randint(-9, 9), rng.randint(1, 5)) for _ in range(c)] for _ in range(r)])
+
+    d, m1, m2 = 4, 2, 3
+    game = {"A": rnd(d, d), "B": rnd(d, m1), "C": rnd(d, m2), "Q": rnd(d, d), "Ru": rnd(m1, m1),
+            "Rv": rnd(m2, m2)}
+    P, K, L = rnd(d, d), rnd(m1, d), rnd(m2, d)
+    A, B, C, Q, Ru, Rv = (game[k] for k in ("A", "B", "C", "Q", "Ru", "Rv"))
+    T = lambda M: M.transpose()  # noqa: E731
+    A_L, A_K = A - C * L, A - B * K
+    lower = block(T(A_L) * P * A_L - P + Q - T(L) * Rv * L, T(A_L) * P * B, T(B) * P * A_L, Ru + T(B) * P * B)
+    upper = block(T(A_K) * P * A_K - P + Q + T(K) * Ru * K, T(A_K) * P * C, T(C) * P * A_K, T(C) * P * C - Rv)
+    assert _m_lower(game, P, L) == lower
+    assert _m_upper(game, P, K) == upper

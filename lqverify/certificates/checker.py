@@ -122,6 +122,7 @@ from typing import Any, Mapping, Sequence  # noqa: E402
 
 from .exact import (  # noqa: E402
     definiteness,
+    trace_product,
     fmpq,
     fmpq_mat,
     identity,
@@ -369,29 +370,38 @@ def _rows(M: fmpq_mat, start: int, stop: int) -> fmpq_mat:
 
 
 def _m_lower(game: Mapping[str, fmpq_mat], P: fmpq_mat, L: fmpq_mat) -> fmpq_mat:
-    """``[[A_L'P A_L - P + Q_L, A_L'P B], [B'P A_L, Ru + B'P B]]``."""
+    """``[[A_L'P A_L - P + Q_L, A_L'P B], [B'P A_L, Ru + B'P B]]``.
+
+    Expanded around ``A`` (``A_L = A - C L``): the two ``d x d x d``
+    products use the game's ``A``, whose entries are shorter than those of
+    ``A_L``; the terms in ``L`` are of rank ``m2``."""
     A, B, C, Q, Ru, Rv = (game[k] for k in ("A", "B", "C", "Q", "Ru", "Rv"))
-    A_L = A - C * L
-    PA = P * A_L
-    PB = P * B
+    At, Lt = _T(A), _T(L)
+    PA, PB, PC = P * A, P * B, P * C
+    CtPA = _T(C) * PA  # = (A' P C)'
+    A_L_PB = At * PB - Lt * (_T(C) * PB)
+    A_L_P_A_L = At * PA - Lt * CtPA - _T(CtPA) * L + Lt * (_T(C) * PC) * L
     return block(
-        _T(A_L) * PA - P + Q - _T(L) * Rv * L,
-        _T(A_L) * PB,
-        _T(B) * PA,
+        A_L_P_A_L - P + Q - Lt * Rv * L,
+        A_L_PB,
+        _T(A_L_PB),
         Ru + _T(B) * PB,
     )
 
 
 def _m_upper(game: Mapping[str, fmpq_mat], P: fmpq_mat, K: fmpq_mat) -> fmpq_mat:
-    """``[[A_K'P A_K - P + Q + K'Ru K, A_K'P C], [C'P A_K, C'P C - Rv]]``."""
+    """``[[A_K'P A_K - P + Q + K'Ru K, A_K'P C], [C'P A_K, C'P C - Rv]]``,
+    expanded around ``A`` as :func:`_m_lower`."""
     A, B, C, Q, Ru, Rv = (game[k] for k in ("A", "B", "C", "Q", "Ru", "Rv"))
-    A_K = A - B * K
-    PA = P * A_K
-    PC = P * C
+    At, Kt = _T(A), _T(K)
+    PA, PB, PC = P * A, P * B, P * C
+    BtPA = _T(B) * PA
+    A_K_PC = At * PC - Kt * (_T(B) * PC)
+    A_K_P_A_K = At * PA - Kt * BtPA - _T(BtPA) * K + Kt * (_T(B) * PB) * K
     return block(
-        _T(A_K) * PA - P + Q + _T(K) * Ru * K,
-        _T(A_K) * PC,
-        _T(C) * PA,
+        A_K_P_A_K - P + Q + Kt * Ru * K,
+        A_K_PC,
+        _T(A_K_PC),
         _T(C) * PC - Rv,
     )
 
@@ -436,8 +446,8 @@ def _verify_nash(cert: Certificate, out: _Checks, derived: dict) -> str:
         "[[A_K^T Pu A_K - Pu + Q + K^T Ru K, A_K^T Pu C], [C^T Pu A_K, C^T Pu C - Rv]] <= 0 (A_K = A - B K)",
         _m_upper(g, Pu, K), "nsd",
     )
-    lower = trace(Pl * g["Sigma0"])
-    upper = trace(Pu * g["Sigma0"])
+    lower = trace_product(Pl, g["Sigma0"])
+    upper = trace_product(Pu, g["Sigma0"])
     eps = upper - lower
     _derive(derived, "lower", lower)
     _derive(derived, "upper", upper)

@@ -98,6 +98,7 @@ __all__ = [
     "zeros",
     "block",
     "trace",
+    "trace_product",
     "asymmetry",
 ]
 
@@ -259,6 +260,16 @@ def trace(M: fmpq_mat) -> fmpq:
     for k in range(M.nrows()):
         total += M[k, k]
     return total
+
+
+def trace_product(A: fmpq_mat, B: fmpq_mat) -> fmpq:
+    """``tr(A B) = sum_ij A_ij B_ji``, exactly, in ``O(n^2)`` (no product matrix)."""
+    if A.nrows() != B.ncols() or A.ncols() != B.nrows():
+        raise ValueError("trace_product needs A (r x c) and B (c x r)")
+    NA, dA = A.numer_denom()
+    NB, dB = B.transpose().numer_denom()
+    total = sum((a * b for a, b in zip(NA.entries(), NB.entries())), fmpz(0))
+    return fmpq(total, 1) / (dA * dB)
 
 
 def asymmetry(M: fmpq_mat) -> tuple[int, int] | None:
@@ -546,9 +557,12 @@ def _exact_bound(N_s: fmpz_mat, den: int, L: list[list[float]], shift: float) ->
 
 
 def _is_diagonal(M: fmpq_mat) -> bool:
-    """Whether every off-diagonal entry is zero."""
+    """Whether every off-diagonal entry is zero (one comparison in FLINT)."""
     n = M.nrows()
-    return all(x == 0 for k, x in enumerate(M.entries()) if k // n != k % n)
+    D = fmpq_mat(n, n)
+    for i in range(n):
+        D[i, i] = M[i, i]
+    return M == D
 
 
 def _diagonal_verdict(M: fmpq_mat, strict: bool) -> tuple[fmpq, int, str] | None:
