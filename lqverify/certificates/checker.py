@@ -378,13 +378,14 @@ def _m_lower(game: Mapping[str, fmpq_mat], P: fmpq_mat, L: fmpq_mat) -> fmpq_mat
     A, B, C, Q, Ru, Rv = (game[k] for k in ("A", "B", "C", "Q", "Ru", "Rv"))
     At, Lt = _T(A), _T(L)
     PA, PB, PC = P * A, P * B, P * C
-    CtPA = _T(C) * PA  # = (A' P C)'
+    # (no symmetry of P assumed: a non-symmetric witness fails its own check,
+    # and these are the matrices of the definition for any P)
     A_L_PB = At * PB - Lt * (_T(C) * PB)
-    A_L_P_A_L = At * PA - Lt * CtPA - _T(CtPA) * L + Lt * (_T(C) * PC) * L
+    A_L_P_A_L = At * PA - (At * PC) * L - Lt * (_T(C) * PA) + Lt * (_T(C) * PC) * L
     return block(
         A_L_P_A_L - P + Q - Lt * Rv * L,
         A_L_PB,
-        _T(A_L_PB),
+        _T(B) * PA - (_T(B) * PC) * L,
         Ru + _T(B) * PB,
     )
 
@@ -395,13 +396,12 @@ def _m_upper(game: Mapping[str, fmpq_mat], P: fmpq_mat, K: fmpq_mat) -> fmpq_mat
     A, B, C, Q, Ru, Rv = (game[k] for k in ("A", "B", "C", "Q", "Ru", "Rv"))
     At, Kt = _T(A), _T(K)
     PA, PB, PC = P * A, P * B, P * C
-    BtPA = _T(B) * PA
     A_K_PC = At * PC - Kt * (_T(B) * PC)
-    A_K_P_A_K = At * PA - Kt * BtPA - _T(BtPA) * K + Kt * (_T(B) * PB) * K
+    A_K_P_A_K = At * PA - (At * PB) * K - Kt * (_T(B) * PA) + Kt * (_T(B) * PB) * K
     return block(
         A_K_P_A_K - P + Q + Kt * Ru * K,
         A_K_PC,
-        _T(A_K_PC),
+        _T(C) * PA - (_T(C) * PB) * K,
         _T(C) * PC - Rv,
     )
 
