@@ -28,7 +28,7 @@ sys.path.insert(0, str(HERE))
 
 from threadpoolctl import threadpool_info, threadpool_limits  # noqa: E402
 
-MODULES = ("bench_riccati", "bench_project", "bench_rollouts")
+MODULES = ("bench_riccati", "bench_project", "bench_rollouts", "bench_certificates")
 
 
 def _machine() -> list[str]:
@@ -137,6 +137,16 @@ def main(argv=None) -> int:
         "",
     ]
     out.write_text("\n".join(lines))
+    cert_rows = [r for r in rows if r.benchmark.startswith(("certify ", "verify "))]
+    if cert_rows and out.parent.name == "docs":
+        import bench_certificates
+
+        bench_certificates.write_doc(
+            cert_rows, out.parent / "certificates.md",
+            f"Measured by `make bench` ({'--quick, ' if args.quick else ''}"
+            f"{datetime.date.today().isoformat()}, one process per production and per "
+            "verification, one BLAS thread; see `benchmarks/bench_certificates.py` and "
+            "[performance.md](performance.md) for the machine):")
     (out.with_suffix(".json")).write_text(json.dumps([r.as_dict() for r in rows], indent=1,
                                                      default=str))
     print(f"wrote {out} ({met} of {len(rows)} targets met)", file=sys.stderr)
