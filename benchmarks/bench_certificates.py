@@ -43,7 +43,17 @@ MARKER_END = "<!-- /bench:certificates -->"
 
 
 def _peak_mb() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # kB on Linux
+    """This process's peak resident memory.  ``VmHWM`` (Linux) is the high-water
+    mark of this process's own memory map; ``ru_maxrss`` is not usable here:
+    Linux carries it across ``exec``, so a worker would report the peak of
+    the runner it was forked from."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024.0  # kB
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def _worker(argv: list[str]) -> None:

@@ -113,6 +113,21 @@ def main(argv=None) -> int:
             print(f"  {r.benchmark} | {r.case} | {_fmt_s(r.lqverify_s)} vs {_fmt_s(r.reference_s)}"
                   f" | {'met' if r.passed else 'NOT MET'}", file=sys.stderr, flush=True)
         rows += part
+    json_out = out.with_suffix(".json")
+    if args.only and json_out.exists():
+        # --only re-measures some modules: keep the other modules' rows of the
+        # last full run, so the files always hold every benchmark
+        from _harness import Row
+
+        fresh = {r.benchmark for r in rows}
+        kept = []
+        for d in json.loads(json_out.read_text()):
+            d.pop("ratio", None)
+            row = Row(**d)
+            if row.benchmark not in fresh:
+                kept.append(row)
+        rows = kept + rows
+        print(f"kept {len(kept)} rows of the previous run from {json_out}", file=sys.stderr)
     met = sum(r.passed for r in rows)
     lines = [
         "# Performance",
@@ -125,7 +140,9 @@ def main(argv=None) -> int:
         "",
         *_machine(),
         f"- {met} of {len(rows)} targets met; the run took {time.perf_counter() - started:.0f} s"
-        + (" (--quick: reduced sizes)" if args.quick else ""),
+        + (" (--quick: reduced sizes)" if args.quick else "")
+        + (f" (this run: {', '.join(args.only)} only; the other rows are kept from the previous "
+           "run in performance.json)" if args.only else ""),
         "",
         *_table(rows),
         "",
