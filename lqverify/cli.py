@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Any, Sequence
@@ -125,8 +126,7 @@ def _cmd_cases(args: argparse.Namespace) -> int:
             print(f"{name:<{width}}  {description}")
         return EXIT_OK
     out = Path(args.write)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--write: {str(out)!r} exists and is not a directory")
+    _check_output(args.write, "--write", force=args.force, kind="dir")
     targets = {name: out / f"{name}.json" for name in BUILTIN_GAMES}
     clash = [str(p) for p in targets.values() if p.exists()]
     if clash and not args.force:
@@ -156,14 +156,68 @@ def _refuse_overwrite(path: str | None, force: bool, flag: str) -> None:
         raise UsageError(f"{flag}: refusing to overwrite {path!r} (use --force)")
 
 
+#: What ``--plot`` can write (matplotlib's Agg, PDF, SVG and PS backends).
+PLOT_SUFFIXES = (".png", ".pdf", ".svg", ".svgz", ".eps", ".ps", ".jpg", ".jpeg", ".tif",
+                 ".tiff", ".webp")
+
+
+def _check_output(path: str | None, flag: str, *, force: bool, kind: str = "file",
+                  suffixes: tuple[str, ...] | None = None) -> None:
+    """Check an output path before any work (exit 2, one line; nothing is
+    created here).
+
+    ``kind="file"``: a file whose folder must exist and be writable, and
+    which is not replaced unless ``force``; ``kind="dir"``: a folder that is
+    created if missing (its parent must exist) or must be a folder.
+    """
+    if path is None:
+        return
+    target = Path(path)
+    parent = target.parent if str(target.parent) else Path(".")
+    if suffixes is not None and target.suffix.lower() not in suffixes:
+        raise UsageError(f"{flag}: {path!r} has an unsupported extension "
+                         f"{target.suffix or '(none)'!r}; use one of {', '.join(suffixes)}")
+    if kind == "dir":
+        if target.exists() and not target.is_dir():
+            raise UsageError(f"{flag}: {path!r} exists and is not a directory")
+        if not target.exists() and not parent.is_dir():
+            raise UsageError(f"{flag}: the parent directory {str(parent)!r} of {path!r} does not "
+                             "exist (only the last component is created)")
+        probe = target if target.exists() else parent
+        if not os.access(probe, os.W_OK):
+            raise UsageError(f"{flag}: directory {str(probe)!r} is not writable")
+        return
+    if target.is_dir():
+        raise UsageError(f"{flag}: {path!r} is a directory, not a file")
+    if not parent.is_dir():
+        raise UsageError(f"{flag}: directory {str(parent)!r} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise UsageError(f"{flag}: directory {str(parent)!r} is not writable")
+    if target.exists() and not force:
+        raise UsageError(f"{flag}: refusing to overwrite {path!r} (use --force)")
+
+
+def _seed(text: str) -> int:
+    """A seed for numpy's generators: a non-negative integer."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}")
+    return value
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from .algorithms import run
     from .plots import plot_runs
     from .progress import Progress
 
-    _refuse_overwrite(args.json, args.force, "--json")
-    _refuse_overwrite(args.plot, args.force, "--plot")
-    game = load_game(args.game)
+    _check_output(args.json, "--json", force=args.force)
+    _check_output(args.plot, "--plot", force=args.force, suffixes=PLOT_SUFFIXES)
+    if args.json is not None and args.plot is not None and \
+            Path(args.json).resolve() == Path(args.plot).resolve():
+        raise UsageError("--json and --plot name the same file")
     options: dict[str, Any] = {}
     for key in _ALGO_OPTIONS:
         value = getattr(args, key, None)
@@ -184,6 +238,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         options.pop("inner_max_iter", None)
     elif args.inner_steps is not None:
         raise UsageError("--inner-steps applies to --method alternating only")
+    game = load_game(args.game)  # after every option is checked
     max_iter = options.get("max_iter", 5000 if args.method == "nested" else 20000)
     bar = Progress(f"{args.method}/{args.update}", max_iter,
                    enabled=None if args.progress is None else args.progress)
@@ -227,6 +282,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     def progress(label: str):
         return Progress(label, 5000, enabled=args.progress)
 
+    _check_output(args.out, "--out", force=args.force, kind="dir")
     rep = reproduce(args.out, seed=args.seed, overwrite=args.force, progress=progress)
     print(rep.summary_md.read_text(), end="")
     for fig in rep.figures:
@@ -312,8 +368,10 @@ def _cmd_certify(args: argparse.Namespace) -> int:
     claims = CLAIMS if args.claim == "all" else (args.claim,)
     out = Path(args.output)
     if args.claim == "all":
+        _check_output(args.output, "-o", force=args.force, kind="dir")
         targets = {c: out / f"{c}.json" for c in claims}
     else:
+        _check_output(args.output, "-o", force=args.force)
         targets = {args.claim: out}
     clash = [str(p) for p in targets.values() if p.exists()]
     if clash and not args.force:
@@ -376,6 +434,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
 def _cmd_report(args: argparse.Namespace) -> int:
     from .report import DATA_DIR, _as_json, run_report
 
+    _check_output(args.out, "--out", force=args.force, kind="dir")
     md, summaries = run_report(args.out, profile=args.profile, overwrite=args.force,
                                reproduction=not args.no_reproduction, progress=sys.stderr)
     (Path(args.out) / DATA_DIR / "theorem-checks.json").write_text(
@@ -459,7 +518,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--inner-max-iter", dest="inner_max_iter", type=_positive_int)
     p.add_argument("--max-iter", dest="max_iter", type=_positive_int, help="iteration cap")
     p.add_argument("--tol", type=_positive_float, help="relative stationarity tolerance")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random initial pair")
+    p.add_argument("--seed", type=_seed, default=0,
+                   help="seed of the random initial pair (a non-negative integer; default 0)")
     p.add_argument("--backtracking", action="store_true",
                    help="halve eta until the step keeps K(L) defined and the cost rising "
                         "(nested only)")
@@ -489,8 +549,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--form", choices=("K", "L"), default="K", help="nonconvexity form")
     p.add_argument("--search", action="store_true",
                    help="nonconvexity: search GAME for a witness instead of the canonical one")
-    p.add_argument("--budget", type=_positive_int, default=2000)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--budget", type=_positive_int, default=2000,
+                   help="nonconvexity --search: trials (default 2000)")
+    p.add_argument("--seed", type=_seed, default=0,
+                   help="nonconvexity --search: seed (default 0)")
     p.add_argument("--digits", type=_positive_int, default=None, metavar="N",
                    help="nash, inner-bound: exact rational witnesses refined beyond binary64; "
                         "nash: eps below 10^-N of the value (checked as eps_bound)")
@@ -523,7 +585,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("reproduce", help="run the paper's Section 6 / Appendix C experiments")
     p.add_argument("--out", default="reproduce-out", metavar="DIR",
                    help="output directory (default reproduce-out)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=_seed, default=0, help="seed of the experiments (default 0)")
     p.add_argument("--force", action="store_true", help="overwrite earlier output in DIR")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None)
     p.set_defaults(func=_cmd_reproduce)
@@ -533,26 +595,30 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; return the exit code."""
     parser = build_parser()
+    # One message style: every error is one line "lqverify COMMAND: ...".
+    prefix = "lqverify:"
     try:
         args = parser.parse_args(argv)
         if args.command is None:
             raise UsageError("lqverify: a command is required (cases, solve, run, certify, verify, report, reproduce); see --help")
+        prefix = f"lqverify {args.command}:"
         return int(args.func(args))
     except UsageError as exc:
-        print(_one_line(exc), file=sys.stderr)
+        text = _one_line(exc)
+        print(text if text.startswith("lqverify") else f"{prefix} {text}", file=sys.stderr)
         return EXIT_USAGE
     except LQVerifyError as exc:
-        print(f"lqverify: {_one_line(exc)}", file=sys.stderr)
+        print(f"{prefix} {_one_line(exc)}", file=sys.stderr)
         return _exit_code(exc)
     except OSError as exc:
-        print(f"lqverify: {_one_line(exc)}", file=sys.stderr)
+        print(f"{prefix} {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
-        print("lqverify: interrupted", file=sys.stderr)
+        print(f"{prefix} interrupted", file=sys.stderr)
         return 130
     except Exception as exc:  # noqa: BLE001 - the promise is: no traceback
         print(
-            f"lqverify: internal error ({type(exc).__name__}: {_one_line(exc)}); please report it",
+            f"{prefix} internal error ({type(exc).__name__}: {_one_line(exc)}); please report it",
             file=sys.stderr,
         )
         return EXIT_INTERNAL

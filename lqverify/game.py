@@ -450,10 +450,15 @@ def save_game(
     ------
     FileExistsError
         If ``path`` exists and ``overwrite`` is false.
+    FileNotFoundError
+        If the folder of ``path`` does not exist (none is created).
     """
     path = Path(path)
     if path.exists() and not overwrite:
         raise FileExistsError(f"{str(path)!r} exists; pass overwrite=True to replace it")
+    if not path.parent.is_dir():
+        raise FileNotFoundError(f"cannot write {str(path)!r}: directory {str(path.parent)!r} "
+                                "does not exist (save_game creates no folders)")
     text = json.dumps(game_to_dict(game), indent=1, allow_nan=False)
     path.write_text(text + "\n", encoding="utf-8")
     return path

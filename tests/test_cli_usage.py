@@ -1,0 +1,109 @@
+"""Bad options and output paths are refused before any work (issue 11,
+group 1): exit 2, one line on stderr starting with ``lqverify COMMAND:``,
+no computation (a spy on the game loader and on the heavy entry points),
+nothing created or overwritten."""
+
+import os
+
+import pytest
+
+from lqverify import cli
+
+
+class Spy:
+    def __init__(self):
+        self.calls = []
+
+    def __call__(self, *args, **kwargs):
+        self.calls.append(args)
+        raise AssertionError("work started before the options were checked")
+
+
+@pytest.fixture
+def spied(monkeypatch):
+    spy = Spy()
+    monkeypatch.setattr(cli, "load_game", spy)
+    monkeypatch.setattr(cli, "solve_gare", spy)
+    import lqverify.reproduce
+    import lqverify.report
+
+    monkeypatch.setattr(lqverify.reproduce, "reproduce", spy)
+    monkeypatch.setattr(lqverify.report, "run_report", spy)
+    return spy
+
+
+#: (argv with {tmp} for the test's folder, setup, fragment of the message)
+CASES = [
+    ("run case1 --plot {tmp}/nodir/x.png", None, "directory"),
+    ("run case1 --plot {tmp}/run.xyz", None, "unsupported extension"),
+    ("run case1 --plot {tmp}/run", None, "unsupported extension"),
+    ("run case1 --seed -5", None, "non-negative integer"),
+    ("run case1 --seed x", None, "non-negative integer"),
+    ("run case1 --json {tmp}/nodir/r.json", None, "does not exist"),
+    ("run case1 --json {tmp}/exists.json", "file:exists.json", "refusing to overwrite"),
+    ("run case1 --json {tmp}/adir", "dir:adir", "is a directory"),
+    ("run case1 --json {tmp}/same.png --plot {tmp}/same.png", None, "same file"),
+    ("run case1 --eta -1", None, "positive number"),
+    ("run case1 --max-iter 0", None, "positive integer"),
+    ("run case1 --method gda --inner-steps 3", None, "--inner-steps"),
+    ("run case1 --method gda --zeta 0.1", None, "--zeta applies"),
+    ("certify case1 --claim nash -o {tmp}/nodir/n.json", None, "does not exist"),
+    ("certify case1 --claim nash -o {tmp}/exists.json", "file:exists.json", "refusing to overwrite"),
+    ("certify case1 --claim all -o {tmp}/exists.json", "file:exists.json", "not a directory"),
+    ("certify case1 --claim all -o {tmp}/nodir/sub", None, "does not exist"),
+    ("certify case1 --claim nash -o {tmp}/adir", "dir:adir", "is a directory"),
+    ("certify case1 --claim nonsense -o {tmp}/c.json", None, "invalid choice"),
+    ("certify case1 --claim nash --digits 0 -o {tmp}/c.json", None, "positive integer"),
+    ("certify case1 --claim nonconvexity --seed -1 -o {tmp}/c.json", None, "non-negative"),
+    ("cases --write {tmp}/nodir/sub", None, "does not exist"),
+    ("cases --write {tmp}/exists.json", "file:exists.json", "not a directory"),
+    ("reproduce --out {tmp}/nodir/sub", None, "does not exist"),
+    ("reproduce --out {tmp}/exists.json", "file:exists.json", "not a directory"),
+    ("reproduce --seed -2", None, "non-negative"),
+    ("report --out {tmp}/nodir/sub", None, "does not exist"),
+    ("verify {tmp}/missing.json", None, "missing.json"),
+    ("verify {tmp}/c.json --max-bytes 0", None, "positive integer"),
+    ("solve", None, "required"),
+]
+
+
+@pytest.mark.parametrize("argv, setup, fragment", CASES, ids=[c[0].split(" {")[0] + f" #{i}"
+                                                          for i, c in enumerate(CASES)])
+def test_bad_option_or_path_exits_2_before_any_work(tmp_path, capsys, spied, argv, setup, fragment):
+    if setup:
+        kind, name = setup.split(":")
+        if kind == "file":
+            (tmp_path / name).write_text("keep me")
+        else:
+            (tmp_path / name).mkdir()
+    before = sorted(os.listdir(tmp_path))
+    contents = {p: (tmp_path / p).read_text() for p in before if (tmp_path / p).is_file()}
+    code = cli.main(argv.format(tmp=tmp_path).split())
+    out, err = capsys.readouterr()
+    assert code == 2, (argv, err)
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1, err
+    command = argv.split()[0]
+    assert lines[0].startswith(f"lqverify {command}:"), lines[0]
+    assert fragment in lines[0], lines[0]
+    assert spied.calls == []  # nothing was computed
+    assert sorted(os.listdir(tmp_path)) == before  # nothing created
+    for p, text in contents.items():
+        assert (tmp_path / p).read_text() == text  # nothing overwritten
+
+
+def test_save_game_into_a_missing_folder_names_it(tmp_path):
+    from lqverify import paper_case, save_game
+
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        save_game(paper_case(1), tmp_path / "nodir" / "g.json")
+    assert not (tmp_path / "nodir").exists()
+
+
+def test_good_outputs_are_still_written(tmp_path, capsys):
+    out = tmp_path / "new"  # created: the last component of --write
+    assert cli.main(["cases", "--write", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["case1.json", "case2.json"]
+    assert cli.main(["run", "case1", "--max-iter", "3", "--json", str(tmp_path / "r.json"),
+                     "--plot", str(tmp_path / "r.pdf")]) in (0, 1)
+    assert (tmp_path / "r.json").exists() and (tmp_path / "r.pdf").exists()
