@@ -53,7 +53,16 @@ PD_ULPS = 10.0
 
 
 def _as_matrix(name: str, value: Any) -> np.ndarray:
-    """Convert ``value`` to a read-only 2-D float array or raise naming ``name``."""
+    """Convert ``value`` to a read-only 2-D float array or raise naming ``name``.
+
+    A scalar is a ``1 x 1`` matrix; a 1-D array of length 1 too; a 1-D ``B``
+    or ``C`` is one input column (``d x 1``), as for ``scipy`` and
+    ``control.dare``.  Any other 1-D array is ambiguous and refused.
+    """
+    if type(value).__name__ in ("StateSpace", "TransferFunction") and hasattr(value, "dt"):
+        raise InvalidGameError(
+            f"{name} is a python-control {type(value).__name__}; build the game with "
+            "ZeroSumLQGame.from_statespace(sys, m1=..., Q=..., Ru=..., Rv=...)")
     if isinstance(value, np.ndarray) and value.dtype.kind in "biuf":
         arr = np.array(value, dtype=float)
     else:
@@ -63,9 +72,17 @@ def _as_matrix(name: str, value: Any) -> np.ndarray:
             raise InvalidGameError(
                 f"{name} has non-numeric or ragged entries ({exc})"
             ) from None
+    if arr.ndim == 0:
+        arr = arr.reshape(1, 1)
+    elif arr.ndim == 1 and name in ("B", "C"):
+        arr = arr.reshape(-1, 1)
+    elif arr.ndim == 1 and arr.size == 1:
+        arr = arr.reshape(1, 1)
     if arr.ndim != 2:
+        extra = (" (a 1-D array is accepted only for B and C, as one input column, or "
+                 "with one entry)" if arr.ndim == 1 else "")
         raise InvalidGameError(
-            f"{name} must be a 2-D matrix; found an array of shape {arr.shape}"
+            f"{name} must be a 2-D matrix; found an array of shape {arr.shape}{extra}"
         )
     arr.setflags(write=False)
     return arr
@@ -237,6 +254,74 @@ class ZeroSumLQGame:
         """The seven matrices by name."""
         return {k: getattr(self, k) for k in MATRIX_KEYS}
 
+    @classmethod
+    def from_statespace(cls, sys: Any, *, m1: int, Q: Any, Ru: Any, Rv: Any,
+                        Sigma0: Any = None, name: str = "") -> "ZeroSumLQGame":
+        """The game of a discrete-time python-control system.
+
+        ``x+ = A x + B_sys w`` with ``w = [u; v]``: the first ``m1`` inputs
+        are player 1's (``B = B_sys[:, :m1]``), the rest player 2's
+        (``C = B_sys[:, m1:]``).  The system's output (``C_sys``, ``D_sys``)
+        does not enter the game; the costs are given.
+
+        Parameters
+        ----------
+        sys : control.StateSpace
+            Discrete time (``sys.dt`` is ``True`` or positive).
+        m1 : int, keyword-only
+            Number of player 1's inputs, ``1 <= m1 < sys.ninputs``.
+        Q, Ru, Rv, Sigma0 : array_like, keyword-only
+            As for :class:`ZeroSumLQGame`.
+        name : str, keyword-only
+
+        Returns
+        -------
+        ZeroSumLQGame
+
+        Raises
+        ------
+        InvalidGameError
+            A continuous-time system, no inputs left for player 2, or the
+            game's own conditions.
+
+        Examples
+        --------
+        >>> import control, numpy as np
+        >>> sys = control.ss(0.9 * np.eye(2), np.eye(2), np.eye(2), 0, dt=True)
+        >>> g = ZeroSumLQGame.from_statespace(sys, m1=1, Q=np.eye(2), Ru=1.0, Rv=5.0)
+        >>> (g.d, g.m1, g.m2)
+        (2, 1, 1)
+        """
+        dt = getattr(sys, "dt", None)
+        if not hasattr(sys, "A") or not hasattr(sys, "B") or dt is None:
+            raise InvalidGameError(f"sys must be a python-control StateSpace; got {type(sys).__name__}")
+        if dt is False or dt == 0 or (dt is not True and not dt > 0):
+            raise InvalidGameError(
+                f"sys is a continuous-time system (dt = {dt!r}); the game is discrete-time: "
+                "discretize it first (e.g. control.c2d(sys, Ts))")
+        B_sys = np.asarray(sys.B, dtype=float)
+        n_in = B_sys.shape[1]
+        if not (isinstance(m1, (int, np.integer)) and 1 <= int(m1) < n_in):
+            raise InvalidGameError(
+                f"m1 must be an integer with 1 <= m1 < {n_in} (the system's inputs: player 1's "
+                f"first, then player 2's); got {m1!r}")
+        m1 = int(m1)
+        return cls(A=np.asarray(sys.A, dtype=float), B=B_sys[:, :m1], C=B_sys[:, m1:], Q=Q,
+                   Ru=Ru, Rv=Rv, Sigma0=Sigma0, name=name)
+
+    def to_statespace(self) -> Any:
+        """The dynamics as a discrete-time python-control system
+        ``ss(A, [B C], I, 0, dt=True)`` (state output; inputs ``[u; v]``).
+
+        The costs are not part of a ``StateSpace``; with
+        :meth:`from_statespace` (``m1=self.m1`` and the same ``Q, Ru, Rv,
+        Sigma0``) the game round-trips exactly.
+        """
+        import control
+
+        return control.ss(self.A, np.hstack([self.B, self.C]), np.eye(self.d),
+                          np.zeros((self.d, self.m1 + self.m2)), dt=True)
+
     def replace(self, **changes: Any) -> "ZeroSumLQGame":
         """A copy with some matrices (or the name) replaced, validated again."""
         data: dict[str, Any] = {**self.matrices(), "name": self.name}
@@ -333,7 +418,24 @@ def builtin_game(name: str) -> ZeroSumLQGame:
 
 
 def _matrix_from_json(key: str, value: Any) -> list[list[float]]:
-    """Check that a JSON value is a rectangular list of lists of numbers."""
+    """Check that a JSON value is a rectangular list of lists of numbers.
+
+    A number is a ``1 x 1`` matrix (``"Ru": 1.0``); a flat list of numbers is
+    one column for ``B`` and ``C`` (one input), and a ``1 x 1`` matrix when it
+    has one entry, as in the constructor.
+    """
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        value = [[value]]
+    elif (isinstance(value, list) and value and
+          all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value)):
+        if key in ("B", "C"):
+            value = [[x] for x in value]
+        elif len(value) == 1:
+            value = [value]
+        else:
+            raise GameFileError(
+                f"{key} is a flat list of {len(value)} numbers; write it as a list of rows "
+                "(a flat list is accepted only for B and C, as one input column)")
     if not isinstance(value, list) or not value:
         raise GameFileError(f"{key} must be a non-empty list of rows; found {type(value).__name__}")
     rows: list[list[float]] = []
