@@ -142,13 +142,32 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     game = load_game(args.game)
     sol = solve_gare(game, cross_check=args.cross_check)
     if args.json:
-        print(json.dumps(_solution_dict(game, sol), indent=1))
+        print(_compact_json(_solution_dict(game, sol)))
     else:
         _print_solution(game, sol)
     if sol.status != "solved":
         print(f"lqverify solve: {_one_line(sol.message)}", file=sys.stderr)
         return EXIT_FAILS
     return EXIT_OK
+
+
+def _compact_json(obj: Any, indent: int = 1, _level: int = 0) -> str:
+    """JSON with one line per matrix row: a list of numbers (a vector, a row)
+    stays on one line, everything else is indented (a d = 20 matrix is 20
+    lines, not 400)."""
+    pad, inner = " " * (indent * _level), " " * (indent * (_level + 1))
+    if isinstance(obj, dict):
+        if not obj:
+            return "{}"
+        items = [f"{inner}{json.dumps(str(k))}: {_compact_json(v, indent, _level + 1)}"
+                 for k, v in obj.items()]
+        return "{\n" + ",\n".join(items) + "\n" + pad + "}"
+    if isinstance(obj, (list, tuple)):
+        if all(not isinstance(x, (dict, list, tuple)) for x in obj):
+            return json.dumps(list(obj))
+        items = [inner + _compact_json(x, indent, _level + 1) for x in obj]
+        return "[\n" + ",\n".join(items) + "\n" + pad + "]"
+    return json.dumps(obj)
 
 
 def _refuse_overwrite(path: str | None, force: bool, flag: str) -> None:
@@ -421,7 +440,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     limits = CheckerLimits(**{name: value for name, value in given.items() if value is not None})
     report = verify(Path(args.certificate), limits=limits)
     if args.json:
-        print(json.dumps(report.to_dict(), indent=1))
+        print(_compact_json(report.to_dict()))
     else:
         print(report.format_text())
     if not report.valid:
@@ -507,17 +526,22 @@ def build_parser() -> argparse.ArgumentParser:
                    help="project L onto Omega (nested only; default off, as in the paper)")
     p.add_argument("--zeta", type=_positive_float,
                    help="Omega's margin; default lambda_min(Q - L*^T Rv L*) / 2")
-    p.add_argument("--eta", type=_positive_float, help="player 2's (outer) step size")
+    p.add_argument("--eta", type=_positive_float,
+                   help="player 2's (outer) step size; default from the game's constants at the "
+                        "initial pair (default_eta_nested / default_eta_game)")
     p.add_argument("--alpha", type=_positive_float,
-                   help="player 1's step size (alternating, gda)")
+                   help="player 1's step size (alternating, gda); default default_alpha at the "
+                        "initial pair")
     p.add_argument("--inner", choices=("exact", "pg", "npg", "gn"),
                    help="inner solver of the nested method (default exact)")
     p.add_argument("--inner-steps", dest="inner_steps", type=_positive_int,
                    help="player-1 steps per outer step (alternating; default 5)")
-    p.add_argument("--inner-tol", dest="inner_tol", type=_positive_float)
-    p.add_argument("--inner-max-iter", dest="inner_max_iter", type=_positive_int)
-    p.add_argument("--max-iter", dest="max_iter", type=_positive_int, help="iteration cap")
-    p.add_argument("--tol", type=_positive_float, help="relative stationarity tolerance")
+    p.add_argument("--inner-tol", dest="inner_tol", type=_positive_float,
+                   help="stopping tolerance of an iterative inner solver (nested; default 1e-13)")
+    p.add_argument("--inner-max-iter", dest="inner_max_iter", type=_positive_int,
+                   help="iteration cap of an iterative inner solver (nested; default 100000)")
+    p.add_argument("--max-iter", dest="max_iter", type=_positive_int, help="iteration cap (default 5000 nested, 20000 alternating and gda)")
+    p.add_argument("--tol", type=_positive_float, help="relative stationarity tolerance (default 1e-11)")
     p.add_argument("--seed", type=_seed, default=0,
                    help="seed of the random initial pair (a non-negative integer; default 0)")
     p.add_argument("--backtracking", action="store_true",
@@ -534,7 +558,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("game", metavar="GAME", help="a game JSON file or a built-in name")
     p.add_argument("--claim", required=True,
                    choices=("stabilizing", "nash", "inner-bound", "projection", "nonconvexity",
-                            "all"))
+                            "all"),
+                   help="what to certify (docs/certificates.md); all: each claim to -o DIR/CLAIM.json")
     p.add_argument("-o", "--output", required=True, metavar="CERT.json",
                    help="output file (a directory for --claim all)")
     p.add_argument("--force", action="store_true", help="overwrite existing files")
@@ -562,8 +587,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_certify)
 
     p = sub.add_parser("verify", help="check a certificate in exact arithmetic")
-    p.add_argument("certificate", metavar="CERT.json")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("certificate", metavar="CERT.json", help="the certificate file")
+    p.add_argument("--json", action="store_true",
+                   help="print the report (checks, margins, derived values) as one JSON object")
     # The checker's limits (certificates.format.CheckerLimits; the defaults
     # are stated here so that building the parser does not import FLINT).
     p.add_argument("--max-bytes", dest="max_bytes", type=_positive_int, default=None, metavar="N",
@@ -575,8 +601,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_verify)
 
     p = sub.add_parser("report", help="run the property checks and write theorem-checks.md")
-    p.add_argument("--out", default="report-out", metavar="DIR")
-    p.add_argument("--profile", choices=("ci", "thorough"), default="ci")
+    p.add_argument("--out", default="report-out", metavar="DIR",
+                   help="output directory (default report-out)")
+    p.add_argument("--profile", choices=("ci", "thorough"), default="ci",
+                   help="hypothesis profile: ci (few derandomized examples, default) or thorough")
     p.add_argument("--force", action="store_true", help="overwrite an earlier report in DIR")
     p.add_argument("--no-reproduction", dest="no_reproduction", action="store_true",
                    help="skip the paper reproduction")
@@ -587,7 +615,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output directory (default reproduce-out)")
     p.add_argument("--seed", type=_seed, default=0, help="seed of the experiments (default 0)")
     p.add_argument("--force", action="store_true", help="overwrite earlier output in DIR")
-    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None)
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="progress lines on stderr (default: when stderr is a terminal)")
     p.set_defaults(func=_cmd_reproduce)
     return parser
 
@@ -610,6 +639,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except LQVerifyError as exc:
         print(f"{prefix} {_one_line(exc)}", file=sys.stderr)
         return _exit_code(exc)
+    except BrokenPipeError:  # `lqverify solve --json | head`: the reader left; say nothing
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except OSError:
+            pass
+        return 141
     except OSError as exc:
         print(f"{prefix} {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE

@@ -107,3 +107,35 @@ def test_good_outputs_are_still_written(tmp_path, capsys):
     assert cli.main(["run", "case1", "--max-iter", "3", "--json", str(tmp_path / "r.json"),
                      "--plot", str(tmp_path / "r.pdf")]) in (0, 1)
     assert (tmp_path / "r.json").exists() and (tmp_path / "r.pdf").exists()
+
+
+def test_every_option_has_help_text():
+    import argparse
+
+    parser = cli.build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    missing = []
+    for name, p in sub.choices.items():
+        for action in p._actions:
+            if isinstance(action, argparse._HelpAction):
+                continue
+            if not action.help:
+                missing.append(f"{name} {'/'.join(action.option_strings) or action.dest}")
+    assert missing == []
+
+
+def test_solve_json_is_compact_and_parses(tmp_path, capsys):
+    import json
+
+    from lqverify import save_game
+    from lqverify.generators import random_game
+
+    game, _ = random_game(1, d=20, m1=2, m2=2)
+    path = tmp_path / "g.json"
+    save_game(game, path)
+    assert cli.main(["solve", str(path), "--json"]) == 0
+    text = capsys.readouterr().out
+    data = json.loads(text)
+    assert len(data["P"]) == 20 and len(data["P"][0]) == 20
+    # one line per matrix row (P: 20, K: 2, L: 2), not one per number
+    assert len(text.splitlines()) < 120
