@@ -621,6 +621,25 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _run_capturing_warnings(args: argparse.Namespace, prefix: str) -> int:
+    """Run the command with numerical warnings captured: none leaks as a
+    library traceback line with site-packages paths; at most one stderr line
+    says how many there were and what the first one said."""
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            return int(args.func(args))
+        finally:
+            if caught:
+                kinds = sorted({w.category.__name__ for w in caught})
+                first = _one_line(str(caught[0].message))[:160]
+                print(f"{prefix} note: {len(caught)} numerical warning(s) during the computation "
+                      f"({', '.join(kinds)}; first: {first}); the results above were checked "
+                      "as usual", file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; return the exit code."""
     parser = build_parser()
@@ -631,7 +650,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command is None:
             raise UsageError("lqverify: a command is required (cases, solve, run, certify, verify, report, reproduce); see --help")
         prefix = f"lqverify {args.command}:"
-        return int(args.func(args))
+        return _run_capturing_warnings(args, prefix)
     except UsageError as exc:
         text = _one_line(exc)
         print(text if text.startswith("lqverify") else f"{prefix} {text}", file=sys.stderr)

@@ -139,3 +139,24 @@ def test_solve_json_is_compact_and_parses(tmp_path, capsys):
     assert len(data["P"]) == 20 and len(data["P"][0]) == 20
     # one line per matrix row (P: 20, K: 2, L: 2), not one per number
     assert len(text.splitlines()) < 120
+
+
+def test_numerical_warnings_are_one_line_not_a_leak(monkeypatch, capsys):
+    import warnings
+
+    from scipy.linalg import LinAlgWarning
+
+    real = cli.solve_gare
+
+    def noisy(*args, **kwargs):
+        for _ in range(18):
+            warnings.warn("Ill-conditioned matrix (rcond=1e-17): result may not be accurate.",
+                          LinAlgWarning)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(cli, "solve_gare", noisy)
+    assert cli.main(["solve", "case1"]) == 0
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "18 numerical warning(s)" in lines[0] and "LinAlgWarning" in lines[0]
+    assert "site-packages" not in err and lines[0].startswith("lqverify solve: note:")
