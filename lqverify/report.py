@@ -171,9 +171,22 @@ def find_property_tests() -> Path:
         if (base / "property_tests").is_dir():
             return base / "property_tests"
     raise InvalidOptionError(
-        "no property_tests folder found next to the lqverify package or in the current "
-        "directory; run lqverify report from the project checkout"
+        "lqverify report runs the project's property tests, which are not installed with the "
+        "package: no property_tests folder next to the lqverify package or in the current "
+        "directory; run it from a checkout of the lqverify repository (its root holds "
+        "property_tests/), e.g. `make test` there, or pass tests_dir"
     )
+
+
+def _require_pytest() -> None:
+    """pytest is a test extra: say so (exit 2) instead of reporting every
+    result as failed."""
+    import importlib.util
+
+    if importlib.util.find_spec("pytest") is None:
+        raise InvalidOptionError(
+            "lqverify report runs the property tests with pytest, which is not installed; "
+            "install the test extra: pip install 'lqverify[test]'")
 
 
 def _module_docstring(path: Path) -> str:
@@ -520,6 +533,7 @@ def run_report(out: str | os.PathLike[str], *, profile: str = "ci", overwrite: b
     md = out / "theorem-checks.md"
     if md.exists() and not overwrite:
         raise FileExistsError(f"refusing to overwrite {str(md)!r} (use --force)")
+    _require_pytest()
     tests_dir = find_property_tests() if tests_dir is None else Path(tests_dir)
     data = out / DATA_DIR
     obs_dir = data / "observations"

@@ -160,3 +160,25 @@ def test_numerical_warnings_are_one_line_not_a_leak(monkeypatch, capsys):
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "18 numerical warning(s)" in lines[0] and "LinAlgWarning" in lines[0]
     assert "site-packages" not in err and lines[0].startswith("lqverify solve: note:")
+
+
+def test_report_without_pytest_or_property_tests_says_what_to_install(tmp_path, capsys, monkeypatch):
+    import importlib.util
+
+    import lqverify.report as report
+
+    real_find_spec = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "pytest" else real_find_spec(name, *a))
+    assert cli.main(["report", "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert "pip install 'lqverify[test]'" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "r").exists()
+    monkeypatch.setattr(importlib.util, "find_spec", real_find_spec)
+    # an installed package: no property_tests beside it nor in the cwd
+    monkeypatch.setattr(report, "__file__", str(tmp_path / "site" / "lqverify" / "report.py"))
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["report", "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert "not installed with the package" in err and "checkout" in err
+    assert not (tmp_path / "r").exists()
