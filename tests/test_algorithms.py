@@ -111,10 +111,37 @@ def test_variants_on_random_game(method, update):
 
 
 def test_too_large_step_stops_with_status(case1, sol1):
-    r = gradient_descent_ascent(case1, update="pg", eta=5.0, alpha=5.0, solution=sol1)
+    r = gradient_descent_ascent(case1, update="pg", eta=5.0, alpha=5.0, solution=sol1,
+                                backtracking=False)
     assert r.status == "left_stabilizing_set" and not r.converged
     assert "left the stabilizing set" in r.message and r.failed_at is not None
     assert np.all(np.isfinite(r.history.cost))
+    # the failing pair is the GDA step from the last iterate, which is not stabilizing
+    from lqverify import is_stabilizing
+
+    assert not is_stabilizing(case1, r.failed_at["K"], r.failed_at["L"])
+
+
+def test_the_safe_adaptive_step_makes_default_gda_converge():
+    # a random 3-state game satisfying Assumption 1 where GDA/GN's default
+    # steps leave the stabilizing set at once (issue 11, group 6)
+    game, sol = random_game(25, d=3, m1=1, m2=1)
+    fixed = gradient_descent_ascent(game, update="gn", solution=sol, backtracking=False)
+    assert fixed.status == "left_stabilizing_set"
+    r = gradient_descent_ascent(game, update="gn", solution=sol)
+    assert r.converged, r.message
+    assert r.distance_L <= 1e-6
+    k = r.options["halvings"]
+    assert k >= 1 and r.options["alpha_final"] == r.options["alpha"] / 2**k
+    assert r.options["eta_final"] == r.options["eta"] / 2**k
+
+
+@pytest.mark.parametrize("method", ["alternating", "gda"])
+def test_the_safe_adaptive_step_does_not_touch_steps_that_stay_stabilizing(case1, sol1, method):
+    f = gradient_descent_ascent if method == "gda" else alternating_gradient
+    a = f(case1, update="gn", solution=sol1)
+    b = f(case1, update="gn", solution=sol1, backtracking=False)
+    assert a.options["halvings"] == 0 and np.array_equal(a.K, b.K) and a.iterations == b.iterations
 
 
 def test_nested_without_projection_leaves_region(case1, sol1):

@@ -148,10 +148,10 @@ def test_run_writes_json_and_plot(tmp_path, capsys):
 
 def test_run_failure_exits_1(capsys):
     code, out, err = run(capsys, "run", "case1", "--method", "gda", "--update", "pg",
-                         "--eta", "5", "--alpha", "5")
-    assert code == 1 and "left_stabilizing_set" in out
+                         "--max-iter", "2")
+    assert code == 1 and "max_iterations" in out
     assert_one_line_error(err)
-    assert "left the stabilizing set" in err
+    assert "stopped after max_iter = 2" in err
 
 
 @pytest.mark.parametrize("argv, message, expected", [

@@ -68,14 +68,41 @@ def _checks(update, alpha, eta, tol, max_iter):
     check_count("max_iter", max_iter)
 
 
+#: Halvings of both step sizes tried before a step that leaves the
+#: stabilizing set is reported as such (``backtracking=True``).
+MAX_HALVINGS = 30
+
+
+def _step(game, method, update, K, L, ev, a, e, inner_steps):
+    """One AG / GDA step: ``(K_next, L_next, ev_next, dL, n_inner)``; raises
+    NotStabilizingError when an iterate leaves the stabilizing set."""
+    if method == "gda":
+        dL = L_direction(game, ev, update)
+        K_next = K - a * K_direction(game, ev, update)
+        L_next = L + e * dL
+        n_inner = 1
+    else:
+        ev_K = ev
+        for _ in range(inner_steps):
+            ev_K = evaluate(game, ev_K.K - a * K_direction(game, ev_K, update), L)
+        dL = L_direction(game, ev_K, update)
+        K_next, L_next = ev_K.K, L + e * dL
+        n_inner = inner_steps
+    ev_next = evaluate(game, K_next, L_next)
+    if not np.isfinite(ev_next.cost):
+        raise NotStabilizingError(f"the step's cost is not finite ({ev_next.cost!r})")
+    return K_next, L_next, ev_next, dL, n_inner
+
+
 def _run(game, *, method, update, alpha, eta, inner_steps, K0, L0, seed, tol, max_iter,
-         solution, callback) -> RunResult:
+         solution, callback, backtracking=True) -> RunResult:
     sol = exact_solution(game, solution)
     K, L, ev = initial_pair(game, K0, L0, seed)
     a = default_alpha(game, ev, update) if alpha is None else float(alpha)
     e = default_eta_game(game, ev, update) if eta is None else float(eta)
     options = dict(update=update, alpha=a, eta=e, seed=seed, tol=tol, max_iter=max_iter,
-                   K0=K.tolist(), L0=L.tolist())
+                   K0=K.tolist(), L0=L.tolist(), backtracking=backtracking)
+    halvings = 0
     if method == "alternating":
         options["inner_steps"] = inner_steps
     rec = Recorder(game, method, update, sol, callback)
@@ -91,31 +118,35 @@ def _run(game, *, method, update, alpha, eta, inner_steps, K0, L0, seed, tol, ma
             dL = L_direction(game, ev, update)
             rec.record(grad_mapping_sq=float(np.sum(dL**2)) / 4.0, inner_iterations=0, **row)
             break
-        try:
-            if method == "gda":
-                dL = L_direction(game, ev, update)
-                K_next = K - a * K_direction(game, ev, update)
-                L_next = L + e * dL
-                n_inner = 1
-            else:
-                ev_K = ev
-                for _ in range(inner_steps):
-                    ev_K = evaluate(game, ev_K.K - a * K_direction(game, ev_K, update), L)
-                dL = L_direction(game, ev_K, update)
-                K_next, L_next = ev_K.K, L + e * dL
-                n_inner = inner_steps
-            ev_next = evaluate(game, K_next, L_next)
-        except NotStabilizingError as exc:
-            rec.record(grad_mapping_sq=float("nan"), inner_iterations=0, **row)
-            return rec.finish(
-                status="left_stabilizing_set",
-                message=f"iteration {t + 1}: the step left the stabilizing set ({exc}); "
-                        "use smaller step sizes",
-                iterations=t, ev=ev, options=options,
-                failed_at={"K": K_next if method == "gda" else K, "L": L})
+        for attempt in range(MAX_HALVINGS + 1 if backtracking else 1):
+            try:
+                K_next, L_next, ev_next, dL, n_inner = _step(game, method, update, K, L, ev, a, e,
+                                                             inner_steps)
+                break
+            except NotStabilizingError as exc:
+                failure = exc
+                if not backtracking or attempt == MAX_HALVINGS:
+                    rec.record(grad_mapping_sq=float("nan"), inner_iterations=0, **row)
+                    tried = (f" after halving both step sizes {MAX_HALVINGS} times"
+                             if backtracking else "; use smaller step sizes (or backtracking=True)")
+                    options.update(alpha_final=a, eta_final=e, halvings=halvings)
+                    return rec.finish(
+                        status="left_stabilizing_set",
+                        message=f"iteration {t + 1}: the step left the stabilizing set "
+                                f"({failure}){tried}",
+                        iterations=t, ev=ev, options=options,
+                        # GDA: the pair that left the set; AG: the pair it started from
+                        # (the inner steps leave it at an unrecorded point)
+                        failed_at={"K": K - a * K_direction(game, ev, update),
+                                   "L": L + e * L_direction(game, ev, update)}
+                        if method == "gda" else {"K": K, "L": L})
+                # the safe adaptive step: both step sizes halved, for good
+                a, e = a / 2.0, e / 2.0
+                halvings += 1
         # The gradient mapping of an unprojected step is half its direction.
         rec.record(grad_mapping_sq=float(np.sum(dL**2)) / 4.0, inner_iterations=n_inner, **row)
         K, L, ev = K_next, L_next, ev_next
+    options.update(alpha_final=a, eta_final=e, halvings=halvings)
     if res <= tol:
         return rec.finish(status="converged",
                           message=f"converged in {t} iterations (relative stationarity "
@@ -142,6 +173,7 @@ def alternating_gradient(
     max_iter: int = 20_000,
     solution: GameSolution | None = None,
     callback: Callback | None = None,
+    backtracking: bool = True,
 ) -> RunResult:
     """Alternating-gradient method (``alg:AG``).
 
@@ -164,12 +196,26 @@ def alternating_gradient(
     max_iter : int, default 20000
     solution : GameSolution, optional
     callback : callable, optional
+    backtracking : bool, default True
+        The safe adaptive step: when a step leaves the stabilizing set (or
+        its cost is not finite), both step sizes are halved, for the rest
+        of the run, and the step is retried (at most :data:`MAX_HALVINGS`
+        times); the final sizes and the number of halvings are in
+        ``options``.  A step that stays stabilizing is never changed, so
+        runs that converge with fixed steps are identical.  ``False``: the
+        paper's fixed steps (status ``left_stabilizing_set`` at once).
+
+    Returns
+    -------
+    RunResult
+        ``status`` ``"converged"``, ``"max_iterations"``, ``"diverged"`` or
+        ``"left_stabilizing_set"``.
     """
     _checks(update, alpha, eta, tol, max_iter)
     check_count("inner_steps", inner_steps)
     return _run(game, method="alternating", update=update, alpha=alpha, eta=eta,
                 inner_steps=inner_steps, K0=K0, L0=L0, seed=seed, tol=tol, max_iter=max_iter,
-                solution=solution, callback=callback)
+                solution=solution, callback=callback, backtracking=bool(backtracking))
 
 
 @limit_blas_by_size
@@ -186,12 +232,14 @@ def gradient_descent_ascent(
     max_iter: int = 20_000,
     solution: GameSolution | None = None,
     callback: Callback | None = None,
+    backtracking: bool = True,
 ) -> RunResult:
     """Gradient-descent-ascent with simultaneous updates (``alg:GDA``).
 
-    Parameters as for :func:`alternating_gradient` (without ``inner_steps``).
+    Parameters and result as for :func:`alternating_gradient` (without
+    ``inner_steps``), including the safe adaptive step ``backtracking``.
     """
     _checks(update, alpha, eta, tol, max_iter)
     return _run(game, method="gda", update=update, alpha=alpha, eta=eta, inner_steps=1,
                 K0=K0, L0=L0, seed=seed, tol=tol, max_iter=max_iter, solution=solution,
-                callback=callback)
+                callback=callback, backtracking=bool(backtracking))
