@@ -551,7 +551,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="FILE", help="write the three panels as PNG")
     p.add_argument("--force", action="store_true", help="overwrite --json / --plot files")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
-                   help="progress line on stderr (default: when stderr is a terminal)")
+                   help="progress on stderr for runs over 2 s: a tqdm line on a terminal, a log line "
+                        "every 10 s otherwise (default on; --no-progress: none)")
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("certify", help="produce a certificate checked in exact arithmetic")
@@ -616,7 +617,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=_seed, default=0, help="seed of the experiments (default 0)")
     p.add_argument("--force", action="store_true", help="overwrite earlier output in DIR")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
-                   help="progress lines on stderr (default: when stderr is a terminal)")
+                   help="progress on stderr for runs over 2 s: a tqdm line on a terminal, a log "
+                        "line every 10 s otherwise (default on; --no-progress: none)")
     p.set_defaults(func=_cmd_reproduce)
     return parser
 

@@ -1,7 +1,13 @@
-"""A minimal progress line for long runs (no extra dependency).
+"""Progress of long runs: a tqdm line on a terminal, plain log lines otherwise.
 
-It draws only when its stream is a terminal, so logs and CI output stay
-clean; ``Progress(...)`` is a run callback (``callback(t, row)``).
+``Progress(...)`` is a run callback (``callback(t, row)``).  On a terminal
+it is a tqdm counter (tqdm: a well-kept library, rather than our own
+redrawing) with the iteration rate and the current cost and ``|G|^2`` as
+postfix; there is no bar to fill, since a run stops on convergence, not at
+its iteration cap.  When the stream is not a terminal (a log, CI), it writes
+one plain line every ``log_interval`` seconds, so that a long run is never
+silent and logs hold no carriage returns.  Runs shorter than ``delay``
+seconds show nothing either way.
 """
 
 from __future__ import annotations
@@ -14,46 +20,73 @@ __all__ = ["Progress"]
 
 
 class Progress:
-    """Show ``label  t/total  cost  |G|^2`` on one refreshed line.
+    """Progress of a run: ``label  t  cost  |G|^2``.
 
     Parameters
     ----------
     label : str
-    total : int
-        The iteration cap (the bar fills towards it).
+    total : int, optional
+        The iteration cap, shown as ``t/cap`` in log lines (kept for the
+        callers' signature; nothing is scaled to it).
     stream : file, default sys.stderr
     enabled : bool, optional
-        Default: whether ``stream`` is a terminal.
-    min_interval : float, default 0.1
-        Seconds between redraws.
+        Default (None) and True: show progress (tqdm on a terminal, log
+        lines otherwise); False: nothing.
+    delay : float, default 2.0
+        Seconds before anything is shown.
+    log_interval : float, default 10.0
+        Seconds between log lines when ``stream`` is not a terminal.
     """
 
-    def __init__(self, label: str, total: int, *, stream: TextIO | None = None,
-                 enabled: bool | None = None, min_interval: float = 0.1):
-        self.label, self.total = label, max(1, int(total))
+    def __init__(self, label: str, total: int | None = None, *, stream: TextIO | None = None,
+                 enabled: bool | None = None, delay: float = 2.0, log_interval: float = 10.0):
+        self.label = label
+        self.total = None if total is None else max(1, int(total))
         self.stream = sys.stderr if stream is None else stream
         isatty = getattr(self.stream, "isatty", lambda: False)
-        self.enabled = bool(isatty()) if enabled is None else enabled
-        self.min_interval = min_interval
-        self._last = 0.0
-        self._drawn = False
+        self.tty = bool(isatty())
+        self.enabled = True if enabled is None else bool(enabled)
+        self.delay, self.log_interval = float(delay), float(log_interval)
+        self._start = time.monotonic()
+        self._last_log = self._start
+        self._bar = None
+        self._t = 0
+        self._logged = False
+
+    def _postfix(self, row: dict[str, Any]) -> str:
+        return f"cost={row.get('cost', float('nan')):.10g} |G|^2={row.get('grad_mapping_sq', float('nan')):.2e}"
 
     def __call__(self, t: int, row: dict[str, Any]) -> None:
         if not self.enabled:
             return
         now = time.monotonic()
-        if now - self._last < self.min_interval and t > 0:
+        self._t = t
+        if self.tty:
+            if self._bar is None:
+                from tqdm import tqdm
+
+                self._bar = tqdm(desc=self.label, total=None, unit="it", file=self.stream,
+                                 delay=self.delay, mininterval=0.2, leave=True)
+            self._bar.n = t + 1
+            self._bar.set_postfix_str(self._postfix(row), refresh=False)
+            self._bar.update(0)
             return
-        self._last = now
-        frac = min(1.0, (t + 1) / self.total)
-        bar = "#" * int(20 * frac)
-        self.stream.write(f"\r{self.label} [{bar:<20}] t={t:>6} cost={row['cost']:.10g} "
-                          f"|G|^2={row['grad_mapping_sq']:.2e}   ")
-        self.stream.flush()
-        self._drawn = True
+        if now - self._start >= self.delay and (not self._logged or
+                                                now - self._last_log >= self.log_interval):
+            cap = "" if self.total is None else f"/{self.total}"
+            self.stream.write(f"{self.label}: t={t}{cap} {self._postfix(row)} "
+                              f"({now - self._start:.0f} s)\n")
+            self.stream.flush()
+            self._last_log, self._logged = now, True
 
     def close(self) -> None:
-        """End the progress line."""
-        if self.enabled and self._drawn:
-            self.stream.write("\n")
+        """End the progress display (tqdm's line, or a final log line if any
+        was written)."""
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+        elif self._logged:
+            self.stream.write(f"{self.label}: done after {self._t} iterations "
+                              f"({time.monotonic() - self._start:.0f} s)\n")
             self.stream.flush()
+            self._logged = False
