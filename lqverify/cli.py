@@ -258,6 +258,18 @@ def _cmd_run(args: argparse.Namespace) -> int:
     elif args.inner_steps is not None:
         raise UsageError("--inner-steps applies to --method alternating only")
     game = load_game(args.game)  # after every option is checked
+    # The game-level reason first: a game without a stabilizing GARE solution
+    # satisfying Assumption 1 (i) has no saddle point to converge to, and a
+    # method would only fail later with an algorithm-level message.
+    try:
+        sol = solve_gare(game)
+    except LQVerifyError as exc:
+        raise LQVerifyError(f"the game has no saddle point to converge to: {_one_line(exc)}") from None
+    if sol.status != "solved":
+        print(f"lqverify run: the game has no saddle point to converge to: {_one_line(sol.message)}",
+              file=sys.stderr)
+        return EXIT_FAILS
+    options["solution"] = sol
     max_iter = options.get("max_iter", 5000 if args.method == "nested" else 20000)
     bar = Progress(f"{args.method}/{args.update}", max_iter,
                    enabled=None if args.progress is None else args.progress)
@@ -267,11 +279,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.json:
         Path(args.json).write_text(json.dumps(result.to_dict()) + "\n")
     if args.plot:
-        sol = None
-        try:
-            sol = solve_gare(game)
-        except LQVerifyError:
-            pass
         plot_runs([result], args.plot, value=None if sol is None else sol.value,
                   title=f"{game.name or 'game'}: {args.method} / {args.update}",
                   cost_label=r"$\mathcal{C}(K(L_t),L_t)$" if args.method == "nested"

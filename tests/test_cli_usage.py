@@ -182,3 +182,18 @@ def test_report_without_pytest_or_property_tests_says_what_to_install(tmp_path, 
     err = capsys.readouterr().err
     assert "not installed with the package" in err and "checkout" in err
     assert not (tmp_path / "r").exists()
+
+
+def test_run_on_a_game_without_value_gives_the_game_level_reason(tmp_path, capsys):
+    import numpy as np
+
+    from lqverify import ZeroSumLQGame, save_game
+
+    g = ZeroSumLQGame(A=0.9 * np.eye(2), B=np.eye(2)[:, :1], C=3 * np.ones((2, 1)), Q=np.eye(2),
+                      Ru=1.0, Rv=0.01)
+    path = tmp_path / "g.json"
+    save_game(g, path)
+    assert cli.main(["run", str(path)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no saddle point" in err[0] and "Assumption 1 (i) fails" in err[0]
+    assert "Gauss-Newton" not in err[0] and "preconditioner" not in err[0]
