@@ -402,11 +402,19 @@ def _cmd_certify(args: argparse.Namespace) -> int:
     clash = [str(p) for p in targets.values() if p.exists()]
     if clash and not args.force:
         raise UsageError(f"refusing to overwrite {', '.join(clash)} (use --force)")
+    if args.claim == "nonconvexity" and not (args.search or args.canonical):
+        raise UsageError(
+            "--claim nonconvexity needs --search (a seeded search for a witness on GAME) or "
+            "--canonical (the construction of Lemma 2's proof, on its own 3-state game A = I, "
+            "not on GAME)")
+    if args.search and args.canonical:
+        raise UsageError("--search and --canonical exclude each other")
     game = load_game(args.game)
     failures = []
     for claim, path in targets.items():
         if claim == "nonconvexity" and not args.search:
-            note = " (canonical construction of Lemma 2's proof)"
+            note = (" (the canonical construction of Lemma 2's proof, on its own game A = I3, "
+                    "not on GAME; --search searches GAME)")
         else:
             note = ""
         try:
@@ -582,6 +590,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--form", choices=("K", "L"), default="K", help="nonconvexity form")
     p.add_argument("--search", action="store_true",
                    help="nonconvexity: search GAME for a witness instead of the canonical one")
+    p.add_argument("--canonical", action="store_true",
+                   help="nonconvexity: certify the construction of Lemma 2's proof (its own game "
+                        "A = I3, B = C = I3), not a witness on GAME; the default of --claim all")
     p.add_argument("--budget", type=_positive_int, default=2000,
                    help="nonconvexity --search: trials (default 2000)")
     p.add_argument("--seed", type=_seed, default=0,

@@ -60,9 +60,9 @@ def test_case2_nash_exits_1_naming_assumption_ii(tmp_path, capsys):
     code, out, err = run(capsys, "certify", "case2", "--claim", "nash", "-o", tmp_path / "n.json")
     assert code == 1 and "Assumption 1 (ii)" in err and "-0.0011" in err
     assert not (tmp_path / "n.json").exists()
-    for claim in ("stabilizing", "nonconvexity"):
+    for claim, extra in (("stabilizing", ()), ("nonconvexity", ("--canonical",))):
         path = tmp_path / f"{claim}.json"
-        code, _, err = run(capsys, "certify", "case2", "--claim", claim, "-o", path)
+        code, _, err = run(capsys, "certify", "case2", "--claim", claim, *extra, "-o", path)
         assert code == 0, err
         assert verify(path).valid
 

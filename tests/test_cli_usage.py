@@ -55,6 +55,8 @@ CASES = [
     ("certify case1 --claim nonsense -o {tmp}/c.json", None, "invalid choice"),
     ("certify case1 --claim nash --digits 0 -o {tmp}/c.json", None, "positive integer"),
     ("certify case1 --claim nonconvexity --seed -1 -o {tmp}/c.json", None, "non-negative"),
+    ("certify case1 --claim nonconvexity -o {tmp}/c.json", None, "needs --search"),
+    ("certify case1 --claim nonconvexity --search --canonical -o {tmp}/c.json", None, "exclude"),
     ("cases --write {tmp}/nodir/sub", None, "does not exist"),
     ("cases --write {tmp}/exists.json", "file:exists.json", "not a directory"),
     ("reproduce --out {tmp}/nodir/sub", None, "does not exist"),
