@@ -58,3 +58,24 @@ __all__ = [
     "AlgorithmError",
     "NotCertifiedError",
 ]
+
+#: Entry points used throughout the docs, imported on first use so that
+#: ``import lqverify`` (and ``lqverify solve``) stays light: cvxpy, the
+#: algorithms and FLINT load only when asked for.
+_LAZY = {
+    "project": ("lqverify.projections", "project"),
+    "run": ("lqverify.algorithms", "run"),
+    "verify": ("lqverify.certificates", "verify"),
+}
+__all__ += list(_LAZY)
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        module, attr = _LAZY[name]
+        value = getattr(importlib.import_module(module), attr)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'lqverify' has no attribute {name!r}")

@@ -199,3 +199,17 @@ def test_run_on_a_game_without_value_gives_the_game_level_reason(tmp_path, capsy
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no saddle point" in err[0] and "Assumption 1 (i) fails" in err[0]
     assert "Gauss-Newton" not in err[0] and "preconditioner" not in err[0]
+
+
+def test_top_level_entry_points_are_lazy_and_exported():
+    import subprocess
+    import sys
+
+    code = ("import sys, lqverify; assert 'cvxpy' not in sys.modules; "
+            "from lqverify import project, run, verify; "
+            "import lqverify.projections, lqverify.algorithms, lqverify.certificates; "
+            "assert project is lqverify.projections.project and run is lqverify.algorithms.run "
+            "and verify is lqverify.certificates.verify; "
+            "assert set(['project', 'run', 'verify']) <= set(lqverify.__all__); print('ok')")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.stdout.strip() == "ok", out.stderr
