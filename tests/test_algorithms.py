@@ -196,3 +196,25 @@ def test_projection_keeps_aggressive_steps_in_omega(case1, sol1, update):
     assert min(on.history.lambda_min_QL) >= zeta * (1 - 1e-9)
     assert omega_margin(case1, on.L, zeta) >= -1e-9 * zeta
     assert len(on.history) == on.iterations + 1
+
+
+def test_an_inner_loop_that_hits_its_cap_is_reported(case1, sol1, monkeypatch):
+    # the documented status, emitted: the outer step would otherwise use a K
+    # that is not K(L).  At L0 it is an error naming the cap ...
+    with pytest.raises(AlgorithmError, match="inner_max_iter"):
+        nested_gradient(case1, update="gn", inner="pg", inner_max_iter=3, solution=sol1)
+    # ... later, a status: the inner loop is made to stop early from the 2nd solve on
+    import lqverify.algorithms.nested as nested
+
+    real, calls = nested.run_inner, []
+
+    def capped(*args, **kwargs):
+        calls.append(1)
+        if len(calls) > 1:
+            kwargs["max_iter"] = 1
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(nested, "run_inner", capped)
+    r = nested_gradient(case1, update="gn", inner="npg", solution=sol1)
+    assert r.status == "inner_not_converged" and not r.converged
+    assert "inner_max_iter" in r.message and r.failed_at is not None and r.iterations == 0

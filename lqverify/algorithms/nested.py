@@ -100,7 +100,14 @@ class _Inner:
                         max_iter=self.max_iter, evaluation=ev0)
         if run.status == "left_stabilizing_set":
             raise InnerProblemError(run.message)
+        if not run.converged:
+            raise _InnerNotConverged(run.message)
         return run.evaluation, W_matrix(game, run.evaluation.P), run.iterations
+
+
+class _InnerNotConverged(Exception):
+    """An iterative inner loop stopped without reaching ``inner_tol``: the
+    outer step would use a K that is not K(L)."""
 
 
 @limit_blas_by_size
@@ -190,8 +197,10 @@ def nested_gradient(
     rec = Recorder(game, "nested", update, sol, callback)
     try:
         ev, W, n_inner = solve(L0, K0)
-    except (InnerProblemError, NotStabilizingError) as exc:
-        raise AlgorithmError(f"the inner problem at L0 cannot be solved: {exc}") from None
+    except (InnerProblemError, NotStabilizingError, _InnerNotConverged) as exc:
+        hint = ("; raise inner_max_iter or use inner='exact'"
+                if isinstance(exc, _InnerNotConverged) else "")
+        raise AlgorithmError(f"the inner problem at L0 cannot be solved: {exc}{hint}") from None
     eta0 = default_eta_nested(update, ev, W) if eta is None else float(eta)
     options = dict(update=update, eta=eta0, inner=inner, inner_alpha=inner_alpha,
                    inner_tol=inner_tol, inner_max_iter=inner_max_iter, projection=projection,
@@ -230,6 +239,18 @@ def nested_gradient(
                 failure = None
             except (InnerProblemError, NotStabilizingError) as exc:
                 next_state, failure = None, exc
+            except _InnerNotConverged as exc:
+                rec.record(cost=ev.cost, grad_mapping_sq=float("nan"),
+                           nested_grad_sq=float(np.sum(ev.grad_L**2)),
+                           grad_K_sq=float(np.sum(ev.grad_K**2)),
+                           lambda_min_QL=lambda_min_QL(game, L), projection_active=bool(active),
+                           inner_iterations=int(n_inner), eta=step)
+                return rec.finish(
+                    status="inner_not_converged",
+                    message=f"iteration {t + 1}: the inner loop at the new L did not reach "
+                            f"inner_tol = {inner_tol:g} ({exc}); raise inner_max_iter or use "
+                            "inner='exact'",
+                    iterations=t, ev=ev, options=options, failed_at={"L": L_next, "K": ev.K})
             if not backtracking:
                 break
             # Armijo condition for ascent along the step actually taken, up to
