@@ -527,7 +527,12 @@ def load_game(spec: str | os.PathLike[str]) -> ZeroSumLQGame:
         raise GameFileError(f"{str(path)!r} is a directory, not a game file")
     try:
         text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
+    except UnicodeDecodeError:
+        raise GameFileError(
+            f"{str(path)!r} is not a JSON game file (it is not UTF-8 text): lqverify reads only "
+            "JSON game files; for .npz, .mat or other formats load the arrays yourself and pass "
+            "them to ZeroSumLQGame(A=..., B=..., ...), then save_game() writes the JSON") from None
+    except OSError as exc:
         raise GameFileError(f"cannot read game file {str(path)!r}: {exc}") from None
     if not text.strip():
         raise GameFileError(f"game file {str(path)!r} is empty")

@@ -73,3 +73,12 @@ def test_solve_gare_agrees_with_control_dare(drawn):
     assert np.linalg.norm(sol.P - X, 2) <= 1e-10 * scale
     KL = np.vstack([sol.K, sol.L])
     assert np.linalg.norm(KL - F, 2) <= 1e-9 * max(1.0, np.linalg.norm(F, 2))
+
+
+def test_binary_game_files_are_named_as_not_json(tmp_path):
+    from lqverify import GameFileError
+
+    path = tmp_path / "g.npz"
+    np.savez(path, A=np.eye(2))
+    with pytest.raises(GameFileError, match="reads only JSON game files"):
+        load_game(path)
