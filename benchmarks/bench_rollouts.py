@@ -58,12 +58,13 @@ SPEEDUP = 50
 RESIDUAL_TOL = 1e-10
 
 
-def reference_rollout(game, K: np.ndarray, L: np.ndarray, x0: np.ndarray,
-                      horizon: int) -> tuple[np.ndarray, np.ndarray]:
-    """Per-trajectory Python loop: the costs and ``sum x x^T`` that
-    ``_rollout`` returns (one group)."""
+def reference_rollout(game, K: np.ndarray, L: np.ndarray, x0: np.ndarray, horizon: int,
+                      *, with_S: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+    """Per-trajectory Python loop: the costs and (``with_S``) the
+    ``sum x x^T`` that ``_rollout`` returns (one group); ``with_S=False`` is
+    the costs-only loop."""
     costs = np.empty(x0.shape[0])
-    S = np.zeros((game.d, game.d))
+    S = np.zeros((game.d, game.d)) if with_S else None
     for n in range(x0.shape[0]):
         K_n = K[n] if K.ndim == 3 else K
         L_n = L[n] if L.ndim == 3 else L
@@ -72,27 +73,11 @@ def reference_rollout(game, K: np.ndarray, L: np.ndarray, x0: np.ndarray,
         x, c = x0[n], 0.0
         for _ in range(horizon):
             c += x @ Q_n @ x
-            S += np.outer(x, x)
+            if with_S:
+                S += np.outer(x, x)
             x = A_cl @ x
         costs[n] = c
     return costs, S
-
-
-def reference_costs(game, K: np.ndarray, L: np.ndarray, x0: np.ndarray,
-                    horizon: int) -> np.ndarray:
-    """Per-trajectory Python loop of the costs alone (no ``S``)."""
-    costs = np.empty(x0.shape[0])
-    for n in range(x0.shape[0]):
-        K_n = K[n] if K.ndim == 3 else K
-        L_n = L[n] if L.ndim == 3 else L
-        A_cl = game.A - game.B @ K_n - game.C @ L_n
-        Q_n = game.Q + K_n.T @ game.Ru @ K_n - L_n.T @ game.Rv @ L_n
-        x, c = x0[n], 0.0
-        for _ in range(horizon):
-            c += x @ Q_n @ x
-            x = A_cl @ x
-        costs[n] = c
-    return costs
 
 
 def two_point_gains(game, sol, N: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -123,7 +108,7 @@ def run(*, quick: bool = False) -> list[Row]:
         )
         t_lq2, t_costs, _, ref_costs = time_pair(
             lambda: _rollout(game, K, L, x0, HORIZON),
-            lambda: reference_costs(game, K, L, x0, HORIZON),
+            lambda: reference_rollout(game, K, L, x0, HORIZON, with_S=False)[0],
             repeat=repeat,
         )
         residual = max(float(np.max(np.abs(costs - ref) / np.abs(ref))),

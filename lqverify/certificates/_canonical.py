@@ -15,7 +15,7 @@ from typing import Any, Mapping
 
 from ._errors import CheckerLimits, _describe, _fail
 from ._numbers import _BIG_BITS, _Reject, _exact, _int_text, _is_number_string, encode_number
-from ._schema import GAME_KEYS, TOP_LEVEL_KEYS, _check_keys
+from ._schema import GAME_KEYS, TOP_LEVEL_KEYS, _check_keys, _row_width
 from .exact import fmpq, fmpz
 
 __all__ = [
@@ -42,18 +42,9 @@ def _canonical_matrix(rows: Any, path: str, *, allow_empty_columns: bool) -> dic
         raise _fail(f"{path} must be a matrix (a list of rows); found {_describe(rows)}", path)
     if not rows:
         raise _fail(f"{path} is an empty matrix; it needs at least one row", path)
-    ncols = None
+    ncols = _row_width(rows, path)
     entries = []
     for i, row in enumerate(rows):
-        if not isinstance(row, (list, tuple)):
-            raise _fail(f"{path}[{i}] must be a row (a list of numbers); found {_describe(row)}", path)
-        if ncols is None:
-            ncols = len(row)
-        elif len(row) != ncols:
-            raise _fail(
-                f"{path} is not rectangular: row {i} has {len(row)} entries but row 0 has {ncols}",
-                path,
-            )
         for j, x in enumerate(row):
             try:
                 entries.append(_exact(x)[1])

@@ -123,3 +123,21 @@ def _field_specs(claim: str, params: Mapping[str, Any], d: int, m1: int, m2: int
             f"{context} with form {form!r}",
         )
     raise AssertionError(claim)  # pragma: no cover - claim validated before
+
+
+def _row_width(rows: Any, path: str) -> int:
+    """The common length of the rows of a non-empty matrix ``rows``; raises
+    naming ``path`` when a row is not a list or the rows are ragged.  (The
+    one row check of both the parser and the canonical encoding.)"""
+    ncols = None
+    for i, row in enumerate(rows):
+        if not isinstance(row, (list, tuple)):
+            raise _fail(f"{path}[{i}] must be a row (a list of numbers); found {_describe(row)}", path)
+        if ncols is None:
+            ncols = len(row)
+        elif len(row) != ncols:
+            raise _fail(
+                f"{path} is not rectangular: row {i} has {len(row)} entries but row 0 has {ncols}",
+                path,
+            )
+    return ncols

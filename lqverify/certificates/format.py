@@ -171,6 +171,7 @@ from ._schema import (
     _check_keys,
     _field_specs,
     _parse_choice,
+    _row_width,
 )
 from .exact import fmpq, fmpq_mat, fmpz
 
@@ -356,17 +357,7 @@ def _parse_matrix(
     nrows = len(value)
     if want_r is None:
         _free_dim(nrows, "rows", path, limits)
-    ncols = None
-    for i, row in enumerate(value):
-        if not isinstance(row, (list, tuple)):
-            raise _fail(f"{path}[{i}] must be a row (a list of numbers); found {_describe(row)}", path)
-        if ncols is None:
-            ncols = len(row)
-        elif len(row) != ncols:
-            raise _fail(
-                f"{path} is not rectangular: row {i} has {len(row)} entries but row 0 has {ncols}",
-                path,
-            )
+    ncols = _row_width(value, path)
     if ncols == 0 and not allow_empty_columns:
         raise _fail(f"{path} has empty rows; expected shape {shape_text}", path)
     if want_c is None:
