@@ -42,6 +42,7 @@ import numpy as np
 
 from ..errors import NotCertifiedError
 from ..riccati import SteinSolver
+from . import exact
 
 __all__ = ["to_exact", "to_float", "exact_dare_residual", "refine_dare", "gains", "round_to",
            "rational_strings", "max_abs"]
@@ -59,7 +60,7 @@ def to_exact(M: np.ndarray | Iterable) -> fmpq_mat:
 
 def to_float(M: fmpq_mat) -> np.ndarray:
     """Nearest binary64 matrix (each entry correctly rounded)."""
-    return np.array([[int(x.p) / int(x.q) for x in row] for row in M.tolist()], dtype=float)
+    return np.array([[exact.to_float(x) for x in row] for row in M.tolist()], dtype=float)
 
 
 def max_abs(M: fmpq_mat) -> fmpq:
@@ -172,4 +173,4 @@ def refine_dare(A: fmpq_mat, B: fmpq_mat, Q: fmpq_mat, R: fmpq_mat, P0: np.ndarr
 
 def rational_strings(M: fmpq_mat) -> list[list[str]]:
     """Rows of ``"p/q"`` (or ``"p"``) strings: the certificate's exact form."""
-    return [[str(x.p) if x.q == 1 else f"{x.p}/{x.q}" for x in row] for row in M.tolist()]
+    return [[exact.rational_str(x) for x in row] for row in M.tolist()]

@@ -43,6 +43,7 @@ from ..generators import as_generator
 from ..policy import validate_policy
 from ..errors import NoStabilizingSolutionError
 from ..riccati import GameSolution, SteinSolver, best_response_L, solve_gare, solve_inner
+from . import exact
 from .checker import VerificationReport, verify
 from .format import FORMAT_NAME, FORMAT_VERSION, seal
 
@@ -426,8 +427,8 @@ def _certify_nash_digits(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray, digi
         _, F, _ = mp.refine_dare(A, BB, Q, RR, P0, rtol=Fraction(1, 10 ** (digits + 8)),
                                  what="the GARE (saddle gains)")
         rows = F.tolist()
-        Kq = mp.round_to(fmpq_mat_rows(rows[:m1]), grid)
-        Lq = mp.round_to(fmpq_mat_rows(rows[m1:]), grid)
+        Kq = mp.round_to(exact.matrix(rows[:m1]), grid)
+        Lq = mp.round_to(exact.matrix(rows[m1:]), grid)
     else:
         Kq, Lq = mp.to_exact(K), mp.to_exact(L)
     K_f, L_f = mp.to_float(Kq), mp.to_float(Lq)
@@ -447,12 +448,12 @@ def _certify_nash_digits(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray, digi
     sigma0 = mp.to_exact(game.Sigma0)
 
     def build(tau: float) -> dict:
-        t = flint_fmpq(Fraction(tau))
+        t = exact.to_fmpq(Fraction(tau))
         P_lower = mp.round_to(P_L - X_l * (t * s_l), fine)
         P_upper = mp.round_to(P_K + X_u * (t * s_u), fine)
-        upper_value = _trace(P_upper * sigma0)
-        eps_bound = upper_value * flint_fmpq(Fraction(1, 10 ** digits))
-        eps = _trace((P_upper - P_lower) * sigma0)
+        upper_value = exact.trace_product(P_upper, sigma0)
+        eps_bound = upper_value * exact.to_fmpq(Fraction(1, 10 ** digits))
+        eps = exact.trace_product(P_upper - P_lower, sigma0)
         producer = {"method": "Riccati solutions refined by Newton's method with exact residuals, "
                               "backed off along Stein directions (exact rational witnesses)",
                     "digits": digits, "refined_saddle_gains": refine_saddle,
@@ -460,35 +461,12 @@ def _certify_nash_digits(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray, digi
                     "eps_float": float(eps), "time": time.perf_counter() - t0}
         return _finish(game, "nash", _NASH_STATEMENT,
                        {"K": mp.rational_strings(Kq), "L": mp.rational_strings(Lq),
-                        "eps_bound": _rational_str(eps_bound)},
+                        "eps_bound": exact.rational_str(eps_bound)},
                        {"P_lower": mp.rational_strings(P_lower),
                         "P_upper": mp.rational_strings(P_upper)}, producer)
 
     taus = tuple(10.0 ** -(digits + k) for k in (4, 3, 2))
     return _certified(build, f"nash (digits={digits})", taus=taus)
-
-
-def fmpq_mat_rows(rows: list) -> Any:
-    import flint
-
-    return flint.fmpq_mat(len(rows), len(rows[0]), [x for row in rows for x in row])
-
-
-def flint_fmpq(x: Any) -> Any:
-    import flint
-
-    return flint.fmpq(x.numerator, x.denominator)
-
-
-def _trace(M: Any) -> Any:
-    total = M[0, 0] * 0
-    for k in range(M.nrows()):
-        total += M[k, k]
-    return total
-
-
-def _rational_str(q: Any) -> str:
-    return str(q.p) if q.q == 1 else f"{q.p}/{q.q}"
 
 
 def _sdp_cross_check(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray, P_lo: np.ndarray,
@@ -626,7 +604,7 @@ def _certify_inner_bound_digits(game: ZeroSumLQGame, L: np.ndarray, sol: GameSol
                                [np.zeros((game.m2, m1)), -game.Rv]]))
     _, F_star, _ = mp.refine_dare(A, BB, Q, RR, sol.P, rtol=Fraction(1, 10 ** (digits + 8)),
                                   what="the GARE (L*)")
-    L_star = mp.round_to(fmpq_mat_rows(F_star.tolist()[m1:]), grid)
+    L_star = mp.round_to(exact.matrix(F_star.tolist()[m1:]), grid)
     A_s, Q_s = A - C * L_star, Q - L_star.transpose() * Rv * L_star
     P_s, F_s, res_s = mp.refine_dare(A_s, B, Q_s, Ru, sol.P, rtol=res_tol,
                                      what="player 1's Riccati equation against L*")
@@ -636,7 +614,7 @@ def _certify_inner_bound_digits(game: ZeroSumLQGame, L: np.ndarray, sol: GameSol
     gap = float(np.linalg.eigvalsh(mp.to_float(P_s - P_L))[0])
 
     def build(tau: float) -> dict:
-        t = flint_fmpq(Fraction(tau))
+        t = exact.to_fmpq(Fraction(tau))
         P_hat = mp.round_to(P_L + Z * (t * sc), fine)
         P_L_lower = mp.round_to(P_L - Z * (t * sc), fine)
         P_star_lower = mp.round_to(P_s - X_s * (t * sc_s), fine)
