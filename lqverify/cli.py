@@ -50,7 +50,11 @@ def _one_line(text: str) -> str:
 
 
 def _exit_code(exc: LQVerifyError) -> int:
-    """Bad input (a ``ValueError``) is usage; a failed condition is 1."""
+    """A failed mathematical condition (an ``ArithmeticError``, including
+    :class:`~lqverify.errors.NoStabilizingSolutionError`, which is also a
+    ``LinAlgError``) is 1; other bad input (a ``ValueError``) is usage."""
+    if isinstance(exc, ArithmeticError):
+        return EXIT_FAILS
     return EXIT_USAGE if isinstance(exc, ValueError) else EXIT_FAILS
 
 

@@ -3,11 +3,22 @@
 Every exception derives from :class:`LQVerifyError`, and each specific one
 also derives from the builtin a caller would naturally catch (``ValueError``
 for bad input, ``ArithmeticError`` for a mathematical condition that fails),
-as ``hypothesis.errors.InvalidArgument`` does.  The CLI turns each into one
+as ``hypothesis.errors.InvalidArgument`` does.  A Riccati equation without a
+stabilizing solution is also a ``numpy.linalg.LinAlgError``, which is what
+``scipy.linalg.solve_discrete_are`` and ``control.dare`` raise, so code
+written against them keeps working (the CLI still reports it as a failed
+condition, exit 1, not as bad input).  The CLI turns each into one
 line and an exit code (see :mod:`lqverify.cli`).
 """
 
 from __future__ import annotations
+
+if __name__.startswith("lqverify"):  # the package: numpy is one of its dependencies
+    from numpy.linalg import LinAlgError as _LinAlgError
+else:  # loaded by file path by the standalone certificate checker, which imports no numpy
+
+    class _LinAlgError(ValueError):  # type: ignore[no-redef]
+        """Stand-in for ``numpy.linalg.LinAlgError`` (a ``ValueError``)."""
 
 __all__ = [
     "LQVerifyError",
@@ -57,9 +68,13 @@ class NotStabilizingError(LQVerifyError, ArithmeticError):
         self.spectral_radius = spectral_radius
 
 
-class NoStabilizingSolutionError(LQVerifyError, ArithmeticError):
+class NoStabilizingSolutionError(LQVerifyError, ArithmeticError, _LinAlgError):
     """A Riccati equation has no stabilizing solution (or none could be
-    computed to the required accuracy)."""
+    computed to the required accuracy).
+
+    Also a ``numpy.linalg.LinAlgError`` (hence a ``ValueError``), as the
+    errors of ``scipy.linalg.solve_discrete_are`` and ``control.dare`` are.
+    """
 
 
 class InnerProblemError(NoStabilizingSolutionError):

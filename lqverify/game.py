@@ -26,8 +26,8 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from ._linalg import symmetry_defect
 from .errors import GameFileError, InvalidGameError
+from .validation import check_spd, is_positive_definite
 
 __all__ = [
     "ZeroSumLQGame",
@@ -41,16 +41,18 @@ __all__ = [
     "game_to_dict",
 ]
 
+#: Relative tolerance of the detectability test
+#: (:meth:`ZeroSumLQGame.undetectable_modes`): an eigenvalue's PBH matrix
+#: with a smallest singular value below this times the data's norm counts
+#: as rank deficient, and an eigenvalue within it of the unit circle counts
+#: as on it.  An eigenvalue of a d x d matrix is computed to about
+#: ``eps * cond`` of its eigenvector basis; 1e-8 leaves room for that.
+DETECT_RTOL = 1e-8
+
 MATRIX_KEYS = ("A", "B", "C", "Q", "Ru", "Rv", "Sigma0")
 REQUIRED_KEYS = ("A", "B", "C", "Q", "Ru", "Rv")
 #: Keys a game file may carry besides the matrices.
 METADATA_KEYS = ("name", "description")
-
-#: A symmetric matrix counts as positive definite when its smallest
-#: eigenvalue exceeds this many multiples of ``spacing(||M||_2)`` times its
-#: order: below that, rounding alone could flip the sign.
-PD_ULPS = 10.0
-
 
 def _as_matrix(name: str, value: Any) -> np.ndarray:
     """Convert ``value`` to a read-only 2-D float array or raise naming ``name``.
@@ -106,21 +108,6 @@ def _check_shape(name: str, M: np.ndarray, expected: tuple[int, int]) -> None:
         )
 
 
-def _check_spd(name: str, M: np.ndarray) -> None:
-    defect, allowed = symmetry_defect(M)
-    if defect > allowed:
-        raise InvalidGameError(
-            f"{name} is not symmetric: ||{name} - {name}^T||_1 = {defect:.3g} "
-            f"exceeds the relative tolerance {allowed:.3g}"
-        )
-    lam = float(np.linalg.eigvalsh((M + M.T) / 2.0)[0])
-    floor = PD_ULPS * M.shape[0] * float(np.spacing(np.linalg.norm(M, 2)))
-    if not lam > floor:
-        raise InvalidGameError(
-            f"{name} must be positive definite; its smallest eigenvalue is {lam:.6g}"
-        )
-
-
 def validate_game(
     A: Any, B: Any, C: Any, Q: Any, Ru: Any, Rv: Any, Sigma0: Any = None
 ) -> tuple[np.ndarray, ...]:
@@ -135,7 +122,10 @@ def validate_game(
     B : array_like, shape (d, m1)
     C : array_like, shape (d, m2)
     Q : array_like, shape (d, d)
-        Symmetric positive definite (the paper assumes ``Q > 0``).
+        Symmetric positive semidefinite.  The paper assumes ``Q > 0``
+        (Assumption 1 (ii) implies it); a singular ``Q`` (e.g. ``Q = H^T H``)
+        is accepted, and :func:`lqverify.solve_gare` then checks that
+        ``(Q, A)`` is detectable.
     Ru : array_like, shape (m1, m1)
         Symmetric positive definite.
     Rv : array_like, shape (m2, m2)
@@ -184,7 +174,7 @@ def validate_game(
     for key in MATRIX_KEYS:
         _check_finite(key, mats[key])
     for key in ("Q", "Ru", "Rv", "Sigma0"):
-        _check_spd(key, mats[key])
+        check_spd(key, mats[key], psd=(key == "Q"), error=InvalidGameError)
     return tuple(mats[k] for k in MATRIX_KEYS)
 
 
@@ -201,7 +191,10 @@ class ZeroSumLQGame:
     C : array_like, shape (d, m2)
         Input matrix of player 2 (the maximizer, ``v = -L x``).
     Q : array_like, shape (d, d)
-        State cost, symmetric positive definite.
+        State cost, symmetric positive semidefinite.  The paper's results
+        need ``Q > 0`` (see :attr:`Q_positive_definite`); with a singular
+        ``Q`` the GARE is well posed when ``(Q, A)`` is detectable
+        (:meth:`undetectable_modes`), and Assumption 1 (ii) cannot hold.
     Ru : array_like, shape (m1, m1)
         Cost of player 1's input, symmetric positive definite.
     Rv : array_like, shape (m2, m2)
@@ -249,6 +242,50 @@ class ZeroSumLQGame:
     def m2(self) -> int:
         """Input dimension of player 2 (the maximizer)."""
         return int(self.C.shape[1])
+
+    @property
+    def Q_positive_definite(self) -> bool:
+        """Whether ``Q > 0`` (by :func:`lqverify.validation.is_positive_definite`).
+
+        The paper assumes it; Assumption 1 (ii), ``Q - L*^T Rv L* > 0``,
+        implies it, and ``Omega`` (``equ:def_Omega``) is empty without it.
+        """
+        return is_positive_definite(self.Q)
+
+    def undetectable_modes(self) -> np.ndarray:
+        r"""The eigenvalues ``lambda`` of ``A`` with ``|lambda| >= 1`` that
+        ``Q`` does not see: ``(Q, A)`` is detectable exactly when there are
+        none (the Popov-Belevitch-Hautus test).
+
+        ``lambda`` is undetectable when ``[A - lambda I; Q]`` is rank
+        deficient, decided as ``sigma_min([A - lambda I; Q]) <= DETECT_RTOL *
+        max(1, ||A||_2, ||Q||_2)``.  With ``Q > 0`` there are none.
+
+        Returns
+        -------
+        ndarray of complex
+            Possibly empty, sorted by decreasing modulus.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> g = ZeroSumLQGame(A=np.diag([1.2, 0.5]), B=np.ones((2, 1)), C=np.ones((2, 1)),
+        ...                   Q=np.diag([0.0, 1.0]), Ru=1.0, Rv=10.0)
+        >>> g.undetectable_modes()
+        array([1.2+0.j])
+        """
+        if self.Q_positive_definite:
+            return np.zeros(0, dtype=complex)
+        A, Q, d = self.A, self.Q, self.d
+        scale = max(1.0, float(np.linalg.norm(A, 2)), float(np.linalg.norm(Q, 2)))
+        bad = []
+        for lam in np.linalg.eigvals(A):
+            if abs(lam) < 1.0 - DETECT_RTOL:
+                continue
+            M = np.vstack([A - lam * np.eye(d), Q.astype(complex)])
+            if np.linalg.svd(M, compute_uv=False)[-1] <= DETECT_RTOL * scale:
+                bad.append(complex(lam))
+        return np.array(sorted(bad, key=abs, reverse=True), dtype=complex)
 
     def matrices(self) -> dict[str, np.ndarray]:
         """The seven matrices by name."""

@@ -13,36 +13,167 @@ import numpy as np
 from .errors import InvalidOptionError, NoStabilizingSolutionError
 from .game import ZeroSumLQGame
 from .riccati import GameSolution, solve_gare
+from .validation import check_int, check_real, margin_of
 
 __all__ = ["as_generator", "random_spd", "random_game", "shrink_C_until_assumption_1",
-           "random_stabilizing_pair", "random_initial_pair"]
+           "random_stabilizing_pair", "random_initial_pair", "spd_from_spectrum",
+           "scale_into_omega", "halve_until_stabilizing"]
 
 
-def as_generator(seed: int | np.random.Generator | None) -> np.random.Generator:
-    """A ``numpy.random.Generator`` from a seed or a generator (passed through)."""
+def as_generator(seed: int | np.random.Generator | None, *, name: str = "seed"
+                 ) -> np.random.Generator:
+    """A ``numpy.random.Generator`` from a seed or a generator (passed through).
+
+    Parameters
+    ----------
+    seed : int, numpy.random.Generator or None
+        ``None`` draws fresh entropy (not reproducible).
+    name : str, keyword-only
+        The option's name in the message.
+
+    Returns
+    -------
+    numpy.random.Generator
+
+    Raises
+    ------
+    InvalidOptionError
+        ``seed`` is none of the three (a ``bool`` is refused).
+    """
     if isinstance(seed, np.random.Generator):
         return seed
     if seed is None or (isinstance(seed, (int, np.integer)) and not isinstance(seed, bool)):
         return np.random.default_rng(seed)
-    raise InvalidOptionError(f"seed must be an int, a numpy Generator or None; got {seed!r}")
+    raise InvalidOptionError(f"{name} must be an int, a numpy Generator or None; got {seed!r}")
+
+
+def spd_from_spectrum(U: np.ndarray, t: np.ndarray, *, cond: float, scale: float) -> np.ndarray:
+    """``U diag(scale * cond^-t) U^T``, symmetrized: the construction behind
+    :func:`random_spd` and :func:`lqverify.strategies.spd_matrices`.
+
+    Parameters
+    ----------
+    U : ndarray, shape (n, n)
+        Orthogonal.
+    t : ndarray, shape (n,)
+        Exponents in ``[0, 1]``, so the eigenvalues lie in ``[scale / cond,
+        scale]``.
+    cond, scale : float, keyword-only
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+    """
+    M = (U * (scale * cond ** (-np.asarray(t, dtype=float)))) @ U.T
+    return (M + M.T) / 2.0
 
 
 def random_spd(rng: np.random.Generator, n: int, *, cond: float = 10.0, scale: float = 1.0) -> np.ndarray:
     """A random symmetric positive definite ``(n, n)`` matrix with eigenvalues
     spread geometrically in ``[scale / cond, scale]`` (so its condition
-    number is at most ``cond``) and a Haar-random eigenbasis."""
-    if not cond >= 1.0:
-        raise InvalidOptionError(f"cond must be >= 1; got {cond!r}")
-    if not scale > 0:
-        raise InvalidOptionError(f"scale must be > 0; got {scale!r}")
+    number is at most ``cond``, attained for ``n > 1``) and a Haar-random
+    eigenbasis.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+    n : int
+    cond : float, keyword-only
+        ``>= 1``.
+    scale : float, keyword-only
+        ``> 0``.
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+
+    Raises
+    ------
+    InvalidOptionError
+        ``cond < 1`` or ``scale <= 0``.
+    """
+    check_real("cond", cond, ge=1.0)
+    check_real("scale", scale, gt=0.0)
     Qm, R = np.linalg.qr(rng.standard_normal((n, n)))
     Qm = Qm * np.sign(np.diag(R))
-    eig = scale * cond ** (-rng.uniform(0.0, 1.0, n))
-    eig[0] = scale  # pin both ends so the bound is attained
+    t = rng.uniform(0.0, 1.0, n)
+    t[0] = 0.0  # pin both ends so the bound is attained
     if n > 1:
-        eig[-1] = scale / cond
-    M = (Qm * eig) @ Qm.T
-    return (M + M.T) / 2.0
+        t[-1] = 1.0
+    return spd_from_spectrum(Qm, t, cond=float(cond), scale=float(scale))
+
+
+def scale_into_omega(game: ZeroSumLQGame, G: np.ndarray, fill: float, *, zeta: float = 0.0
+                     ) -> np.ndarray:
+    r"""``L = (fill / n) G`` with ``n = ||Rv^{1/2} G (Q - zeta I)^{-1/2}||_2``,
+    so that ``Q - zeta I - L^T Rv L >= (1 - fill^2)(Q - zeta I)``: in
+    ``Omega`` (``equ:def_Omega``) for ``fill <= 1``, strictly inside for
+    ``fill < 1``.
+
+    At ``fill = 1`` rounding can put ``L`` ~1e-16 outside ``Omega`` by the
+    float test :func:`lqverify.validation.omega_margin` ``>= 0`` that the
+    algorithms apply (found by the Theorem 1 property test); ``L`` is then
+    pulled in until that test passes.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        With ``zeta < lambda_min(Q)``.
+    G : ndarray, shape (m2, d)
+        A direction.
+    fill : float
+        In ``[0, 1]``.
+    zeta : float, keyword-only
+
+    Returns
+    -------
+    ndarray, shape (m2, d)
+    """
+    S = game.Q - zeta * np.eye(game.d)
+    Rv_half = np.linalg.cholesky(game.Rv).T
+    S_inv_half = np.linalg.inv(np.linalg.cholesky(S).T)
+    n = np.linalg.norm(Rv_half @ G @ S_inv_half, 2)
+    if n == 0:
+        return np.zeros((game.m2, game.d))
+    L = (fill / n) * G
+    for _ in range(60):
+        if margin_of(game.Q, game.Rv, L, zeta) >= 0.0:
+            break
+        L = L * (1.0 - 1e-12)
+    return L
+
+
+def halve_until_stabilizing(game: ZeroSumLQGame, K0: np.ndarray, L0: np.ndarray,
+                            DK: np.ndarray, DL: np.ndarray, t: float, *, max_rho: float,
+                            max_halvings: int = 60) -> tuple[np.ndarray, np.ndarray]:
+    """``(K0 + t DK, L0 + t DL)`` with ``t`` halved until ``rho(A - B K - C L)
+    <= max_rho``; ``(K0, L0)`` (copies) if that never happens.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+    K0, L0 : ndarray
+        The center, normally stabilizing with ``rho <= max_rho`` (then the
+        loop ends for enough halvings).
+    DK, DL : ndarray
+        The direction.
+    t : float
+        The first step.
+    max_rho : float, keyword-only
+    max_halvings : int, keyword-only
+
+    Returns
+    -------
+    K, L : ndarray
+    """
+    from .policy import closed_loop_spectral_radius
+
+    for _ in range(max_halvings):
+        K, L = K0 + t * DK, L0 + t * DL
+        if closed_loop_spectral_radius(game, K, L) <= max_rho:
+            return K, L
+        t /= 2.0
+    return K0.copy(), L0.copy()
 
 
 def random_game(
@@ -77,14 +208,10 @@ def random_game(
         Its exact solution, computed on the way.
     """
     for key, val in (("d", d), ("m1", m1), ("m2", m2)):
-        if not (isinstance(val, int) and val >= 1):
-            raise InvalidOptionError(f"{key} must be a positive integer; got {val!r}")
-    if not (0.0 <= margin_i < 1.0 and 0.0 <= margin_ii < 1.0):
-        raise InvalidOptionError(
-            f"margin_i and margin_ii must lie in [0, 1); got {margin_i!r}, {margin_ii!r}"
-        )
-    if not open_loop_radius > 0:
-        raise InvalidOptionError(f"open_loop_radius must be > 0; got {open_loop_radius!r}")
+        check_int(key, val)
+    check_real("margin_i", margin_i, ge=0.0, lt=1.0)
+    check_real("margin_ii", margin_ii, ge=0.0, lt=1.0)
+    check_real("open_loop_radius", open_loop_radius, gt=0.0)
     rng = as_generator(seed)
     A = rng.standard_normal((d, d))
     A *= open_loop_radius / max(np.max(np.abs(np.linalg.eigvals(A))), 1e-300)
@@ -158,6 +285,9 @@ def random_stabilizing_pair(
     """
     from .policy import closed_loop_spectral_radius
 
+    check_real("radius", radius, ge=0.0)
+    check_real("max_rho", max_rho, gt=0.0, lt=1.0)
+    check_int("max_halvings", max_halvings)
     rng = as_generator(seed)
     if center is None:
         sol = solve_gare(game)
@@ -169,13 +299,8 @@ def random_stabilizing_pair(
     DL = rng.standard_normal(L0.shape)
     scale = radius * max(1.0, float(np.sqrt(np.sum(K0**2) + np.sum(L0**2))))
     norm = float(np.sqrt(np.sum(DK**2) + np.sum(DL**2)))
-    t = scale / norm
-    for _ in range(max_halvings):
-        K, L = K0 + t * DK, L0 + t * DL
-        if closed_loop_spectral_radius(game, K, L) <= max_rho:
-            return K, L
-        t /= 2.0
-    return K0, L0  # pragma: no cover - unreachable for a stabilizing center
+    return halve_until_stabilizing(game, K0, L0, DK, DL, scale / norm, max_rho=max_rho,
+                                   max_halvings=max_halvings)
 
 
 def random_initial_pair(
@@ -193,30 +318,41 @@ def random_initial_pair(
     ``Q - L0^T Rv L0 >= (1 - L_scale^2) Q``: ``L0`` lies in ``Omega`` for every
     ``zeta <= (1 - L_scale^2) lambda_min(Q)``.  ``K0`` is ``K(L0)`` (the
     exact inner solution) plus a Gaussian perturbation of relative size
-    ``K_radius``, halved until ``rho(A - B K0 - C L0) <= max_rho``.
+    ``K_radius``, halved until ``rho(A - B K0 - C L0) <= max_rho``.  With a
+    singular ``Q`` (``Omega`` is empty) ``L0 = 0``.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+    seed : int, numpy.random.Generator or None
+    L_scale : float, keyword-only
+        In ``[0, 1)``.
+    K_radius : float, keyword-only
+        ``>= 0``.
+    max_rho : float, keyword-only
+        In ``(0, 1)``.
+
+    Returns
+    -------
+    K0, L0 : ndarray
 
     Raises
     ------
     InnerProblemError
         If the inner problem at ``L0`` has no stabilizing solution.
+    InvalidOptionError
+        An option outside its range.
     """
-    from .policy import closed_loop_spectral_radius
     from .riccati import solve_inner
 
-    if not 0.0 <= L_scale < 1.0:
-        raise InvalidOptionError(f"L_scale must lie in [0, 1); got {L_scale!r}")
+    check_real("L_scale", L_scale, ge=0.0, lt=1.0)
+    check_real("K_radius", K_radius, ge=0.0)
+    check_real("max_rho", max_rho, gt=0.0, lt=1.0)
     rng = as_generator(seed)
     G = rng.standard_normal((game.m2, game.d))
-    Rv_half = np.linalg.cholesky(game.Rv).T
-    Q_inv_half = np.linalg.inv(np.linalg.cholesky(game.Q).T)
-    norm = np.linalg.norm(Rv_half @ G @ Q_inv_half, 2)
-    L0 = (L_scale / norm) * G if norm > 0 else G * 0.0
+    # With a singular Q no nonzero L is known to keep Q - L^T Rv L >= 0.
+    L0 = scale_into_omega(game, G, L_scale) if game.Q_positive_definite else 0.0 * G
     K_L0 = solve_inner(game, L0).K
     D = rng.standard_normal(K_L0.shape)
     t = K_radius * max(1.0, float(np.linalg.norm(K_L0))) / float(np.linalg.norm(D))
-    for _ in range(60):
-        K0 = K_L0 + t * D
-        if closed_loop_spectral_radius(game, K0, L0) <= max_rho:
-            return K0, L0
-        t /= 2.0
-    return K_L0, L0  # pragma: no cover - K(L0) itself is stabilizing
+    return halve_until_stabilizing(game, K_L0, L0, D, np.zeros_like(L0), t, max_rho=max_rho)

@@ -35,9 +35,10 @@ import numpy as np
 
 from ._threads import limit_blas_by_size
 from ._linalg import relative_residual, spectral_radius, symmetrize
-from .errors import InvalidOptionError, InvalidPolicyError, NotStabilizingError
+from .errors import InvalidOptionError, NotStabilizingError
 from .game import ZeroSumLQGame
 from .riccati.stein import SteinSolver
+from .validation import validate_gain
 
 __all__ = [
     "validate_policy",
@@ -58,23 +59,6 @@ __all__ = [
 ]
 
 
-def _as_gain(name: str, value: Any, shape: tuple[int, int]) -> np.ndarray:
-    try:
-        M = np.array(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidPolicyError(f"{name} has non-numeric or ragged entries ({exc})") from None
-    if M.ndim == 1 and shape[0] == 1 and M.shape[0] == shape[1]:
-        M = M.reshape(shape)  # a single row given flat, as for m = 1
-    if M.shape != shape:
-        raise InvalidPolicyError(
-            f"Incompatible dimensions of {name} matrix; expected {shape} but found {M.shape}"
-        )
-    if not np.all(np.isfinite(M)):
-        i, j = (int(k) for k in np.argwhere(~np.isfinite(M))[0])
-        raise InvalidPolicyError(f"{name} has a non-finite entry: {name}[{i}, {j}] = {float(M[i, j])!r}")
-    return M
-
-
 def validate_policy(game: ZeroSumLQGame, K: Any, L: Any) -> tuple[np.ndarray, np.ndarray]:
     """Check a policy pair against ``game`` and return it as float arrays.
 
@@ -87,15 +71,18 @@ def validate_policy(game: ZeroSumLQGame, K: Any, L: Any) -> tuple[np.ndarray, np
     L : array_like, shape (m2, d)
         Player 2's gain (``v = -L x``); likewise.
 
+    Returns
+    -------
+    K, L : ndarray
+        New float arrays of shapes ``(m1, d)`` and ``(m2, d)``.
+
     Raises
     ------
     InvalidPolicyError
-        Wrong shape (expected vs found) or a non-finite entry.
+        Wrong shape (expected vs found) or a non-finite entry
+        (:func:`lqverify.validation.validate_gain`).
     """
-    return (
-        _as_gain("K", K, (game.m1, game.d)),
-        _as_gain("L", L, (game.m2, game.d)),
-    )
+    return validate_gain(game, K, "K"), validate_gain(game, L, "L")
 
 
 def closed_loop(game: ZeroSumLQGame, K: Any, L: Any) -> np.ndarray:

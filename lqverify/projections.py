@@ -75,10 +75,10 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ._linalg import min_eig, relative_residual, symmetrize, symmetry_defect
+from ._linalg import min_eig, relative_residual, symmetrize
 from .errors import AssumptionError, InvalidOptionError, ProjectionError
-from .game import PD_ULPS, ZeroSumLQGame
-from .policy import validate_policy
+from .game import ZeroSumLQGame
+from .validation import check_bool, check_choice, check_real, check_spd, margin_of, omega_margin, validate_gain
 
 __all__ = [
     "KINDS",
@@ -164,12 +164,21 @@ _EPS = float(np.finfo(float).eps)
 # ---------------------------------------------------------------------------
 
 
+def _require_Q_definite(game: ZeroSumLQGame) -> None:
+    if not game.Q_positive_definite:
+        raise AssumptionError(
+            f"Q is singular (lambda_min(Q) = {min_eig(game.Q):.3g}): Omega = {{L : Q - L^T Rv L "
+            ">= zeta I}} is empty for every zeta > 0, so the projections and the projected "
+            "methods need Q > 0")
+
+
 def _check_zeta(game: ZeroSumLQGame, zeta: Any) -> float:
     if isinstance(zeta, bool) or not isinstance(zeta, numbers.Real):
         raise InvalidOptionError(f"zeta must be a real number; got {zeta!r}")
     zeta = float(zeta)
     if not np.isfinite(zeta) or not zeta > 0:
         raise InvalidOptionError(f"zeta must be positive (equ:def_Omega needs zeta > 0); got {zeta!r}")
+    _require_Q_definite(game)
     lam_q = min_eig(game.Q)
     if zeta > lam_q:
         raise InvalidOptionError(
@@ -177,14 +186,6 @@ def _check_zeta(game: ZeroSumLQGame, zeta: Any) -> float:
             "(zeta must satisfy 0 < zeta <= lambda_min(Q))"
         )
     return zeta
-
-
-def _check_kind(kind: Any) -> str:
-    if kind not in KINDS:
-        raise InvalidOptionError(
-            f"kind must be one of {', '.join(map(repr, KINDS))}; got {kind!r}"
-        )
-    return kind
 
 
 def _check_spd_option(name: str, value: Any, n: int, kind: str) -> np.ndarray:
@@ -201,27 +202,13 @@ def _check_spd_option(name: str, value: Any, n: int, kind: str) -> np.ndarray:
         )
     if not np.all(np.isfinite(X)):
         raise InvalidOptionError(f"{name} has a non-finite entry")
-    defect, allowed = symmetry_defect(X)
-    if defect > allowed:
-        raise InvalidOptionError(
-            f"{name} is not symmetric: ||{name} - {name}^T||_1 = {defect:.3g} exceeds "
-            f"the relative tolerance {allowed:.3g}"
-        )
-    X = symmetrize(X)
-    eig = np.linalg.eigvalsh(X)
-    lam = float(eig[0])
-    # ||X||_2 = max |lambda_i| of the symmetric X: the eigenvalues just
-    # computed, not a second (SVD) decomposition.
-    norm2 = max(-lam, float(eig[-1]))
-    if not lam > PD_ULPS * n * float(np.spacing(norm2)):
-        raise InvalidOptionError(f"{name} must be positive definite; its smallest eigenvalue is {lam:.6g}")
-    return X
+    return check_spd(name, X)
 
 
 def _weights(game: ZeroSumLQGame, kind: Any, Sigma: Any, W: Any) -> tuple[np.ndarray, np.ndarray]:
     """``(M, S)`` of the metric of ``kind``; ``Sigma``/``W`` are checked
     (and required) only where the kind uses them."""
-    kind = _check_kind(kind)
+    kind = check_choice("kind", kind, KINDS)
     M, S = np.eye(game.m2), np.eye(game.d)
     if kind in ("ng", "gn"):
         S = _check_spd_option("Sigma", Sigma, game.d, kind)
@@ -345,14 +332,13 @@ def _problem(game: ZeroSumLQGame, L_tilde: np.ndarray, zeta: float,
 def _setup(game: ZeroSumLQGame, L_tilde: Any, zeta: Any, kind: Any, Sigma: Any, W: Any,
            L: Any = None):
     """Validate the common arguments; return the problem (and ``L`` if given)."""
-    zeros = np.zeros((game.m1, game.d))
-    L_tilde = validate_policy(game, zeros, L_tilde)[1]
+    L_tilde = validate_gain(game, L_tilde, "L")
     zeta = _check_zeta(game, zeta)
     M, S = _weights(game, kind, Sigma, W)
     prob = _problem(game, L_tilde, zeta, M, S)
     if L is None:
         return prob
-    return prob, validate_policy(game, zeros, L)[1]
+    return prob, validate_gain(game, L, "L")
 
 
 # ---------------------------------------------------------------------------
@@ -360,31 +346,10 @@ def _setup(game: ZeroSumLQGame, L_tilde: Any, zeta: Any, kind: Any, Sigma: Any, 
 # ---------------------------------------------------------------------------
 
 
-def omega_margin(game: ZeroSumLQGame, L: Any, zeta: float) -> float:
-    r"""``lambda_min(Q - L^T Rv L) - zeta``: ``L`` is in ``Omega`` iff it is ``>= 0``.
-
-    Parameters
-    ----------
-    game : ZeroSumLQGame
-    L : array_like, shape (m2, d)
-    zeta : float
-        The ``zeta`` of ``equ:def_Omega``.
-
-    Examples
-    --------
-    >>> from lqverify import paper_case
-    >>> g = paper_case(1)                   # Q = I, Rv = 1
-    >>> round(omega_margin(g, [[0.6, 0.0, 0.0]], 0.5), 12)
-    0.14
-    """
-    L = validate_policy(game, np.zeros((game.m1, game.d)), L)[1]
-    return _margin(game.Q, game.Rv, L, float(zeta))
-
-
 def _margin(Q: np.ndarray, Rv: np.ndarray, L: np.ndarray, zeta: float) -> float:
     # Q - 0 is Q bit for bit, so L = 0 has margin exactly lambda_min(Q) - zeta,
     # the same number _check_zeta compares with: 0 is always in Omega.
-    return min_eig(Q - L.T @ (Rv @ L)) - zeta
+    return margin_of(Q, Rv, L, zeta)
 
 
 def in_omega(game: ZeroSumLQGame, L: Any, zeta: float) -> bool:
@@ -425,8 +390,8 @@ def default_zeta(game: ZeroSumLQGame, *, solution: Any = None, fraction: float =
     >>> round(default_zeta(paper_case(1)), 4)
     0.4369
     """
-    if isinstance(fraction, bool) or not isinstance(fraction, numbers.Real) or not 0 < fraction < 1:
-        raise InvalidOptionError(f"fraction must be in the open interval (0, 1); got {fraction!r}")
+    check_real("fraction", fraction, gt=0.0, lt=1.0)
+    _require_Q_definite(game)
     if solution is None:
         from .riccati import solve_gare
 
@@ -462,9 +427,8 @@ def projection_objective(
     W : array_like, shape (m2, m2)
         Required for ``"gn"``; symmetric positive definite.
     """
-    zeros = np.zeros((game.m1, game.d))
-    L_tilde = validate_policy(game, zeros, L_tilde)[1]
-    L = validate_policy(game, zeros, L)[1]
+    L_tilde = validate_gain(game, L_tilde, "L")
+    L = validate_gain(game, L, "L")
     M, S = _weights(game, kind, Sigma, W)
     return _f(M, S, L - L_tilde)
 
@@ -542,7 +506,7 @@ def _kkt(prob: _Problem, L: np.ndarray, Lam: np.ndarray, margin: float | None = 
     if prob.nullity:
         MLS, MLtS, RLL = MLS @ prob.V1, MLtS @ prob.V1, RLL @ prob.V1
     stationarity = relative_residual(MLS - MLtS + RLL, MLS, MLtS, RLL)
-    LRL = symmetrize(L.T @ prob.Rv @ L)
+    LRL = symmetrize(L.T @ (prob.Rv @ L))
     C = prob.Qz - LRL
     scale_C = float(np.linalg.norm(prob.Qz) + np.linalg.norm(LRL))
     # One symmetric eigenvalue problem gives both lambda_min(Lam) and
@@ -635,7 +599,7 @@ def _fit_multipliers(prob: _Problem, L: np.ndarray):
     (the numerical kernel for the right ``k``), ``G`` symmetric, clipped to
     PSD.  Trying every ``k`` avoids a rank threshold: weak duality holds for
     every candidate, and the best bound is kept by the caller."""
-    C = symmetrize(prob.Qz - L.T @ prob.Rv @ L)
+    C = symmetrize(prob.Qz - L.T @ (prob.Rv @ L))
     # Within the range V1 of Q - zeta I (all of R^d unless zeta is
     # lambda_min(Q)), C is positive definite minus a rank-m2 term, so its
     # kernel has dimension at most m2.
@@ -1552,16 +1516,11 @@ def project(
     >>> res.method, res.kkt_residual <= 1e-12
     ('newton', True)
     """
-    zeros = np.zeros((game.m1, game.d))
-    L_tilde = validate_policy(game, zeros, L_tilde)[1]
+    L_tilde = validate_gain(game, L_tilde, "L")
     zeta = _check_zeta(game, zeta)
     M, S = _weights(game, kind, Sigma, W)
-    if not isinstance(polish, bool):
-        raise InvalidOptionError(f"polish must be True or False; got {polish!r}")
-    if method not in METHODS:
-        raise InvalidOptionError(
-            f"method must be one of {', '.join(map(repr, METHODS))}; got {method!r}"
-        )
+    check_bool("polish", polish)
+    check_choice("method", method, METHODS)
     if _margin(game.Q, game.Rv, L_tilde, zeta) >= 0.0:
         return ProjectionResult(
             L=L_tilde, active=False, kind=kind, status="inactive", objective=0.0,

@@ -39,10 +39,11 @@ from hypothesis.extra import numpy as hnp
 
 from .errors import InvalidOptionError, NoStabilizingSolutionError
 from .game import ZeroSumLQGame, paper_case
-from .generators import shrink_C_until_assumption_1
 from ._linalg import min_eig
-from .policy import closed_loop_spectral_radius
+from .generators import (halve_until_stabilizing, scale_into_omega, shrink_C_until_assumption_1,
+                         spd_from_spectrum)
 from .riccati import GameSolution, solve_gare
+from .validation import check_int, check_real
 
 __all__ = [
     "grid_arrays",
@@ -101,13 +102,8 @@ def _dim(name: str, value: int | st.SearchStrategy[int]) -> st.SearchStrategy[in
 
 
 def _check_P_bound(max_P_norm: float) -> None:
-    if not (isinstance(max_P_norm, (int, float)) and max_P_norm >= 2):
-        raise InvalidOptionError(f"max_P_norm must be a number >= 2; got {max_P_norm!r}")
-
-
-def _check_unit(name: str, value: float, *, low: float = 0.0, high: float = 1.0) -> None:
-    if not (isinstance(value, (int, float)) and low <= value < high):
-        raise InvalidOptionError(f"{name} must lie in [{low}, {high}); got {value!r}")
+    if not (isinstance(max_P_norm, (int, float)) and max_P_norm == np.inf):
+        check_real("max_P_norm", max_P_norm, ge=2.0)
 
 
 def _orthogonal(raw: np.ndarray) -> np.ndarray:
@@ -125,21 +121,16 @@ def _orthogonal(raw: np.ndarray) -> np.ndarray:
 def _spd(draw: Any, n: int, cond: float, scale: float) -> np.ndarray:
     U = _orthogonal(draw(_entries((n, n))))
     t = draw(hnp.arrays(np.float64, (n,), elements=st.floats(0.0, 1.0)))
-    eig = scale * cond ** (-t)
-    M = (U * eig) @ U.T
-    return (M + M.T) / 2.0
+    return spd_from_spectrum(U, t, cond=cond, scale=scale)
 
 
 def spd_matrices(n: int, *, cond: float = 10.0, scale: float = 1.0) -> st.SearchStrategy[np.ndarray]:
     """Symmetric positive definite ``(n, n)`` matrices ``U diag(s) U^T`` with
     ``U`` orthogonal and ``s`` in ``[scale / cond, scale]`` (so the condition
     number is at most ``cond``)."""
-    if not (isinstance(n, int) and n >= 1):
-        raise InvalidOptionError(f"n must be a positive integer; got {n!r}")
-    if not (isinstance(cond, (int, float)) and cond >= 1):
-        raise InvalidOptionError(f"cond must be >= 1; got {cond!r}")
-    if not (isinstance(scale, (int, float)) and scale > 0):
-        raise InvalidOptionError(f"scale must be > 0; got {scale!r}")
+    check_int("n", n)
+    check_real("cond", cond, ge=1.0)
+    check_real("scale", scale, gt=0.0)
     return _spd(n, float(cond), float(scale))
 
 
@@ -220,8 +211,8 @@ def games(*, d: int | st.SearchStrategy[int] = st.integers(1, 4),
 
     Yields ``(game, solution)``.
     """
-    _check_unit("margin_i", margin_i)
-    _check_unit("margin_ii", margin_ii)
+    check_real("margin_i", margin_i, ge=0.0, lt=1.0)
+    check_real("margin_ii", margin_ii, ge=0.0, lt=1.0)
     lo, hi = open_loop_radius
     if not 0 < lo <= hi:
         raise InvalidOptionError(f"open_loop_radius must be (low, high) with 0 < low <= high; "
@@ -305,8 +296,7 @@ def games_failing_ii(*, d: int | st.SearchStrategy[int] = st.integers(1, 4),
     the ``P*`` bound, a game with ``||P*|| = 1e6`` (an unstable mode ``B``
     barely reaches) made Theorem 2's broken variant uninformative.
     """
-    if not (isinstance(max_halvings, int) and max_halvings >= 1):
-        raise InvalidOptionError(f"max_halvings must be a positive integer; got {max_halvings!r}")
+    check_int("max_halvings", max_halvings)
     _check_P_bound(max_P_norm)
     return _games_failing_ii(_dim("d", d), _dim("m1", m1), _dim("m2", m2), max_halvings,
                              float(max_P_norm))
@@ -324,13 +314,7 @@ def _pairs(draw: Any, game: ZeroSumLQGame, center, radius: float, max_rho: float
     norm = float(np.sqrt(np.sum(DK**2) + np.sum(DL**2)))
     if norm == 0:
         return K0.copy(), L0.copy()
-    t /= norm
-    for _ in range(60):
-        K, L = K0 + t * DK, L0 + t * DL
-        if closed_loop_spectral_radius(game, K, L) <= max_rho:
-            return K, L
-        t /= 2.0
-    return K0.copy(), L0.copy()
+    return halve_until_stabilizing(game, K0, L0, DK, DL, t / norm, max_rho=max_rho)
 
 
 def stabilizing_pairs(game: ZeroSumLQGame, *, center: tuple[Any, Any] | None = None,
@@ -340,9 +324,8 @@ def stabilizing_pairs(game: ZeroSumLQGame, *, center: tuple[Any, Any] | None = N
     ``(K*, L*)``, which must be stabilizing with ``rho <= max_rho``): a
     drawn direction of relative size up to ``radius``, halved until
     ``rho(A - B K - C L) <= max_rho``."""
-    if not (isinstance(radius, (int, float)) and radius >= 0):
-        raise InvalidOptionError(f"radius must be >= 0; got {radius!r}")
-    _check_unit("max_rho", max_rho)
+    check_real("radius", radius, ge=0.0)
+    check_real("max_rho", max_rho, ge=0.0, lt=1.0)
     return _pairs(game, center, float(radius), float(max_rho))
 
 
@@ -350,21 +333,7 @@ def stabilizing_pairs(game: ZeroSumLQGame, *, center: tuple[Any, Any] | None = N
 def _omega(draw: Any, game: ZeroSumLQGame, zeta: float, max_fill: float):
     G = draw(_entries((game.m2, game.d)))
     u = draw(st.floats(0.0, max_fill))
-    S = game.Q - zeta * np.eye(game.d)
-    Rv_half = np.linalg.cholesky(game.Rv).T
-    S_inv_half = np.linalg.inv(np.linalg.cholesky(S).T)
-    n = np.linalg.norm(Rv_half @ G @ S_inv_half, 2)
-    if n == 0:
-        return np.zeros((game.m2, game.d))
-    L = (u / n) * G
-    # At u = 1 rounding can put L ~1e-16 outside Omega by the float test
-    # lambda_min(Q - L^T Rv L) >= zeta that the algorithms apply (found by
-    # the Theorem 1 property test); pull it in until that test passes.
-    for _ in range(60):
-        if min_eig(game.Q - L.T @ (game.Rv @ L)) >= zeta:
-            break
-        L = L * (1.0 - 1e-12)
-    return L
+    return scale_into_omega(game, G, u, zeta=zeta)
 
 
 def omega_members(game: ZeroSumLQGame, *, zeta: float, max_fill: float = 1.0
@@ -374,11 +343,9 @@ def omega_members(game: ZeroSumLQGame, *, zeta: float, max_fill: float = 1.0
     ``u`` in ``[0, max_fill]``, so ``Q - zeta I - L^T Rv L >= (1 - u^2)(Q - zeta I)``.
     Requires ``0 <= zeta < lambda_min(Q)``; ``max_fill = 1`` reaches the
     boundary of ``Omega``."""
-    lam = float(np.linalg.eigvalsh(game.Q)[0])
-    if not (isinstance(zeta, (int, float)) and 0 <= zeta < lam):
-        raise InvalidOptionError(f"zeta must lie in [0, lambda_min(Q) = {lam:.6g}); got {zeta!r}")
-    if not (isinstance(max_fill, (int, float)) and 0 <= max_fill <= 1):
-        raise InvalidOptionError(f"max_fill must lie in [0, 1]; got {max_fill!r}")
+    check_real(f"zeta (lambda_min(Q) = {min_eig(game.Q):.6g})", zeta, ge=0.0,
+               lt=min_eig(game.Q))
+    check_real("max_fill", max_fill, ge=0.0, le=1.0)
     return _omega(game, float(zeta), float(max_fill))
 
 
@@ -386,6 +353,5 @@ def omega_underline_members(game: ZeroSumLQGame, *, max_fill: float = 0.99
                             ) -> st.SearchStrategy[np.ndarray]:
     """``L`` in ``Omega_ = {L : Q - L^T Rv L > 0}`` (``equ:def_Omega_underline``):
     :func:`omega_members` with ``zeta = 0`` and ``max_fill < 1``."""
-    if not (isinstance(max_fill, (int, float)) and 0 <= max_fill < 1):
-        raise InvalidOptionError(f"max_fill must lie in [0, 1); got {max_fill!r}")
+    check_real("max_fill", max_fill, ge=0.0, lt=1.0)
     return _omega(game, 0.0, float(max_fill))

@@ -166,7 +166,7 @@ def test_option_errors(case1):
         nested_gradient(case1, update="newton")
     with pytest.raises(InvalidOptionError, match="method must be one of"):
         run(case1, method="adam")
-    with pytest.raises(InvalidOptionError, match="eta must be a positive"):
+    with pytest.raises(InvalidOptionError, match=r"eta must be a finite number > 0; got -1.0"):
         nested_gradient(case1, eta=-1.0)
     with pytest.raises(InvalidOptionError, match="max_iter must be a positive integer"):
         alternating_gradient(case1, max_iter=0)
@@ -191,10 +191,12 @@ def test_projection_keeps_aggressive_steps_in_omega(case1, sol1, update):
                          max_iter=40)
     assert on.status in ("converged", "max_iterations"), on.message
     assert any(on.history.projection_active)
-    # Every iterate in Omega (up to the projection's rounding) and stabilizing:
-    # the inner problem was solvable at each, else the run would have stopped.
-    assert min(on.history.lambda_min_QL) >= zeta * (1 - 1e-9)
-    assert omega_margin(case1, on.L, zeta) >= -1e-9 * zeta
+    # Every iterate in Omega, exactly by the float test the projection
+    # guarantees (one grouping of Q - L^T Rv L everywhere:
+    # lqverify.validation.Q_L), and stabilizing: the inner problem was
+    # solvable at each, else the run would have stopped.
+    assert min(on.history.lambda_min_QL) >= zeta
+    assert omega_margin(case1, on.L, zeta) >= 0.0
     assert len(on.history) == on.iterations + 1
 
 

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from lqverify import InvalidGameError, ZeroSumLQGame, load_game, solve_gare
+from lqverify import AssumptionError, InvalidGameError, ZeroSumLQGame, load_game, solve_gare
 from lqverify.strategies import games
 
 
@@ -82,3 +82,65 @@ def test_binary_game_files_are_named_as_not_json(tmp_path):
     np.savez(path, A=np.eye(2))
     with pytest.raises(GameFileError, match="reads only JSON game files"):
         load_game(path)
+
+
+# --- Q >= 0 (singular Q, as Q = H^T H in LQR) --------------------------------
+
+#: x1 is unstable (1.1) and seen by Q = H^T H with H = [1, 0]; x2 (0.8) is not
+#: seen, but it is stable: (Q, A) is detectable.
+DETECTABLE = dict(A=[[1.1, 0.2], [0.0, 0.8]], B=[[0.0], [1.0]], C=[[0.1], [0.1]],
+                  Q=[[1.0, 0.0], [0.0, 0.0]], Ru=1.0, Rv=20.0)
+#: The unstable mode 1.2 is the one Q does not see: not detectable.
+UNDETECTABLE = dict(A=[[1.2, 0.0], [0.0, 0.5]], B=[[1.0], [1.0]], C=[[0.1], [0.1]],
+                    Q=[[0.0, 0.0], [0.0, 1.0]], Ru=1.0, Rv=10.0)
+
+
+def test_singular_Q_detectable_is_solved_and_agrees_with_control_dare():
+    game = ZeroSumLQGame(**DETECTABLE)
+    assert not game.Q_positive_definite and game.undetectable_modes().size == 0
+    sol = solve_gare(game)
+    assert sol.status == "solved" and sol.assumption.i
+    X, _, _ = control.dare(game.A, np.hstack([game.B, game.C]), game.Q,
+                           np.diag([1.0, -20.0]))
+    assert np.linalg.norm(sol.P - X) <= 1e-10 * np.linalg.norm(X)
+    # (ii) cannot hold with a singular Q, and the report says why.
+    assert not sol.assumption.ii and not sol.assumption.Q_positive_definite
+    assert "Q itself is singular" in sol.message
+
+
+def test_singular_Q_undetectable_is_refused_naming_the_mode():
+    game = ZeroSumLQGame(**UNDETECTABLE)
+    np.testing.assert_allclose(game.undetectable_modes(), [1.2])
+    with pytest.raises(AssumptionError, match=r"\(Q, A\) is not detectable: the eigenvalue 1.2"):
+        solve_gare(game)
+
+
+def test_detectability_boundary_and_positive_definite_Q():
+    # An unseen mode exactly on the unit circle is undetectable (|lambda| >= 1) ...
+    on_circle = ZeroSumLQGame(**{**UNDETECTABLE, "A": [[1.0, 0.0], [0.0, 0.5]]})
+    np.testing.assert_allclose(on_circle.undetectable_modes(), [1.0])
+    # ... one just inside is not; a Q > 0 has none by definition.
+    inside = ZeroSumLQGame(**{**UNDETECTABLE, "A": [[0.999, 0.0], [0.0, 0.5]]})
+    assert inside.undetectable_modes().size == 0
+    assert ZeroSumLQGame(**{**UNDETECTABLE, "Q": np.eye(2)}).undetectable_modes().size == 0
+    # Indefinite Q is still refused at load.
+    with pytest.raises(InvalidGameError, match="Q must be positive semidefinite"):
+        ZeroSumLQGame(**{**DETECTABLE, "Q": [[1.0, 0.0], [0.0, -1e-3]]})
+
+
+def test_singular_Q_in_the_cli(tmp_path, capsys):
+    from lqverify.cli import main
+
+    for name, spec in (("det", DETECTABLE), ("undet", UNDETECTABLE)):
+        (tmp_path / f"{name}.json").write_text(json.dumps(spec))
+    assert main(["solve", str(tmp_path / "det.json")]) == 0
+    assert "Q itself is singular" in capsys.readouterr().out
+    assert main(["solve", str(tmp_path / "undet.json")]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "(Q, A) is not detectable" in err[0]
+    # The projected methods and the nash claim need Q > 0, and say so.
+    assert main(["run", str(tmp_path / "det.json"), "--projection", "--no-progress"]) == 1
+    assert "Q is singular" in capsys.readouterr().err
+    assert main(["certify", str(tmp_path / "det.json"), "--claim", "nash",
+                 "-o", str(tmp_path / "n.json")]) == 1
+    assert "Q itself is singular" in capsys.readouterr().err

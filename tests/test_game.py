@@ -121,8 +121,10 @@ def test_constructor_errors_name_the_matrix():
         ZeroSumLQGame(**{**good, "A": np.ones(2)})
     with pytest.raises(InvalidGameError, match="Incompatible dimensions of C matrix; expected"):
         ZeroSumLQGame(**{**good, "C": np.ones((3, 1))})
-    with pytest.raises(InvalidGameError, match="Q must be positive definite"):
+    with pytest.raises(InvalidGameError, match="Q must be positive semidefinite; its smallest eigenvalue is -1"):
         ZeroSumLQGame(**{**good, "Q": -np.eye(2)})
+    with pytest.raises(InvalidGameError, match="Ru must be positive definite; its smallest eigenvalue is 0"):
+        ZeroSumLQGame(**{**good, "Ru": [[0.0]]})
     with pytest.raises(InvalidGameError, match="non-numeric"):
         ZeroSumLQGame(**{**good, "Ru": [["a"]]})
     with pytest.raises(InvalidGameError, match="B must have at least one column"):

@@ -435,8 +435,9 @@ def test_projection_keeps_iterates_in_omega(case1, sol1):
     on = model_free_nested(case1, eta=50.0, projection=True, seed=0, solution=sol1, **SMALL)
     assert on.status == "max_iterations", on.message
     assert any(on.history.projection_active)
-    # Projected iterates lie in Omega up to the projection's rounding.
-    assert min(on.history.lambda_min_QL) >= zeta * (1 - 1e-9)
+    # Projected iterates lie in Omega, exactly by the float test the
+    # projection guarantees (lqverify.validation.omega_margin >= 0).
+    assert min(on.history.lambda_min_QL) >= zeta
 
 
 def test_same_seed_same_result(case1, sol1):

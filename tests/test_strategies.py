@@ -5,7 +5,7 @@ import pytest
 from hypothesis import find, given, settings
 from hypothesis import strategies as st
 
-from lqverify import InvalidOptionError, is_stabilizing
+from lqverify import InvalidOptionError, is_stabilizing, paper_case
 from lqverify.projections import omega_margin
 from lqverify.strategies import _assumption_1_game  # the fallback, tested on its own
 from lqverify.strategies import (
@@ -103,13 +103,16 @@ def test_pairs_and_omega_members(data):
     (lambda: spd_matrices(0), "n must be a positive integer"),
     (lambda: grid_arrays((2, -1)), "shape must be"),
     (lambda: grid_arrays(2, bound=float("inf")), "bound must be"),
-    (lambda: spd_matrices(2, cond=0.5), "cond must be >= 1"),
-    (lambda: games(margin_i=1.5), "margin_i must lie in"),
+    (lambda: spd_matrices(2, cond=0.5), r"cond must be a finite number >= 1; got 0.5"),
+    (lambda: games(margin_i=1.5), r"margin_i must be a finite number >= 0 and < 1; got 1.5"),
     (lambda: games(d=0), "d must be an integer in"),
     (lambda: games(open_loop_radius=(2.0, 1.0)), "open_loop_radius"),
     (lambda: games(max_P_norm=1.0), "max_P_norm must be"),
     (lambda: games_failing_ii(max_halvings=0), "max_halvings"),
     (lambda: games_failing_ii(max_P_norm=float("nan")), "max_P_norm must be"),
+    (lambda: omega_members(paper_case(1), zeta=1.0), r"zeta \(lambda_min\(Q\) = 1\) must be"),
+    (lambda: omega_members(paper_case(1), zeta=0.1, max_fill=True), "max_fill must be"),
+    (lambda: stabilizing_pairs(paper_case(1), max_rho=1.0), "max_rho must be .* < 1"),
 ])
 def test_bad_options(call, message):
     with pytest.raises(InvalidOptionError, match=message):
@@ -117,7 +120,7 @@ def test_bad_options(call, message):
 
 
 def test_omega_option_checks(case1):
-    with pytest.raises(InvalidOptionError, match="zeta must lie in"):
+    with pytest.raises(InvalidOptionError, match="zeta .* must be"):
         omega_members(case1, zeta=2.0)
     with pytest.raises(InvalidOptionError, match="max_fill"):
         omega_underline_members(case1, max_fill=1.0)

@@ -18,7 +18,8 @@ from __future__ import annotations
 from typing import Any
 
 from ..game import ZeroSumLQGame
-from ._steps import UPDATES, check_choice
+from ..validation import check_choice
+from ._steps import UPDATES
 from .inner import InnerRun, run_inner
 from .model_free import model_free_inner, model_free_nested
 from .nested import nested_gradient

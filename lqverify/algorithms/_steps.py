@@ -20,33 +20,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InvalidOptionError, NotStabilizingError
+from ..errors import NotStabilizingError
 from ..game import ZeroSumLQGame
 from ..policy import PolicyEvaluation
 
 UPDATES = ("pg", "npg", "gn")
-
-
-def check_choice(name: str, value: str, choices: tuple[str, ...]) -> str:
-    """Raise :class:`InvalidOptionError` listing the valid values."""
-    if value not in choices:
-        raise InvalidOptionError(
-            f"{name} must be one of {', '.join(map(repr, choices))}; got {value!r}"
-        )
-    return value
-
-
-def check_positive(name: str, value: float | None, *, allow_none: bool = True) -> None:
-    if value is None and allow_none:
-        return
-    if not (isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0
-            and np.isfinite(value)):
-        raise InvalidOptionError(f"{name} must be a positive finite number; got {value!r}")
-
-
-def check_count(name: str, value: int) -> None:
-    if not (isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value >= 1):
-        raise InvalidOptionError(f"{name} must be a positive integer; got {value!r}")
 
 
 def stationarity_K(game: ZeroSumLQGame, ev: PolicyEvaluation) -> float:
@@ -100,9 +78,3 @@ def L_direction(
             "(Rv - C^T P C or W_L); the pair is outside the region where the update is defined"
         )
     return 2.0 * np.linalg.solve(pre, ev.F)
-
-
-def lambda_min_QL(game: ZeroSumLQGame, L: np.ndarray) -> float:
-    """``lambda_min(Q - L^T Rv L)`` (the paper's ``lambda_min(Q~_L)``)."""
-    M = game.Q - L.T @ game.Rv @ L
-    return float(np.linalg.eigvalsh((M + M.T) / 2)[0])

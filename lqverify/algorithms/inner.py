@@ -26,7 +26,8 @@ from .._threads import limit_blas_by_size
 from ..errors import NotStabilizingError
 from ..game import ZeroSumLQGame
 from ..policy import PolicyEvaluation, evaluate, validate_policy
-from ._steps import K_direction, UPDATES, check_choice, check_count, check_positive, stationarity_K
+from ..validation import check_choice, check_int, check_real
+from ._steps import K_direction, UPDATES, stationarity_K
 
 __all__ = ["InnerRun", "run_inner", "default_alpha"]
 
@@ -117,9 +118,9 @@ def run_inner(
         If ``(K0, L)`` is not stabilizing.
     """
     check_choice("update", update, UPDATES)
-    check_positive("alpha", alpha)
-    check_positive("tol", tol, allow_none=False)
-    check_count("max_iter", max_iter)
+    check_real("alpha", alpha, gt=0.0, allow_none=True)
+    check_real("tol", tol, gt=0.0)
+    check_int("max_iter", max_iter)
     K, L = validate_policy(game, K0, L)
     ev = evaluation if evaluation is not None else evaluate(game, K, L)
     a = default_alpha(game, ev, update) if alpha is None else float(alpha)

@@ -72,7 +72,7 @@ from ..policy import cost as exact_cost
 from ..policy import evaluate, is_stabilizing, validate_policy
 from ..riccati import GameSolution, solve_inner
 from ._runner import Callback, Recorder, exact_solution, initial_pair, omega_start
-from ._steps import check_choice, check_count, check_positive, lambda_min_QL
+from ..validation import check_choice, check_int, check_real, omega_margin
 from .records import RunResult
 
 __all__ = [
@@ -133,9 +133,9 @@ def _check_update(update: Any) -> str:
 
 
 def _check_sampling(n_samples: Any, horizon: Any, radius: Any) -> None:
-    check_count("n_samples", n_samples)
-    check_count("horizon", horizon)
-    check_positive("radius", radius, allow_none=False)
+    check_int("n_samples", n_samples)
+    check_int("horizon", horizon)
+    check_real("radius", radius, gt=0.0)
 
 
 def _rng(name: str, value: Any) -> np.random.Generator:
@@ -166,7 +166,7 @@ def sample_initial_states(game: ZeroSumLQGame, n: int, rng: Any) -> np.ndarray:
     rng : numpy.random.Generator or int
         The source of randomness (an int is a seed).
     """
-    check_count("n", n)
+    check_int("n", n)
     rng = _rng("rng", rng)
     return _draw_x0(game, rng, (n,))
 
@@ -354,7 +354,7 @@ def simulate(game: ZeroSumLQGame, K: Any, L: Any, *, x0: Any,
     True
     """
     K, L = validate_policy(game, K, L)
-    check_count("horizon", horizon)
+    check_int("horizon", horizon)
     try:
         X = np.array(x0, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -689,7 +689,7 @@ def model_free_inner(game: ZeroSumLQGame, L: Any, K0: Any, *, update: str = "npg
     """
     cfg = _inner_config(update, alpha, iterations, n_samples, radius, horizon, estimator,
                         names=("update", "alpha", "iterations", "n_samples", "radius"))
-    check_count("horizon", horizon)
+    check_int("horizon", horizon)
     rng = _rng("seed", seed)
     K0, L = validate_policy(game, K0, L)
     if not is_stabilizing(game, K0, L):
@@ -721,10 +721,10 @@ def _inner_config(update: Any, alpha: Any, iterations: Any, n_samples: Any, radi
     the caller exposes, for the messages) and return them with defaults."""
     n_update, n_alpha, n_iter, n_samp, n_rad = names
     check_choice(n_update, update, MODEL_FREE_UPDATES)
-    check_positive(n_alpha, alpha)
-    check_count(n_iter, iterations)
-    check_count(n_samp, n_samples)
-    check_positive(n_rad, radius, allow_none=False)
+    check_real(n_alpha, alpha, gt=0.0, allow_none=True)
+    check_int(n_iter, iterations)
+    check_int(n_samp, n_samples)
+    check_real(n_rad, radius, gt=0.0)
     return dict(update=update, alpha=DEFAULT_ALPHA[update] if alpha is None else float(alpha),
                 iterations=int(iterations), n_samples=int(n_samples), horizon=int(horizon),
                 radius=float(radius), estimator=_check_estimator(estimator))
@@ -838,7 +838,7 @@ def estimate_nested_gradient_L(game: ZeroSumLQGame, L: Any, K0: Any, *, rng: Any
     """
     K, L = validate_policy(game, K0, L)
     _check_sampling(n_samples, horizon, radius)
-    check_count("n_initial_states", n_initial_states)
+    check_int("n_initial_states", n_initial_states)
     inner = _inner_config(inner_update, inner_alpha, inner_iterations, inner_n_samples,
                           radius if inner_radius is None else inner_radius, horizon, estimator,
                           names=("inner_update", "inner_alpha", "inner_iterations",
@@ -974,11 +974,11 @@ def model_free_nested(
     ('max_iterations', 3)
     """
     update = _check_update(update)
-    check_positive("eta", eta)
-    check_count("iterations", iterations)
+    check_real("eta", eta, gt=0.0, allow_none=True)
+    check_int("iterations", iterations)
     _check_sampling(n_samples, horizon, radius)
-    check_count("n_initial_states", n_initial_states)
-    check_positive("zeta", zeta)
+    check_int("n_initial_states", n_initial_states)
+    check_real("zeta", zeta, gt=0.0, allow_none=True)
     if not isinstance(projection, bool):
         raise InvalidOptionError(f"projection must be True or False; got {projection!r}")
     inner = _inner_config(update, alpha, inner_iterations, inner_n_samples,
@@ -1017,7 +1017,7 @@ def model_free_nested(
         except InnerProblemError:
             ng = float("nan")
         rec.record(cost=exact_cost(game, K, L), grad_mapping_sq=G_sq, nested_grad_sq=ng,
-                   grad_K_sq=float(np.sum(ev.grad_K ** 2)), lambda_min_QL=lambda_min_QL(game, L),
+                   grad_K_sq=float(np.sum(ev.grad_K ** 2)), lambda_min_QL=omega_margin(game, L),
                    projection_active=bool(active), inner_iterations=inner["iterations"],
                    eta=step)
 

@@ -29,13 +29,10 @@ from ..game import ZeroSumLQGame
 from ..policy import PolicyEvaluation, W_matrix, evaluate
 from ..riccati import GameSolution, solve_inner
 from ._runner import Callback, Recorder, exact_solution, initial_pair, omega_start
+from ..validation import check_choice, check_int, check_real, omega_margin
 from ._steps import (
     UPDATES,
     L_direction,
-    check_choice,
-    check_count,
-    check_positive,
-    lambda_min_QL,
     stationarity_L,
 )
 from .inner import run_inner
@@ -180,11 +177,11 @@ def nested_gradient(
     check_choice("update", update, UPDATES)
     check_choice("inner", inner, INNER_SOLVERS)
     for name, val in (("eta", eta), ("inner_alpha", inner_alpha), ("zeta", zeta)):
-        check_positive(name, val)
-    check_positive("tol", tol, allow_none=False)
-    check_positive("inner_tol", inner_tol, allow_none=False)
-    check_count("max_iter", max_iter)
-    check_count("inner_max_iter", inner_max_iter)
+        check_real(name, val, gt=0.0, allow_none=True)
+    check_real("tol", tol, gt=0.0)
+    check_real("inner_tol", inner_tol, gt=0.0)
+    check_int("max_iter", max_iter)
+    check_int("inner_max_iter", inner_max_iter)
     sol = exact_solution(game, solution)
     K0, L0, _ = initial_pair(game, K0, L0, seed)
     proj = None
@@ -243,7 +240,7 @@ def nested_gradient(
                 rec.record(cost=ev.cost, grad_mapping_sq=float("nan"),
                            nested_grad_sq=float(np.sum(ev.grad_L**2)),
                            grad_K_sq=float(np.sum(ev.grad_K**2)),
-                           lambda_min_QL=lambda_min_QL(game, L), projection_active=bool(active),
+                           lambda_min_QL=omega_margin(game, L), projection_active=bool(active),
                            inner_iterations=int(n_inner), eta=step)
                 return rec.finish(
                     status="inner_not_converged",
@@ -264,7 +261,7 @@ def nested_gradient(
         G = (L_next - L) / (2.0 * step)
         rec.record(cost=ev.cost, grad_mapping_sq=float(np.sum(G**2)),
                    nested_grad_sq=float(np.sum(ev.grad_L**2)),
-                   grad_K_sq=float(np.sum(ev.grad_K**2)), lambda_min_QL=lambda_min_QL(game, L),
+                   grad_K_sq=float(np.sum(ev.grad_K**2)), lambda_min_QL=omega_margin(game, L),
                    projection_active=bool(active), inner_iterations=int(n_inner), eta=step)
         if res <= tol:
             return rec.finish(status="converged",

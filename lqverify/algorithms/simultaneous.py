@@ -30,14 +30,11 @@ from ..game import ZeroSumLQGame
 from ..policy import PolicyEvaluation, evaluate
 from ..riccati import GameSolution
 from ._runner import Callback, Recorder, exact_solution, initial_pair
+from ..validation import check_choice, check_int, check_real, omega_margin
 from ._steps import (
     UPDATES,
     K_direction,
     L_direction,
-    check_choice,
-    check_count,
-    check_positive,
-    lambda_min_QL,
     stationarity_K,
     stationarity_L,
 )
@@ -62,10 +59,10 @@ def default_eta_game(game: ZeroSumLQGame, ev0: PolicyEvaluation, update: str) ->
 
 def _checks(update, alpha, eta, tol, max_iter):
     check_choice("update", update, UPDATES)
-    check_positive("alpha", alpha)
-    check_positive("eta", eta)
-    check_positive("tol", tol, allow_none=False)
-    check_count("max_iter", max_iter)
+    check_real("alpha", alpha, gt=0.0, allow_none=True)
+    check_real("eta", eta, gt=0.0, allow_none=True)
+    check_real("tol", tol, gt=0.0)
+    check_int("max_iter", max_iter)
 
 
 #: Halvings of both step sizes tried before a step that leaves the
@@ -112,7 +109,7 @@ def _run(game, *, method, update, alpha, eta, inner_steps, K0, L0, seed, tol, ma
             return rec.finish(status="diverged", message=f"non-finite cost at iteration {t}",
                               iterations=t, ev=ev, options=options)
         row = dict(cost=ev.cost, nested_grad_sq=float(np.sum(ev.grad_L**2)),
-                   grad_K_sq=float(np.sum(ev.grad_K**2)), lambda_min_QL=lambda_min_QL(game, L),
+                   grad_K_sq=float(np.sum(ev.grad_K**2)), lambda_min_QL=omega_margin(game, L),
                    projection_active=False, eta=e)
         if res <= tol or t == max_iter:
             dL = L_direction(game, ev, update)
@@ -212,7 +209,7 @@ def alternating_gradient(
         ``"left_stabilizing_set"``.
     """
     _checks(update, alpha, eta, tol, max_iter)
-    check_count("inner_steps", inner_steps)
+    check_int("inner_steps", inner_steps)
     return _run(game, method="alternating", update=update, alpha=alpha, eta=eta,
                 inner_steps=inner_steps, K0=K0, L0=L0, seed=seed, tol=tol, max_iter=max_iter,
                 solution=solution, callback=callback, backtracking=bool(backtracking))

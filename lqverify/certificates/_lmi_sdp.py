@@ -14,6 +14,7 @@ import time
 import numpy as np
 
 from ..errors import NotCertifiedError
+from ..validation import Q_L
 from ..game import ZeroSumLQGame
 
 __all__ = ["value_bound_sdp"]
@@ -38,7 +39,7 @@ def value_bound_sdp(game: ZeroSumLQGame, gain: np.ndarray, *, side: str) -> dict
         A_L = game.A - game.C @ L
         B = game.B
         M = cp.bmat([
-            [A_L.T @ P @ A_L - P + (game.Q - L.T @ game.Rv @ L), A_L.T @ P @ B],
+            [A_L.T @ P @ A_L - P + Q_L(game, L), A_L.T @ P @ B],
             [B.T @ P @ A_L, game.Ru + B.T @ P @ B],
         ])
         cons = [_sym(M) >> 0]

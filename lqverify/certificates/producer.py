@@ -30,18 +30,18 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
 from .._threads import limit_blas_by_size
 from .. import __version__
 from .._linalg import spectral_radius, symmetrize
-from ..errors import InvalidOptionError, NotCertifiedError
+from ..errors import InvalidOptionError, NoStabilizingSolutionError, NotCertifiedError
 from ..game import ZeroSumLQGame
 from ..generators import as_generator
 from ..policy import validate_policy
-from ..errors import NoStabilizingSolutionError
+from ..validation import Q_L, check_choice, check_int, omega_margin, validate_gain
 from ..riccati import GameSolution, SteinSolver, best_response_L, solve_gare, solve_inner
 from . import exact
 from .checker import VerificationReport, verify
@@ -223,11 +223,23 @@ def _certified(build: Callable[[float], dict], what: str, *,
     )
 
 
+def _require_omega_underline(game: ZeroSumLQGame, L: np.ndarray, consequence: str) -> None:
+    """``Q - L^T Rv L > 0`` in floats, else :class:`NotCertifiedError` saying
+    why (and that a singular ``Q`` rules it out for every ``L``)."""
+    margin = omega_margin(game, L)
+    if margin > 0:
+        return
+    why = ("; Q itself is singular, so no L has Q - L^T Rv L > 0 (the claims built on "
+           "Omega_ need Q > 0)" if not game.Q_positive_definite else "")
+    raise NotCertifiedError(f"Q - L^T Rv L is not positive definite (lambda_min = "
+                            f"{margin:.6g}): {consequence}{why}")
+
+
 def _m_lower(game: ZeroSumLQGame, P: np.ndarray, L: np.ndarray) -> np.ndarray:
     """The checker's lower LMI matrix in floats (``checker._m_lower``)."""
     A_L = game.A - game.C @ L
     PA, PB = P @ A_L, P @ game.B
-    return np.block([[A_L.T @ PA - P + game.Q - L.T @ game.Rv @ L, A_L.T @ PB],
+    return np.block([[A_L.T @ PA - P + Q_L(game, L), A_L.T @ PB],
                      [game.B.T @ PA, game.Ru + game.B.T @ PB]])
 
 
@@ -302,18 +314,13 @@ def _upper_riccati(game: ZeroSumLQGame, K: np.ndarray):
 
 def _nash_witness(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray):
     """Riccati bases and their back-off directions for P_lower, P_upper."""
-    margin_ii = float(np.linalg.eigvalsh(game.Q - L.T @ game.Rv @ L)[0])
-    if not margin_ii > 0:
-        raise NotCertifiedError(
-            f"Q - L^T Rv L is not positive definite (lambda_min = {margin_ii:.6g}): the lower "
-            "value bound needs it (Assumption 1 (ii) at the NE); no nash certificate exists "
-            "for this L"
-        )
+    _require_omega_underline(game, L, "the lower value bound needs it (Assumption 1 (ii) at "
+                             "the NE); no nash certificate exists for this L")
     inner = solve_inner(game, L)
     X_l = _stein_primal(inner.stein)
     upper = _upper_riccati(game, K)
     X_u = _stein_primal(upper.stein)
-    return inner.P, X_l, upper.P, X_u, margin_ii
+    return inner.P, X_l, upper.P, X_u, omega_margin(game, L)
 
 
 @limit_blas_by_size
@@ -352,9 +359,8 @@ def certify_nash(game: ZeroSumLQGame, K: Any = None, L: Any = None, *,
         ``eps <= 10^-N`` of the value.
     """
     t0 = time.perf_counter()
-    if digits is not None and not (isinstance(digits, int) and not isinstance(digits, bool)
-                                   and 1 <= digits <= 10_000):
-        raise InvalidOptionError(f"digits must be an integer from 1 to 10000; got {digits!r}")
+    if digits is not None:
+        check_int("digits", digits, high=10_000)
     given = K is not None and L is not None
     sol = None
     if K is None or L is None:
@@ -411,9 +417,7 @@ def _certify_nash_digits(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray, digi
 
     from . import _refine as mp
 
-    if not float(np.linalg.eigvalsh(game.Q - L.T @ game.Rv @ L)[0]) > 0:
-        raise NotCertifiedError("Q - L^T Rv L is not positive definite: no nash certificate "
-                                "exists for this L")
+    _require_omega_underline(game, L, "no nash certificate exists for this L")
     A, B, C, Q, Ru, Rv = (mp.to_exact(M) for M in (game.A, game.B, game.C, game.Q, game.Ru,
                                                     game.Rv))
     m1 = game.m1
@@ -434,9 +438,9 @@ def _certify_nash_digits(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray, digi
     K_f, L_f = mp.to_float(Kq), mp.to_float(Lq)
     inner = solve_inner(game, L_f)
     upper = _upper_riccati(game, K_f)
-    A_L, Q_L = A - C * Lq, Q - Lq.transpose() * Rv * Lq
+    A_L, Q_Lq = A - C * Lq, Q - Lq.transpose() * Rv * Lq
     A_K, Q_K = A - B * Kq, Q + Kq.transpose() * Ru * Kq
-    P_L, F_l, res_l = mp.refine_dare(A_L, B, Q_L, Ru, inner.P, rtol=res_tol,
+    P_L, F_l, res_l = mp.refine_dare(A_L, B, Q_Lq, Ru, inner.P, rtol=res_tol,
                                      what="player 1's Riccati equation against L")
     P_K, F_u, res_u = mp.refine_dare(A_K, C, Q_K, -Rv, upper.P, rtol=res_tol,
                                      what="player 2's Riccati equation against K")
@@ -532,16 +536,12 @@ def certify_inner_bound(game: ZeroSumLQGame, L: Any, *, solution: GameSolution |
         certified").
     """
     t0 = time.perf_counter()
-    if digits is not None and not (isinstance(digits, int) and not isinstance(digits, bool)
-                                   and 1 <= digits <= 10_000):
-        raise InvalidOptionError(f"digits must be an integer from 1 to 10000; got {digits!r}")
-    _, L = validate_policy(game, np.zeros((game.m1, game.d)), L)
-    margin = float(np.linalg.eigvalsh(game.Q - L.T @ game.Rv @ L)[0])
-    if not margin > 0:
-        raise NotCertifiedError(
-            f"L is not in Omega_ (lambda_min(Q - L^T Rv L) = {margin:.6g}); Lemma 7 needs it")
+    if digits is not None:
+        check_int("digits", digits, high=10_000)
+    L = validate_gain(game, L, "L")
+    _require_omega_underline(game, L, "L is not in Omega_; Lemma 7 needs it")
     sol = solve_gare(game) if solution is None else solution
-    margin_star = float(np.linalg.eigvalsh(game.Q - sol.L.T @ game.Rv @ sol.L)[0])
+    margin_star = omega_margin(game, sol.L)
     if not margin_star > 0:
         raise NotCertifiedError(
             f"Q - L*^T Rv L* is not positive definite (lambda_min = {margin_star:.6g}): the lower "
@@ -589,9 +589,9 @@ def _certify_inner_bound_digits(game: ZeroSumLQGame, L: np.ndarray, sol: GameSol
     res_tol = Fraction(1, 10 ** (digits + 12))
     Lq = mp.to_exact(L)
     # player 1's Riccati equation against L: P_L* and K(L), refined
-    A_L, Q_L = A - C * Lq, Q - Lq.transpose() * Rv * Lq
+    A_L, Q_Lq = A - C * Lq, Q - Lq.transpose() * Rv * Lq
     inner = solve_inner(game, L)
-    P_L, F, res_l = mp.refine_dare(A_L, B, Q_L, Ru, inner.P, rtol=res_tol,
+    P_L, F, res_l = mp.refine_dare(A_L, B, Q_Lq, Ru, inner.P, rtol=res_tol,
                                    what="player 1's Riccati equation against L")
     Kq = mp.round_to(F, grid)
     A_cl = mp.to_float(A_L - B * Kq)
@@ -656,7 +656,7 @@ def _certify_inner_bound_binary64(game: ZeroSumLQGame, L: np.ndarray, sol: GameS
     gap = float(np.linalg.eigvalsh(Ps_lo - P_KL_)[0])
     A_cl = game.A - game.B @ K - game.C @ L
     Q_KL = game.Q + K.T @ game.Ru @ K - L.T @ game.Rv @ L
-    Q_L = game.Q - L.T @ game.Rv @ L
+    Q_L_ = Q_L(game, L)
 
     def witnesses(tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return (symmetrize(P_KL_ + tau * sc * Z), symmetrize(P_KL_ - tau * sc * Z),
@@ -666,7 +666,7 @@ def _certify_inner_bound_binary64(game: ZeroSumLQGame, L: np.ndarray, sol: GameS
         # (not P_star_lower - P_hat: it shrinks as tau grows; checked below)
         P_hat, P_L_lower, P_star_lower = witnesses(tau)
         return [P_hat - A_cl.T @ P_hat @ A_cl - Q_KL, _m_lower(game, P_L_lower, L),
-                P_L_lower - Q_L, _m_lower(game, P_star_lower, sol.L)]
+                P_L_lower - Q_L_, _m_lower(game, P_star_lower, sol.L)]
 
     tau = _first_margin(slack)
     P_hat, _, P_star_lower = witnesses(tau)
@@ -713,7 +713,7 @@ def certify_projection(game: ZeroSumLQGame, L_tilde: Any, *, zeta: float, kind: 
 
     t0 = time.perf_counter()
     res = project(game, L_tilde, zeta=zeta, kind=kind, Sigma=Sigma, W=W)
-    _, L_t = validate_policy(game, np.zeros((game.m1, game.d)), L_tilde)
+    L_t = validate_gain(game, L_tilde, "L")
     n = game.d + game.m2
     if res.Z is None or not res.active:
         Y = np.zeros((n, 0))
@@ -732,7 +732,7 @@ def certify_projection(game: ZeroSumLQGame, L_tilde: Any, *, zeta: float, kind: 
 
     def slack(tau: float) -> list[np.ndarray]:
         L_hat = L_hat_at(tau)
-        return [game.Q - zeta * np.eye(game.d) - L_hat.T @ game.Rv @ L_hat]
+        return [Q_L(game, L_hat) - zeta * np.eye(game.d)]
 
     def build(tau: float) -> dict:
         L_hat = L_hat_at(tau)
@@ -759,8 +759,7 @@ def canonical_nonconvexity_game(form: str = "K") -> ZeroSumLQGame:
     """The 3-state game of Lemma 2's proof: ``A = I``, ``B = C = I``,
     ``Ru = Rv = Sigma0 = I``; ``Q = I`` for the ``K`` form and ``Q = 200 I``
     for the ``L`` form (so that ``G_1``, ``G_2`` lie in ``Omega_``)."""
-    if form not in ("K", "L"):
-        raise InvalidOptionError(f"form must be 'K' or 'L'; got {form!r}")
+    check_choice("form", form, ("K", "L"))
     I = np.eye(3)
     return ZeroSumLQGame(A=I, B=I, C=I, Q=I if form == "K" else 200 * I, Ru=I, Rv=I,
                          Sigma0=I, name=f"lemma2-{form}")
@@ -788,8 +787,7 @@ def certify_nonconvexity(game: ZeroSumLQGame | None = None, *, form: str = "K",
     For a user's game, pass ``G1``, ``G2`` (e.g. from
     :func:`search_nonconvexity`) and the fixed gain.
     """
-    if form not in ("K", "L"):
-        raise InvalidOptionError(f"form must be 'K' or 'L'; got {form!r}")
+    check_choice("form", form, ("K", "L"))
     t0 = time.perf_counter()
     if game is None:
         game = canonical_nonconvexity_game(form)
@@ -836,10 +834,8 @@ def search_nonconvexity(game: ZeroSumLQGame, *, form: str = "K", fixed: Any = No
     "fixed"}``.  Not finding one within the budget proves nothing (when
     ``m = d = 1`` the set is an interval and none exists).
     """
-    if form not in ("K", "L"):
-        raise InvalidOptionError(f"form must be 'K' or 'L'; got {form!r}")
-    if not (isinstance(budget, int) and budget >= 1):
-        raise InvalidOptionError(f"budget must be a positive integer; got {budget!r}")
+    check_choice("form", form, ("K", "L"))
+    check_int("budget", budget)
     rng = as_generator(seed)
     sol = solve_gare(game)
     fixed = (sol.L if form == "K" else sol.K) if fixed is None else np.asarray(fixed, dtype=float)

@@ -26,8 +26,9 @@ import numpy as np
 from .._threads import limit_blas_by_size
 from .. import policy as _policy
 from .._linalg import min_eig, spectral_radius, symmetrize
-from ..errors import InnerProblemError, InvalidOptionError, NoStabilizingSolutionError
+from ..errors import InnerProblemError, NoStabilizingSolutionError
 from ..game import ZeroSumLQGame
+from ..validation import Q_L, check_choice, check_int, validate_gain
 from .dare import METHODS, NON_SOLUTION_RESIDUAL, dare_gains, dare_residual, newton_polish, solve_dare
 from .stein import SteinSolver
 
@@ -131,8 +132,7 @@ InnerSolution = BestResponse
 
 def inner_riccati_residual(game: ZeroSumLQGame, L: np.ndarray, P: np.ndarray) -> float:
     """Relative residual of ``equ:Inner_Riccati`` at ``P`` for the given ``L``."""
-    return dare_residual(game.A - game.C @ L, game.B, symmetrize(game.Q - L.T @ game.Rv @ L),
-                         game.Ru, P)
+    return dare_residual(game.A - game.C @ L, game.B, Q_L(game, L), game.Ru, P)
 
 
 def _nested_gradient(game: ZeroSumLQGame, L: np.ndarray, P: np.ndarray, Sigma: np.ndarray) -> np.ndarray:
@@ -146,10 +146,8 @@ def _nested_gradient(game: ZeroSumLQGame, L: np.ndarray, P: np.ndarray, Sigma: n
 
 
 def _check_options(method: Any, max_newton: Any) -> None:
-    if not (isinstance(max_newton, int) and max_newton >= 1):
-        raise InvalidOptionError(f"max_newton must be a positive integer; got {max_newton!r}")
-    if method not in METHODS:
-        raise InvalidOptionError(f"method must be one of {METHODS}; got {method!r}")
+    check_int("max_newton", max_newton)
+    check_choice("method", method, METHODS)
 
 
 @limit_blas_by_size
@@ -185,11 +183,11 @@ def best_response_K(game: ZeroSumLQGame, L: Any, *, method: Literal["auto", "sda
     ('sda', True, True)
     """
     _check_options(method, max_newton)
-    _, L = _policy.validate_policy(game, np.zeros((game.m1, game.d)), L)
+    L = validate_gain(game, L, "L")
     A_L = game.A - game.C @ L
-    Q_L = symmetrize(game.Q - L.T @ game.Rv @ L)
+    Q_L_ = Q_L(game, L)
     try:
-        sol = solve_dare(A_L, game.B, Q_L, game.Ru, method=method, max_newton=max_newton)
+        sol = solve_dare(A_L, game.B, Q_L_, game.Ru, method=method, max_newton=max_newton)
         P, K, A_cl, rho = sol.P, sol.F, sol.A_cl, sol.spectral_radius
         residual, its, used, note = sol.residual, sol.iterations, sol.method, sol.message
     except (NoStabilizingSolutionError, np.linalg.LinAlgError) as exc:
@@ -200,9 +198,9 @@ def best_response_K(game: ZeroSumLQGame, L: Any, *, method: Literal["auto", "sda
         # Found by hypothesis: QZ gives up on some badly scaled A_L
         # (entries 1e10 beside 1e-12) on which K = 0 is stabilizing, so
         # Newton (Hewer) can start from P_{0,L}.
-        P0 = SteinSolver(A_L).solve_transposed(Q_L)
+        P0 = SteinSolver(A_L).solve_transposed(Q_L_)
         R = game.Ru
-        P, residual, its = newton_polish(A_L, game.B, Q_L, R, P0, max_iter=max_newton,
+        P, residual, its = newton_polish(A_L, game.B, Q_L_, R, P0, max_iter=max_newton,
                                          residual=float("inf"))
         K = dare_gains(A_L, game.B, R, P)
         A_cl = A_L - game.B @ K
@@ -274,7 +272,7 @@ def best_response_L(game: ZeroSumLQGame, K: Any, *, method: Literal["auto", "sda
     True
     """
     _check_options(method, max_newton)
-    K, _ = _policy.validate_policy(game, K, np.zeros((game.m2, game.d)))
+    K = validate_gain(game, K, "K")
     A_K = game.A - game.B @ K
     Q_K = symmetrize(game.Q + K.T @ game.Ru @ K)
     try:

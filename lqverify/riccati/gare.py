@@ -37,8 +37,9 @@ import numpy as np
 from .._threads import limit_blas_by_size
 from .._linalg import min_eig, symmetrize
 from .._linalg import spectral_radius as _spectral_radius
-from ..errors import AssumptionError, InvalidOptionError, NoStabilizingSolutionError
+from ..errors import AssumptionError, NoStabilizingSolutionError
 from ..game import ZeroSumLQGame
+from ..validation import check_choice, check_int, omega_margin
 from .dare import METHODS, NON_SOLUTION_RESIDUAL, dare_gains, dare_residual, newton_polish, solve_dare
 
 __all__ = [
@@ -59,6 +60,11 @@ def _stacked(game: ZeroSumLQGame) -> tuple[np.ndarray, np.ndarray]:
     R = np.zeros((m1 + m2, m1 + m2))
     R[:m1, :m1], R[m1:, m1:] = game.Ru, -game.Rv
     return np.hstack([game.B, game.C]), R
+
+
+def _fmt_complex(z: complex) -> str:
+    z = complex(z)
+    return f"{z.real:.6g}" if z.imag == 0 else f"{z.real:.6g}{z.imag:+.6g}j"
 
 
 def gare_residual(game: ZeroSumLQGame, P: np.ndarray) -> float:
@@ -105,12 +111,16 @@ class AssumptionReport:
     stabilizing; (ii) when ``Q - L*^T Rv L* > 0``.  Each margin is a
     smallest eigenvalue (``1 - rho`` for stability), so its sign says
     whether the condition holds and its size by how much.
+    ``Q_positive_definite`` records whether ``Q > 0``: with a singular ``Q``
+    (accepted when ``(Q, A)`` is detectable) (ii) cannot hold, and
+    :meth:`failures` says so.
     """
 
     P_min_eig: float
     Rv_minus_CtPC_min_eig: float
     spectral_radius: float
     Q_minus_LtRvL_min_eig: float
+    Q_positive_definite: bool = True
 
     @property
     def stabilizing(self) -> bool:
@@ -140,8 +150,12 @@ class AssumptionReport:
             out.append(f"Assumption 1 (i) fails: (K*, L*) is not stabilizing "
                        f"(rho = {self.spectral_radius:.6g})")
         if not self.ii:
+            why = ("; Q itself is singular (Q >= 0, not Q > 0), so no L has Q - L^T Rv L > 0, "
+                   "Omega is empty, and the paper's results that need Q > 0 (Assumption 1 (ii), "
+                   "the projected nested gradient methods, the nash and inner-bound "
+                   "certificates) do not apply" if not self.Q_positive_definite else "")
             out.append(f"Assumption 1 (ii) fails: Q - L*^T Rv L* is not positive definite "
-                       f"(lambda_min = {self.Q_minus_LtRvL_min_eig:.6g})")
+                       f"(lambda_min = {self.Q_minus_LtRvL_min_eig:.6g}){why}")
         return out
 
     def as_dict(self) -> dict[str, Any]:
@@ -154,6 +168,7 @@ class AssumptionReport:
             "spectral_radius": self.spectral_radius,
             "stabilizing": self.stabilizing,
             "Q_minus_LtRvL_min_eig": self.Q_minus_LtRvL_min_eig,
+            "Q_positive_definite": self.Q_positive_definite,
         }
 
 
@@ -167,7 +182,8 @@ def assumption_report(game: ZeroSumLQGame, P: np.ndarray, K: np.ndarray, L: np.n
         P_min_eig=min_eig(P),
         Rv_minus_CtPC_min_eig=min_eig(game.Rv - game.C.T @ P @ game.C),
         spectral_radius=rho,
-        Q_minus_LtRvL_min_eig=min_eig(game.Q - L.T @ game.Rv @ L),
+        Q_minus_LtRvL_min_eig=omega_margin(game, L),
+        Q_positive_definite=game.Q_positive_definite,
     )
 
 
@@ -292,6 +308,12 @@ def solve_gare(game: ZeroSumLQGame, *, method: Literal["auto", "sda", "qz"] = "a
         No stabilizing solution of the GARE exists or could be computed
         (e.g. ``(A, [B C])`` not stabilizable, or eigenvalues of the
         symplectic pencil on the unit circle).
+    AssumptionError
+        ``Q`` is singular and ``(Q, A)`` is not detectable (a mode of ``A``
+        on or outside the unit circle that ``Q`` does not see; see
+        :meth:`~lqverify.game.ZeroSumLQGame.undetectable_modes`).
+    InvalidOptionError
+        ``method`` or ``max_newton`` is not one of the documented values.
 
     Examples
     --------
@@ -302,10 +324,16 @@ def solve_gare(game: ZeroSumLQGame, *, method: Literal["auto", "sda", "qz"] = "a
     >>> round(sol.assumption.Q_minus_LtRvL_min_eig, 4)
     0.8739
     """
-    if not (isinstance(max_newton, int) and max_newton >= 1):
-        raise InvalidOptionError(f"max_newton must be a positive integer; got {max_newton!r}")
-    if method not in METHODS:
-        raise InvalidOptionError(f"method must be one of {METHODS}; got {method!r}")
+    check_int("max_newton", max_newton)
+    check_choice("method", method, METHODS)
+    modes = game.undetectable_modes()
+    if modes.size:
+        raise AssumptionError(
+            f"(Q, A) is not detectable: the eigenvalue {_fmt_complex(modes[0])} of A "
+            f"(|lambda| = {abs(modes[0]):.6g} >= 1) is unobservable from Q (Q v = 0 for its "
+            "eigenvector v); with a singular Q the GARE is well posed only when every mode of A "
+            "on or outside the unit circle is seen by Q"
+        )
     G, R = _stacked(game)
     try:
         dare = solve_dare(game.A, G, game.Q, R, method=method, max_newton=max_newton)
