@@ -539,16 +539,34 @@ def game_to_dict(game: ZeroSumLQGame) -> dict[str, Any]:
     return out
 
 
+#: Text formats a game file is sometimes written in, by suffix: named in the
+#: message that lqverify reads only JSON.
+_OTHER_FORMATS = {".yaml": "YAML", ".yml": "YAML", ".toml": "TOML", ".csv": "CSV",
+                  ".txt": "plain-text", ".m": "MATLAB script", ".py": "Python"}
+
+
 def load_game(spec: str | os.PathLike[str]) -> ZeroSumLQGame:
     """Load a game from a JSON file, or by built-in name (``case1``, ``case2``).
 
     A string that names a built-in game is taken as that game even if a
     file of the same name exists: write ``./case1`` for the file.
 
+    Parameters
+    ----------
+    spec : str or path-like
+        A built-in name or the path of a JSON game file (the format of
+        :func:`save_game`; scalars stand for ``1 x 1`` matrices).
+
+    Returns
+    -------
+    ZeroSumLQGame
+        Named after the file's stem (or the built-in).
+
     Raises
     ------
     GameFileError
-        The file is missing, empty, not JSON, or malformed.
+        The file is missing, empty, not JSON (a YAML, TOML, binary ... file
+        is named as such: lqverify reads only JSON), or malformed.
     InvalidGameError
         The matrices fail validation.
     """
@@ -576,6 +594,14 @@ def load_game(spec: str | os.PathLike[str]) -> ZeroSumLQGame:
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
+        other = _OTHER_FORMATS.get(path.suffix.lower())
+        if other is not None or not text.lstrip().startswith(("{", "[")):
+            kind = f"a {other} file" if other else "not JSON"
+            raise GameFileError(
+                f"{str(path)!r} is {kind}: lqverify reads only JSON game files (an object "
+                'with keys "A", "B", "C", "Q", "Ru", "Rv"); load the matrices yourself, pass '
+                "them to ZeroSumLQGame(A=..., B=..., ...) and save_game() writes the JSON"
+            ) from None
         raise GameFileError(
             f"game file {str(path)!r} is not valid JSON: {exc.msg} at line "
             f"{exc.lineno} column {exc.colno}"

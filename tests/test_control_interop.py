@@ -84,6 +84,21 @@ def test_binary_game_files_are_named_as_not_json(tmp_path):
         load_game(path)
 
 
+@pytest.mark.parametrize("name, text, message", [
+    ("g.yaml", "A: [[0.9]]\nB: [[1.0]]\n", "is a YAML file: lqverify reads only JSON game files"),
+    ("g.toml", "A = [[0.9]]\n", "is a TOML file: lqverify reads only JSON"),
+    ("g.cfg", "A = 0.9\n", "is not JSON: lqverify reads only JSON game files"),
+    # A JSON file with a mistake keeps the parser's position, not the "only JSON" advice.
+    ("g.json", '{"A": [[1]],}', "is not valid JSON: Expecting property name .* column 13"),
+])
+def test_other_text_formats_are_named(tmp_path, name, text, message):
+    from lqverify import GameFileError
+
+    (tmp_path / name).write_text(text)
+    with pytest.raises(GameFileError, match=message):
+        load_game(tmp_path / name)
+
+
 # --- Q >= 0 (singular Q, as Q = H^T H in LQR) --------------------------------
 
 #: x1 is unstable (1.1) and seen by Q = H^T H with H = [1, 0]; x2 (0.8) is not

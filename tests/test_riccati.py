@@ -223,7 +223,7 @@ def test_inner_problem_without_stabilizing_solution(case1):
 def test_singular_gain_matrix_is_a_clear_error(monkeypatch):
     """Regression (found by hypothesis through lqverify.strategies.games): a
     DARE solution at which R + G^T P G is singular must give
-    NoStabilizingSolutionError, not a numpy LinAlgError."""
+    NoStabilizingSolutionError (our message), not numpy's raw LinAlgError."""
     import scipy.linalg
 
     game = ZeroSumLQGame(A=[[0.5]], B=[[0.0]], C=[[1.0]], Q=[[1.0]], Ru=[[1.0]], Rv=[[1.0]])
@@ -231,3 +231,18 @@ def test_singular_gain_matrix_is_a_clear_error(monkeypatch):
     monkeypatch.setattr(scipy.linalg, "solve_discrete_are", lambda *a, **k: np.array([[1.0]]))
     with pytest.raises(NoStabilizingSolutionError, match="singular"):
         solve_gare(game)
+
+
+def test_no_stabilizing_solution_is_a_linalg_error_as_in_scipy_and_control(case1):
+    """Code written against scipy.linalg.solve_discrete_are / control.dare
+    catches numpy.linalg.LinAlgError; ours is one (and still an
+    ArithmeticError, which the CLI reports as exit 1, not as bad input)."""
+    from lqverify.cli import _exit_code
+
+    game = ZeroSumLQGame(A=[[1.5]], B=[[0.0]], C=[[0.0]], Q=[[1.0]], Ru=[[1.0]], Rv=[[1.0]])
+    with pytest.raises(np.linalg.LinAlgError) as info:
+        solve_gare(game)  # (A, B) not stabilizable
+    assert isinstance(info.value, NoStabilizingSolutionError)
+    assert isinstance(info.value, ArithmeticError) and _exit_code(info.value) == 1
+    with pytest.raises(np.linalg.LinAlgError):
+        solve_inner(case1, [[3.0, 0.0, 0.0]])
