@@ -595,7 +595,9 @@ def load_game(spec: str | os.PathLike[str]) -> ZeroSumLQGame:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         other = _OTHER_FORMATS.get(path.suffix.lower())
-        if other is not None or not text.lstrip().startswith(("{", "[")):
+        looks_other = (path.suffix.lower() != ".json"
+                       and not text.lstrip().startswith(("{", "[")))
+        if other is not None or looks_other:
             kind = f"a {other} file" if other else "not JSON"
             raise GameFileError(
                 f"{str(path)!r} is {kind}: lqverify reads only JSON game files (an object "
