@@ -106,7 +106,7 @@ def fitted_rate(gaps, floor):
 
 def inner_convergence_check(game, L, inn, K0, update, alpha):
     """Run the inner loop and check (i)-(iii).  Returns ``(passed, info)``."""
-    run = run_inner(game, L, K0, update=update, alpha=alpha, max_iter=MAX_ITER, tol=1e-13)
+    run = run_inner(game, L, K0=K0, update=update, alpha=alpha, max_iter=MAX_ITER, tol=1e-13)
     floor = GAP_FLOOR * abs(inn.cost)
     gaps = np.asarray(run.cost_history) - inn.cost
     rate = fitted_rate(gaps, floor)

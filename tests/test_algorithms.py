@@ -90,7 +90,7 @@ def test_nested_with_iterative_inner_loop(case1, sol1, inner):
 def test_inner_loop_converges_linearly(case1, update):
     """Proposition 1: the inner updates stay stabilizing and reach K(L)."""
     K0, L = random_initial_pair(case1, 3)
-    res = run_inner(case1, L, K0, update=update, tol=1e-10)
+    res = run_inner(case1, L, K0=K0, update=update, tol=1e-10)
     exact = solve_inner(case1, L)
     assert res.converged
     assert np.linalg.norm(res.K - exact.K) <= 1e-6 * np.linalg.norm(exact.K)

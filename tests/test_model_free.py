@@ -50,7 +50,7 @@ def _offset_K(sol):
 def _batch_means(game, K, L, horizon, n_batches, batch, seed):
     """Costs and Sigma estimates of independent batches (same seed stream)."""
     rng = np.random.default_rng(seed)
-    out = [simulate(game, K, L, x0=sample_initial_states(game, batch, rng), horizon=horizon)
+    out = [simulate(game, K, L, x0=sample_initial_states(game, batch, seed=rng), horizon=horizon)
            for _ in range(n_batches)]
     return np.array([c for c, _ in out]), np.array([S for _, S in out])
 
@@ -109,7 +109,7 @@ def test_simulate_rejects_a_shifted_sum(case1, sol1):
     rng = np.random.default_rng(3)
     shifted = []
     for _ in range(20):
-        x0 = sample_initial_states(case1, 2000, rng)
+        x0 = sample_initial_states(case1, 2000, seed=rng)
         shifted.append(simulate(case1, K, L, x0=x0 @ A_cl.T, horizon=200)[0])
     shifted = np.array(shifted)
     se = shifted.std(ddof=1) / np.sqrt(len(shifted))
@@ -130,7 +130,7 @@ def test_initial_states_have_second_moment_sigma0(case1):
     """E[x0 x0^T] = Sigma0 = 0.03 I: the empirical moment of 10^5 Gaussian
     states has entrywise standard error 0.03 * sqrt(2 / 10^5) ~ 1.3e-4; 1e-3
     is 7 of them."""
-    x0 = sample_initial_states(case1, 100_000, 0)
+    x0 = sample_initial_states(case1, 100_000, seed=0)
     assert x0.shape == (100_000, 3)
     assert np.max(np.abs(x0.T @ x0 / len(x0) - case1.Sigma0)) <= 1e-3
 
@@ -254,7 +254,7 @@ def test_two_point_estimate_is_close_to_the_exact_gradient(case1, sol1):
     d~ / r (instead of d~ / r^2) and the wrong sign."""
     K, L = _offset_K(sol1), sol1.L
     ev = evaluate(case1, K, L)
-    est = estimate_gradient_K(case1, K, L, rng=1, n_samples=10_000, radius=0.05,
+    est = estimate_gradient_K(case1, K, L, seed=1, n_samples=10_000, radius=0.05,
                               estimator="two-point")
     assert est.estimator == "two-point" and est.rollouts == 20_000
     assert _relative_error(est.grad, ev.grad_K) <= 0.1
@@ -275,7 +275,7 @@ def test_one_point_estimate_is_unbiased(case1, sol1):
     The same check rejects the wrong scaling (|z| ~ 6) and sign (|z| ~ 14)."""
     K, L = _offset_K(sol1), sol1.L
     exact = evaluate(case1, K, L).grad_K[0]
-    G = np.array([estimate_gradient_K(case1, K, L, rng=seed, n_samples=20_000, radius=0.1,
+    G = np.array([estimate_gradient_K(case1, K, L, seed=seed, n_samples=20_000, radius=0.1,
                                       estimator="paper").grad[0] for seed in range(20)])
     mean = G.mean(axis=0)
     se = G.std(axis=0, ddof=1) / np.sqrt(len(G))
@@ -295,7 +295,7 @@ def test_nested_gradient_estimate(case1):
     0.35 is three times the typical error.  Wrong scaling and sign fail it."""
     _, L0 = random_initial_pair(case1, 0)
     inner = solve_inner(case1, L0)
-    est = estimate_nested_gradient_L(case1, L0, inner.K, rng=2, n_samples=200,
+    est = estimate_nested_gradient_L(case1, L0, K0=inner.K, seed=2, n_samples=200,
                                      estimator="two-point", n_initial_states=20)
     assert _relative_error(est.grad, inner.grad) <= 0.35
     assert _relative_error(est.grad * est.radius, inner.grad) > 0.35
@@ -308,7 +308,7 @@ def test_nested_gradient_estimate(case1):
 def test_nested_estimate_needs_stabilizing_warm_start(case1):
     _, L0 = random_initial_pair(case1, 0)
     with pytest.raises(NotStabilizingError, match="not stabilized by the warm-start K"):
-        estimate_nested_gradient_L(case1, L0, np.zeros((1, 3)), rng=0, n_samples=5,
+        estimate_nested_gradient_L(case1, L0, K0=np.zeros((1, 3)), seed=0, n_samples=5,
                                    inner_iterations=1, inner_n_samples=5)
 
 
@@ -337,12 +337,12 @@ def test_inner_loop_moves_K_towards_K_of_L(case1, seed):
     K0, L = random_initial_pair(case1, seed)
     target = solve_inner(case1, L)
     d0 = np.linalg.norm(K0 - target.K)
-    npg = model_free_inner(case1, L, K0, update="npg", seed=seed)
+    npg = model_free_inner(case1, L, K0=K0, update="npg", seed=seed)
     assert npg.status == "max_iterations" and not npg.converged and npg.iterations == 10
     assert np.linalg.norm(npg.K - target.K) <= 0.25 * d0
     assert cost(case1, npg.K, L) - target.cost <= 0.01 * (cost(case1, K0, L) - target.cost)
-    pg = model_free_inner(case1, L, K0, update="pg", seed=seed)
-    exact = run_inner(case1, L, K0, update="pg", alpha=pg.alpha, max_iter=10, tol=1e-300)
+    pg = model_free_inner(case1, L, K0=K0, update="pg", seed=seed)
+    exact = run_inner(case1, L, K0=K0, update="pg", alpha=pg.alpha, max_iter=10, tol=1e-300)
     ratio_exact = np.linalg.norm(exact.K - target.K) / d0
     assert np.linalg.norm(pg.K - target.K) / d0 <= ratio_exact + 0.1
     assert len(npg.K_history) == 11 and npg.rollouts == 10 * 2 * 80
@@ -355,19 +355,19 @@ def test_inner_loop_with_a_wrong_sign_fails_the_check(case1, monkeypatch):
     target = solve_inner(case1, L)
     good = mf._zeroth_order
     monkeypatch.setattr(mf, "_zeroth_order", lambda *a: -good(*a))
-    run = model_free_inner(case1, L, K0, update="npg", seed=0)
+    run = model_free_inner(case1, L, K0=K0, update="npg", seed=0)
     d0 = np.linalg.norm(K0 - target.K)
     assert run.status == "left_stabilizing_set" or np.linalg.norm(run.K - target.K) > 0.25 * d0
 
 
 def test_inner_loop_stops_when_leaving_the_stabilizing_set(case1):
     K0, L = random_initial_pair(case1, 0)
-    run = model_free_inner(case1, L, K0, update="npg", alpha=50.0, seed=0)
+    run = model_free_inner(case1, L, K0=K0, update="npg", alpha=50.0, seed=0)
     assert run.status == "left_stabilizing_set" and not run.converged
     assert "left the stabilizing set" in run.message
     assert run.iterations == 0 and np.array_equal(run.K, K0)  # the last good K
     with pytest.raises(NotStabilizingError):
-        model_free_inner(case1, L, np.zeros((1, 3)) + 5.0)
+        model_free_inner(case1, L, K0=np.zeros((1, 3)) + 5.0)
 
 
 # ---------------------------------------------------------------------------
@@ -448,11 +448,11 @@ def test_same_seed_same_result(case1, sol1):
     assert a.history.cost == b.history.cost and a.options == b.options
     assert not np.array_equal(a.L, c.L)
     K, L = random_initial_pair(case1, 0)
-    e1 = estimate_gradient_K(case1, K, L, rng=3, n_samples=50)
-    e2 = estimate_gradient_K(case1, K, L, rng=np.random.default_rng(3), n_samples=50)
+    e1 = estimate_gradient_K(case1, K, L, seed=3, n_samples=50)
+    e2 = estimate_gradient_K(case1, K, L, seed=np.random.default_rng(3), n_samples=50)
     assert np.array_equal(e1.grad, e2.grad) and np.array_equal(e1.Sigma, e2.Sigma)
-    i1 = model_free_inner(case1, L, K, seed=9, iterations=3)
-    i2 = model_free_inner(case1, L, K, seed=9, iterations=3)
+    i1 = model_free_inner(case1, L, K0=K, seed=9, iterations=3)
+    i2 = model_free_inner(case1, L, K0=K, seed=9, iterations=3)
     assert np.array_equal(i1.K, i2.K)
 
 
@@ -475,24 +475,24 @@ BAD_CALLS = [
     ("horizon", lambda g: simulate(g, _K, _L, x0=np.zeros(3), horizon=0)),
     ("x0", lambda g: simulate(g, _K, _L, x0=np.zeros(4), horizon=5)),
     ("x0", lambda g: simulate(g, _K, _L, x0=[[np.nan, 0, 0]], horizon=5)),
-    ("n", lambda g: sample_initial_states(g, 0, 0)),
-    ("rng", lambda g: sample_initial_states(g, 3, "seed")),
-    ("n_samples", lambda g: estimate_gradient_K(g, _K, _L, rng=0, n_samples=0)),
-    ("horizon", lambda g: estimate_gradient_K(g, _K, _L, rng=0, horizon=2.5)),
-    ("radius", lambda g: estimate_gradient_K(g, _K, _L, rng=0, radius=-0.1)),
-    ("estimator", lambda g: estimate_gradient_K(g, _K, _L, rng=0, estimator="three-point")),
-    ("rng", lambda g: estimate_gradient_K(g, _K, _L, rng=1.5)),
-    ("update", lambda g: model_free_inner(g, _L, _K, update="gn")),
-    ("alpha", lambda g: model_free_inner(g, _L, _K, alpha=0.0)),
-    ("iterations", lambda g: model_free_inner(g, _L, _K, iterations=0)),
-    ("n_samples", lambda g: model_free_inner(g, _L, _K, n_samples=-3)),
-    ("seed", lambda g: model_free_inner(g, _L, _K, seed="zero")),
-    ("inner_update", lambda g: estimate_nested_gradient_L(g, _L, _K, rng=0, inner_update="gn")),
-    ("inner_alpha", lambda g: estimate_nested_gradient_L(g, _L, _K, rng=0, inner_alpha=-1.0)),
+    ("n", lambda g: sample_initial_states(g, 0, seed=0)),
+    ("seed", lambda g: sample_initial_states(g, 3, seed="seed")),
+    ("n_samples", lambda g: estimate_gradient_K(g, _K, _L, seed=0, n_samples=0)),
+    ("horizon", lambda g: estimate_gradient_K(g, _K, _L, seed=0, horizon=2.5)),
+    ("radius", lambda g: estimate_gradient_K(g, _K, _L, seed=0, radius=-0.1)),
+    ("estimator", lambda g: estimate_gradient_K(g, _K, _L, seed=0, estimator="three-point")),
+    ("seed", lambda g: estimate_gradient_K(g, _K, _L, seed=1.5)),
+    ("update", lambda g: model_free_inner(g, _L, K0=_K, update="gn")),
+    ("alpha", lambda g: model_free_inner(g, _L, K0=_K, alpha=0.0)),
+    ("iterations", lambda g: model_free_inner(g, _L, K0=_K, iterations=0)),
+    ("n_samples", lambda g: model_free_inner(g, _L, K0=_K, n_samples=-3)),
+    ("seed", lambda g: model_free_inner(g, _L, K0=_K, seed="zero")),
+    ("inner_update", lambda g: estimate_nested_gradient_L(g, _L, K0=_K, seed=0, inner_update="gn")),
+    ("inner_alpha", lambda g: estimate_nested_gradient_L(g, _L, K0=_K, seed=0, inner_alpha=-1.0)),
     ("inner_n_samples",
-     lambda g: estimate_nested_gradient_L(g, _L, _K, rng=0, inner_n_samples=0)),
+     lambda g: estimate_nested_gradient_L(g, _L, K0=_K, seed=0, inner_n_samples=0)),
     ("n_initial_states",
-     lambda g: estimate_nested_gradient_L(g, _L, _K, rng=0, n_initial_states=0)),
+     lambda g: estimate_nested_gradient_L(g, _L, K0=_K, seed=0, n_initial_states=0)),
     ("update", lambda g: model_free_nested(g, update="gn")),
     ("eta", lambda g: model_free_nested(g, eta=-1.0)),
     ("iterations", lambda g: model_free_nested(g, iterations=0)),
@@ -500,7 +500,7 @@ BAD_CALLS = [
     ("inner_n_samples", lambda g: model_free_nested(g, inner_n_samples=1.5)),
     ("inner_radius", lambda g: model_free_nested(g, inner_radius=0.0)),
     ("n_initial_states", lambda g: model_free_nested(g, n_initial_states=0)),
-    ("alpha", lambda g: model_free_nested(g, alpha=float("inf"))),
+    ("inner_alpha", lambda g: model_free_nested(g, inner_alpha=float("inf"))),
     ("zeta", lambda g: model_free_nested(g, zeta=-0.1)),
     ("projection", lambda g: model_free_nested(g, projection="yes")),
     ("estimator", lambda g: model_free_nested(g, estimator="antithetic")),

@@ -86,8 +86,8 @@ def default_alpha(game: ZeroSumLQGame, ev: PolicyEvaluation, update: str) -> flo
 def run_inner(
     game: ZeroSumLQGame,
     L: Any,
-    K0: Any,
     *,
+    K0: Any,
     update: str = "gn",
     alpha: float | None = None,
     tol: float = 1e-12,
@@ -100,7 +100,7 @@ def run_inner(
     ----------
     game : ZeroSumLQGame
     L : array_like, shape (m2, d)
-    K0 : array_like, shape (m1, d)
+    K0 : array_like, shape (m1, d), keyword-only
         Stabilizing together with ``L``.
     update : {"pg", "npg", "gn"}, default "gn"
     alpha : float, optional

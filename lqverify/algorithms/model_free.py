@@ -72,7 +72,7 @@ from ..policy import cost as exact_cost
 from ..policy import evaluate, is_stabilizing, validate_policy
 from ..riccati import GameSolution, solve_inner
 from ._runner import Callback, Recorder, exact_solution, initial_pair, omega_start
-from ..validation import check_choice, check_int, check_real, omega_margin
+from ..validation import check_bool, check_choice, check_int, check_real, omega_margin
 from .records import RunResult
 
 __all__ = [
@@ -152,7 +152,7 @@ def _rng(name: str, value: Any) -> np.random.Generator:
 # ---------------------------------------------------------------------------
 
 
-def sample_initial_states(game: ZeroSumLQGame, n: int, rng: Any) -> np.ndarray:
+def sample_initial_states(game: ZeroSumLQGame, n: int, *, seed: Any) -> np.ndarray:
     r"""``n`` initial states from ``D = N(0, Sigma0)``, shape ``(n, d)``.
 
     ``x0 = chol(Sigma0) z`` with ``z ~ N(0, I_d)``, so ``E[x0 x0^T] =
@@ -163,11 +163,11 @@ def sample_initial_states(game: ZeroSumLQGame, n: int, rng: Any) -> np.ndarray:
     game : ZeroSumLQGame
     n : int
         Number of states, ``>= 1``.
-    rng : numpy.random.Generator or int
-        The source of randomness (an int is a seed).
+    seed : int or numpy.random.Generator, keyword-only
+        The source of randomness (an int seeds a new generator).
     """
     check_int("n", n)
-    rng = _rng("rng", rng)
+    rng = _rng("seed", seed)
     return _draw_x0(game, rng, (n,))
 
 
@@ -348,7 +348,7 @@ def simulate(game: ZeroSumLQGame, K: Any, L: Any, *, x0: Any,
     >>> import numpy as np
     >>> from lqverify import paper_case, solve_gare, cost
     >>> g = paper_case(1); s = solve_gare(g)
-    >>> x0 = sample_initial_states(g, 20000, 0)
+    >>> x0 = sample_initial_states(g, 20000, seed=0)
     >>> c, Sig = simulate(g, s.K, s.L, x0=x0, horizon=200)
     >>> bool(abs(c - cost(g, s.K, s.L)) < 0.05 * cost(g, s.K, s.L))
     True
@@ -456,7 +456,7 @@ def _estimate_K_batch(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray,
     return _zeroth_order(costs.reshape(shape), U, estimator, radius), Sigma, costs.size
 
 
-def estimate_gradient_K(game: ZeroSumLQGame, K: Any, L: Any, *, rng: Any,
+def estimate_gradient_K(game: ZeroSumLQGame, K: Any, L: Any, *, seed: Any,
                         n_samples: int = 200, horizon: int = 100, radius: float = 0.05,
                         estimator: str = "paper") -> GradientEstimate:
     r"""``Est(K; L)``: zeroth-order estimates of ``nabla_K C(K, L)`` and
@@ -490,8 +490,10 @@ def estimate_gradient_K(game: ZeroSumLQGame, K: Any, L: Any, *, rng: Any,
     game : ZeroSumLQGame
     K : array_like, shape (m1, d)
     L : array_like, shape (m2, d)
-    rng : numpy.random.Generator or int
-        All sampling (``U_i`` and ``x0``) draws from it; an int is a seed.
+    seed : int or numpy.random.Generator, keyword-only
+        All sampling (``U_i`` and ``x0``) draws from it; an int seeds a new
+        generator.  Required: repeated calls with one int draw the same
+        samples, so pass a Generator to get fresh ones.
     n_samples : int, default 200
         ``m``, the number of perturbations (``"two-point"`` simulates
         ``2 m`` trajectories).
@@ -513,7 +515,7 @@ def estimate_gradient_K(game: ZeroSumLQGame, K: Any, L: Any, *, rng: Any,
     >>> from lqverify import paper_case, solve_gare, evaluate
     >>> g = paper_case(1); s = solve_gare(g)
     >>> K = s.K + np.array([[0.0, 0.3, -0.2]])
-    >>> est = estimate_gradient_K(g, K, s.L, rng=0, n_samples=10000, estimator="two-point")
+    >>> est = estimate_gradient_K(g, K, s.L, seed=0, n_samples=10000, estimator="two-point")
     >>> exact = evaluate(g, K, s.L).grad_K
     >>> bool(np.linalg.norm(est.grad - exact) < 0.1 * np.linalg.norm(exact))
     True
@@ -521,7 +523,7 @@ def estimate_gradient_K(game: ZeroSumLQGame, K: Any, L: Any, *, rng: Any,
     K, L = validate_policy(game, K, L)
     _check_sampling(n_samples, horizon, radius)
     estimator = _check_estimator(estimator)
-    rng = _rng("rng", rng)
+    rng = _rng("seed", seed)
     grad, Sigma, used = _estimate_K_batch(game, K[None], L[None], rng, int(n_samples),
                                           int(horizon), float(radius), estimator)
     return GradientEstimate(grad=grad[0], Sigma=Sigma[0], n_samples=int(n_samples),
@@ -630,7 +632,7 @@ class ModelFreeInnerRun:
     K_history: list[np.ndarray]
 
 
-def model_free_inner(game: ZeroSumLQGame, L: Any, K0: Any, *, update: str = "npg",
+def model_free_inner(game: ZeroSumLQGame, L: Any, *, K0: Any, update: str = "npg",
                      alpha: float | None = None, iterations: int = 10,
                      n_samples: int = 80, horizon: int = 100, radius: float = 0.05,
                      seed: Any = 0, estimator: str = "two-point") -> ModelFreeInnerRun:
@@ -656,7 +658,7 @@ def model_free_inner(game: ZeroSumLQGame, L: Any, K0: Any, *, update: str = "npg
     ----------
     game : ZeroSumLQGame
     L : array_like, shape (m2, d)
-    K0 : array_like, shape (m1, d)
+    K0 : array_like, shape (m1, d), keyword-only
         ``(K0, L)`` must be stabilizing.
     update : {"pg", "npg"}, default "npg"
     alpha : float, optional
@@ -765,7 +767,7 @@ def _nested_estimate(game: ZeroSumLQGame, L: np.ndarray, K: np.ndarray,
                             horizon=horizon, radius=radius, estimator=estimator, rollouts=used)
 
 
-def estimate_nested_gradient_L(game: ZeroSumLQGame, L: Any, K0: Any, *, rng: Any,
+def estimate_nested_gradient_L(game: ZeroSumLQGame, L: Any, *, K0: Any, seed: Any,
                                n_samples: int = 40, horizon: int = 100, radius: float = 0.05,
                                estimator: str = "paper", n_initial_states: int = 1,
                                inner_update: str = "npg", inner_alpha: float | None = None,
@@ -797,11 +799,11 @@ def estimate_nested_gradient_L(game: ZeroSumLQGame, L: Any, K0: Any, *, rng: Any
     ----------
     game : ZeroSumLQGame
     L : array_like, shape (m2, d)
-    K0 : array_like, shape (m1, d)
+    K0 : array_like, shape (m1, d), keyword-only
         Warm start of every inner loop (e.g. ``K_hat(L)``); every
         ``(K0, L_i)`` must be stabilizing.
-    rng : numpy.random.Generator or int
-        All sampling draws from it; an int is a seed.
+    seed : int or numpy.random.Generator, keyword-only
+        All sampling draws from it; an int seeds a new generator.
     n_samples : int, default 40
         ``m``, the number of perturbations ``V_i``.
     horizon : int, default 100
@@ -843,7 +845,7 @@ def estimate_nested_gradient_L(game: ZeroSumLQGame, L: Any, K0: Any, *, rng: Any
                           radius if inner_radius is None else inner_radius, horizon, estimator,
                           names=("inner_update", "inner_alpha", "inner_iterations",
                                  "inner_n_samples", "inner_radius"))
-    rng = _rng("rng", rng)
+    rng = _rng("seed", seed)
     return _nested_estimate(game, L, K, rng, n_samples=int(n_samples), horizon=int(horizon),
                             radius=float(radius), estimator=inner["estimator"],
                             n_initial_states=int(n_initial_states), inner=inner)
@@ -860,7 +862,7 @@ def model_free_nested(
     horizon: int = 100,
     radius: float = 0.05,
     n_initial_states: int = 20,
-    alpha: float | None = None,
+    inner_alpha: float | None = None,
     inner_n_samples: int = 80,
     inner_radius: float | None = None,
     projection: bool = False,
@@ -918,8 +920,9 @@ def model_free_nested(
     n_initial_states : int, default 20
         Initial states averaged into each outer ``C_i`` (see
         :func:`estimate_nested_gradient_L`; the paper uses 1).
-    alpha : float, optional
-        Inner step size; default :data:`DEFAULT_ALPHA`.
+    inner_alpha : float, optional
+        Inner step size (as for :func:`lqverify.algorithms.nested_gradient`
+        and :func:`estimate_nested_gradient_L`); default :data:`DEFAULT_ALPHA`.
     inner_n_samples : int, default 80
         Perturbations per inner estimate.
     inner_radius : float, optional
@@ -979,11 +982,10 @@ def model_free_nested(
     _check_sampling(n_samples, horizon, radius)
     check_int("n_initial_states", n_initial_states)
     check_real("zeta", zeta, gt=0.0, allow_none=True)
-    if not isinstance(projection, bool):
-        raise InvalidOptionError(f"projection must be True or False; got {projection!r}")
-    inner = _inner_config(update, alpha, inner_iterations, inner_n_samples,
+    check_bool("projection", projection)
+    inner = _inner_config(update, inner_alpha, inner_iterations, inner_n_samples,
                           radius if inner_radius is None else inner_radius, horizon, estimator,
-                          names=("update", "alpha", "inner_iterations", "inner_n_samples",
+                          names=("update", "inner_alpha", "inner_iterations", "inner_n_samples",
                                  "inner_radius"))
     estimator = inner["estimator"]
     rng = _rng("seed", seed)
@@ -1002,7 +1004,7 @@ def model_free_nested(
     options: dict[str, Any] = dict(
         update=update, eta=step, iterations=int(iterations),
         inner_iterations=inner["iterations"], n_samples=n, horizon=R, radius=r,
-        n_initial_states=b, alpha=inner["alpha"], inner_n_samples=inner["n_samples"],
+        n_initial_states=b, inner_alpha=inner["alpha"], inner_n_samples=inner["n_samples"],
         inner_radius=inner["radius"], projection=projection, zeta=zeta,
         seed=seed if seed is None or isinstance(seed, (int, np.integer)) else repr(seed),
         estimator=estimator, K0=K0.tolist(), L0=L0.tolist(), rollouts=0,

@@ -93,7 +93,7 @@ class _Inner:
             # The previous K does not stabilize the new L (or there is none):
             # start the inner loop from the Riccati K(L), a stabilizing start.
             ev0 = solve_inner(game, L).evaluation
-        run = run_inner(game, L, ev0.K, update=self.method, alpha=self.alpha, tol=self.tol,
+        run = run_inner(game, L, K0=ev0.K, update=self.method, alpha=self.alpha, tol=self.tol,
                         max_iter=self.max_iter, evaluation=ev0)
         if run.status == "left_stabilizing_set":
             raise InnerProblemError(run.message)
