@@ -28,8 +28,27 @@ from .errors import LQVerifyError
 from .game import BUILTIN_GAMES, ZeroSumLQGame, builtin_game, load_game, save_game
 from .riccati import GameSolution, solve_gare, solve_inner
 
-_ALGO_OPTIONS = ("eta", "alpha", "zeta", "tol", "max_iter", "inner", "inner_steps",
-                 "inner_tol", "inner_max_iter")
+#: ``run`` options by method: the flag's attribute -> the keyword of the
+#: method's function.  A flag given for a method not listed is refused.
+_RUN_OPTIONS: dict[str, dict[str, str]] = {
+    "nested": {"eta": "eta", "alpha": "inner_alpha", "zeta": "zeta", "tol": "tol",
+               "max_iter": "max_iter", "inner": "inner", "inner_tol": "inner_tol",
+               "inner_max_iter": "inner_max_iter", "projection": "projection",
+               "backtracking": "backtracking"},
+    "alternating": {"eta": "eta", "alpha": "alpha", "tol": "tol", "max_iter": "max_iter",
+                    "inner_steps": "inner_steps"},
+    "gda": {"eta": "eta", "alpha": "alpha", "tol": "tol", "max_iter": "max_iter"},
+    "model-free": {"eta": "eta", "alpha": "inner_alpha", "zeta": "zeta", "max_iter": "iterations",
+                   "inner_steps": "inner_iterations", "projection": "projection",
+                   "samples": "n_samples", "horizon": "horizon", "radius": "radius",
+                   "estimator": "estimator"},
+}
+_RUN_FLAGS = {"eta": "--eta", "alpha": "--alpha", "zeta": "--zeta", "tol": "--tol",
+              "max_iter": "--max-iter", "inner": "--inner", "inner_steps": "--inner-steps",
+              "inner_tol": "--inner-tol", "inner_max_iter": "--inner-max-iter",
+              "projection": "--projection", "backtracking": "--backtracking",
+              "samples": "--samples", "horizon": "--horizon", "radius": "--radius",
+              "estimator": "--estimator"}
 
 __all__ = ["main", "EXIT_OK", "EXIT_FAILS", "EXIT_USAGE", "EXIT_INTERNAL"]
 
@@ -238,6 +257,35 @@ _seed = _int_at_least(0, "a non-negative integer")
 _positive_int = _int_at_least(1, "a positive integer")
 
 
+def _run_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The keyword options of the method's function, from the flags given
+    (a flag that does not apply to ``--method`` is a usage error)."""
+    if args.update is None:
+        args.update = "npg" if args.method == "model-free" else "gn"
+    if args.method == "model-free" and args.update == "gn":
+        raise UsageError("--update gn has no model-free version (Algorithms 1-3 estimate the "
+                         "gradient: use --update pg or npg)")
+    allowed = _RUN_OPTIONS[args.method]
+    options: dict[str, Any] = {}
+    for key, flag in _RUN_FLAGS.items():
+        value = getattr(args, key, None)
+        if value in (None, False):
+            continue
+        if key not in allowed:
+            where = [m for m, keys in _RUN_OPTIONS.items() if key in keys]
+            raise UsageError(f"{flag} applies to --method {' / '.join(where)} only")
+        options[allowed[key]] = value
+    if args.method == "nested" and args.inner in (None, "exact"):
+        for key in ("alpha", "inner_tol", "inner_max_iter"):
+            if getattr(args, key, None) is not None:
+                raise UsageError(f"{_RUN_FLAGS[key]} applies to an iterative inner solver "
+                                 "(--inner pg, npg or gn); the default --inner exact solves K(L) "
+                                 "exactly")
+    if args.zeta is not None and not args.projection:
+        raise UsageError("--zeta is Omega's margin for --projection; add --projection")
+    return options
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from .algorithms import run
     from .plots import plot_runs
@@ -248,26 +296,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.json is not None and args.plot is not None and \
             Path(args.json).resolve() == Path(args.plot).resolve():
         raise UsageError("--json and --plot name the same file")
-    options: dict[str, Any] = {}
-    for key in _ALGO_OPTIONS:
-        value = getattr(args, key, None)
-        if value is not None:
-            options[key] = value
-    if args.method == "nested":
-        options["projection"] = args.projection
-        options["backtracking"] = args.backtracking
-    else:
-        for key, flag in (("projection", "--projection"), ("backtracking", "--backtracking"),
-                          ("inner", "--inner"), ("zeta", "--zeta")):
-            if getattr(args, key, None) not in (None, False):
-                raise UsageError(f"{flag} applies to --method nested only")
-        if args.method == "gda" and args.inner_steps is not None:
-            raise UsageError("--inner-steps applies to --method alternating only")
-    if args.method != "nested":
-        options.pop("inner_tol", None)
-        options.pop("inner_max_iter", None)
-    elif args.inner_steps is not None:
-        raise UsageError("--inner-steps applies to --method alternating only")
+    options = _run_options(args)
     game = load_game(args.game)  # after every option is checked
     # The game-level reason first: a game without a stabilizing GARE solution
     # satisfying Assumption 1 (i) has no saddle point to converge to, and a
@@ -281,11 +310,18 @@ def _cmd_run(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return EXIT_FAILS
     options["solution"] = sol
-    max_iter = options.get("max_iter", 5000 if args.method == "nested" else 20000)
+    default_cap = {"nested": 5000, "model-free": 10}.get(args.method, 20000)
+    max_iter = options.get("iterations", options.get("max_iter", default_cap))
     bar = Progress(f"{args.method}/{args.update}", max_iter,
                    enabled=None if args.progress is None else args.progress)
-    result = run(game, method=args.method, update=args.update, seed=args.seed,
-                 callback=bar, **options)
+    if args.method == "model-free":
+        from .algorithms import model_free_nested
+
+        result = model_free_nested(game, update=args.update, seed=args.seed, callback=bar,
+                                   **options)
+    else:
+        result = run(game, method=args.method, update=args.update, seed=args.seed,
+                     callback=bar, **options)
     bar.close()
     if args.json:
         Path(args.json).write_text(json.dumps(result.to_dict()) + "\n")
@@ -302,11 +338,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"||K - K*||_F       = {result.distance_K:.2e}")
         print(f"||L - L*||_F       = {result.distance_L:.2e}")
     print(f"stationarity       = {result.residual:.2e}")
+    if args.method == "model-free":
+        print(f"rollouts simulated = {result.options['rollouts']}")
     print("K =")
     print(_fmt_matrix(result.K))
     print("L =")
     print(_fmt_matrix(result.L))
-    if not result.converged:
+    # The model-free algorithms have no stopping test: a run that completes
+    # its iterations (status max_iterations) is the expected outcome.
+    finished = result.converged or (args.method == "model-free"
+                                    and result.status == "max_iterations")
+    if not finished:
         print(f"lqverify run: {_one_line(result.message)}", file=sys.stderr)
         return EXIT_FAILS
     return EXIT_OK
@@ -533,30 +575,47 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("run", help="run a policy-optimization method on a game")
     p.add_argument("game", metavar="GAME", help="a game JSON file or a built-in name")
-    p.add_argument("--method", choices=("nested", "alternating", "gda"), default="nested",
+    p.add_argument("--method", choices=("nested", "alternating", "gda", "model-free"),
+                   default="nested",
                    help="nested gradients (Section 4), alternating gradient or "
-                        "gradient-descent-ascent (Appendix C); default nested")
-    p.add_argument("--update", choices=("pg", "npg", "gn"), default="gn",
-                   help="policy gradient, natural PG or Gauss-Newton; default gn")
+                        "gradient-descent-ascent (Appendix C), or the model-free nested method "
+                        "(Algorithms 1-3: gradients estimated from simulated rollouts); "
+                        "default nested")
+    p.add_argument("--update", choices=("pg", "npg", "gn"), default=None,
+                   help="policy gradient, natural PG or Gauss-Newton; default gn "
+                        "(npg for model-free, which has pg and npg only)")
     p.add_argument("--projection", action=argparse.BooleanOptionalAction, default=False,
-                   help="project L onto Omega (nested only; default off, as in the paper)")
+                   help="project L onto Omega (nested, model-free; default off, as in the paper)")
     p.add_argument("--zeta", type=_positive_float,
                    help="Omega's margin; default lambda_min(Q - L*^T Rv L*) / 2")
     p.add_argument("--eta", type=_positive_float,
                    help="player 2's (outer) step size; default from the game's constants at the "
                         "initial pair (default_eta_nested / default_eta_game)")
     p.add_argument("--alpha", type=_positive_float,
-                   help="player 1's step size (alternating, gda); default default_alpha at the "
-                        "initial pair")
+                   help="player 1's step size (alternating, gda; the inner step of nested with "
+                        "an iterative --inner, and of model-free); default default_alpha at the "
+                        "initial pair (model-free: 0.1 npg, 0.3 pg)")
     p.add_argument("--inner", choices=("exact", "pg", "npg", "gn"),
                    help="inner solver of the nested method (default exact)")
     p.add_argument("--inner-steps", dest="inner_steps", type=_positive_int,
-                   help="player-1 steps per outer step (alternating; default 5)")
+                   help="player-1 steps per outer step (alternating, default 5; model-free, "
+                        "default 3)")
     p.add_argument("--inner-tol", dest="inner_tol", type=_positive_float,
                    help="stopping tolerance of an iterative inner solver (nested; default 1e-13)")
     p.add_argument("--inner-max-iter", dest="inner_max_iter", type=_positive_int,
                    help="iteration cap of an iterative inner solver (nested; default 100000)")
-    p.add_argument("--max-iter", dest="max_iter", type=_positive_int, help="iteration cap (default 5000 nested, 20000 alternating and gda)")
+    p.add_argument("--max-iter", dest="max_iter", type=_positive_int,
+                   help="iteration cap (default 5000 nested, 20000 alternating and gda); the "
+                        "number of iterations for model-free (default 10)")
+    p.add_argument("--samples", type=_positive_int,
+                   help="model-free: perturbations per outer gradient estimate (default 40)")
+    p.add_argument("--horizon", type=_positive_int,
+                   help="model-free: rollout length (default 100)")
+    p.add_argument("--radius", type=_positive_float,
+                   help="model-free: smoothing radius of the perturbations (default 0.05)")
+    p.add_argument("--estimator", choices=("paper", "two-point"),
+                   help="model-free: the paper's one-point estimate or the antithetic "
+                        "two-point one (default two-point)")
     p.add_argument("--tol", type=_positive_float, help="relative stationarity tolerance (default 1e-11)")
     p.add_argument("--seed", type=_seed, default=0,
                    help="seed of the random initial pair (a non-negative integer; default 0)")

@@ -143,7 +143,8 @@ def _run(game, sol, zeta, L0, update, eta, *, projection, max_iter):
     # K0 = K(L0): the exact inner solve ignores K0, but the run checks that
     # (K0, L0) is stabilizing, and a random K0 need not be.
     try:
-        return nested_gradient(game, update=update, eta=eta, projection=projection, zeta=zeta,
+        return nested_gradient(game, update=update, eta=eta, projection=projection,
+                               zeta=zeta if projection else None,
                                K0=solve_inner(game, L0).K, L0=L0, solution=sol,
                                max_iter=max_iter)
     except np.linalg.LinAlgError:

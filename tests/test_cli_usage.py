@@ -47,6 +47,15 @@ CASES = [
     ("run case1 --max-iter 0", None, "positive integer"),
     ("run case1 --method gda --inner-steps 3", None, "--inner-steps"),
     ("run case1 --method gda --zeta 0.1", None, "--zeta applies"),
+    ("run case1 --zeta 0.1", None, "add --projection"),
+    ("run case1 --alpha 0.1", None, "iterative inner solver"),
+    ("run case1 --inner-tol 1e-9", None, "iterative inner solver"),
+    ("run case1 --method gda --backtracking", None, "--backtracking applies to --method nested"),
+    ("run case1 --method model-free --update gn", None, "no model-free version"),
+    ("run case1 --method model-free --tol 1e-3", None, "--tol applies"),
+    ("run case1 --method model-free --samples 0", None, "positive integer"),
+    ("run case1 --method nested --horizon 50", None, "--horizon applies to --method model-free"),
+    ("run case1 --method model-free --estimator three", None, "invalid choice"),
     ("certify case1 --claim nash -o {tmp}/nodir/n.json", None, "does not exist"),
     ("certify case1 --claim nash -o {tmp}/exists.json", "file:exists.json", "refusing to overwrite"),
     ("certify case1 --claim all -o {tmp}/exists.json", "file:exists.json", "not a directory"),
@@ -213,3 +222,25 @@ def test_top_level_entry_points_are_lazy_and_exported():
             "assert set(['project', 'run', 'verify']) <= set(lqverify.__all__); print('ok')")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.stdout.strip() == "ok", out.stderr
+
+
+def test_run_model_free_from_the_cli_is_algorithm_3_with_the_same_seed(tmp_path, capsys):
+    """`lqverify run --method model-free` runs model_free_nested with the
+    flags mapped to its options; same seed, same result as the API."""
+    import json
+
+    from lqverify import paper_case
+    from lqverify.algorithms import model_free_nested
+
+    out = tmp_path / "mf.json"
+    argv = ("run case1 --method model-free --max-iter 2 --inner-steps 2 --samples 8 "
+            f"--horizon 40 --seed 3 --no-progress --json {out}").split()
+    assert cli.main(argv) == 0  # no stopping test: completing the iterations is success
+    text = capsys.readouterr().out
+    assert text.startswith("model-free/npg on case1: max_iterations after 2 iterations")
+    assert "rollouts simulated" in text
+    saved = json.loads(out.read_text())
+    api = model_free_nested(paper_case(1), update="npg", iterations=2, inner_iterations=2,
+                            n_samples=8, horizon=40, seed=3)
+    assert saved["method"] == "model_free_nested"
+    assert saved["L"] == api.L.tolist() and saved["K"] == api.K.tolist()

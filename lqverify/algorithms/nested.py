@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from .._threads import limit_blas_by_size
-from ..errors import AlgorithmError, InnerProblemError, NotStabilizingError
+from ..errors import AlgorithmError, InnerProblemError, InvalidOptionError, NotStabilizingError
 from ..game import ZeroSumLQGame
 from ..policy import PolicyEvaluation, W_matrix, evaluate
 from ..riccati import GameSolution, solve_inner
@@ -182,6 +182,12 @@ def nested_gradient(
     check_real("inner_tol", inner_tol, gt=0.0)
     check_int("max_iter", max_iter)
     check_int("inner_max_iter", inner_max_iter)
+    if inner == "exact" and inner_alpha is not None:
+        raise InvalidOptionError("inner_alpha is the step of an iterative inner solver "
+                                 "(inner='pg', 'npg' or 'gn'); inner='exact' solves K(L) exactly")
+    if zeta is not None and not projection:
+        raise InvalidOptionError("zeta is Omega's margin for projection=True; without the "
+                                 "projection it has no effect")
     sol = exact_solution(game, solution)
     K0, L0, _ = initial_pair(game, K0, L0, seed)
     proj = None
