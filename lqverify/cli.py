@@ -108,6 +108,7 @@ def _solution_dict(game: ZeroSumLQGame, sol: GameSolution) -> dict[str, Any]:
             "residual": sol.cross_check.residual,
             "relative_difference": sol.cross_check.relative_difference,
         },
+        "warnings": list(sol.warnings),
     }
 
 

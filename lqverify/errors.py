@@ -33,6 +33,7 @@ __all__ = [
     "ProjectionError",
     "AlgorithmError",
     "NotCertifiedError",
+    "NumericalWarning",
 ]
 
 
@@ -102,3 +103,14 @@ class NotCertifiedError(LQVerifyError, ArithmeticError):
     """The producer could not build a certificate that passes the exact
     checker (a claim that does not hold, or holds with too little margin to
     survive rounding); the message says which check and why."""
+
+
+class NumericalWarning(RuntimeWarning):
+    """Numerical warnings (scipy's ``LinAlgWarning``, numpy's overflow ...)
+    met during one lqverify call, summarized as one warning.
+
+    The call's result keeps them all in its ``warnings`` attribute
+    (:class:`~lqverify.GameSolution`, :class:`~lqverify.algorithms.RunResult`);
+    the results were checked as usual (residuals, stability, margins), so
+    the warning says where to look, not that the result is wrong.
+    """

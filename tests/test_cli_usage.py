@@ -244,3 +244,67 @@ def test_run_model_free_from_the_cli_is_algorithm_3_with_the_same_seed(tmp_path,
                             n_samples=8, horizon=40, seed=3)
     assert saved["method"] == "model_free_nested"
     assert saved["L"] == api.L.tolist() and saved["K"] == api.K.tolist()
+
+
+def test_numerical_warnings_are_kept_in_the_result_and_summarized_once(monkeypatch, capsys):
+    """Warnings raised inside solve_gare are the result's diagnostics
+    (sol.warnings, and "warnings" in solve --json), summarized by one
+    NumericalWarning, and one stderr line in the CLI."""
+    import json
+    import warnings
+
+    from scipy.linalg import LinAlgWarning
+
+    import lqverify.riccati.gare as gare
+    from lqverify import paper_case, solve_gare
+    from lqverify.errors import NumericalWarning
+
+    real = gare.solve_dare
+
+    def noisy(*args, **kwargs):
+        for _ in range(5):
+            warnings.warn("Ill-conditioned matrix (rcond=1e-17)", LinAlgWarning)
+        warnings.warn("overflow encountered in matmul", RuntimeWarning)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(gare, "solve_dare", noisy)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sol = solve_gare(paper_case(1))
+    assert sol.warnings == ("LinAlgWarning: Ill-conditioned matrix (rcond=1e-17) (x5)",
+                            "RuntimeWarning: overflow encountered in matmul")
+    assert [w.category for w in caught] == [NumericalWarning]
+    assert "6 numerical warning(s)" in str(caught[0].message)
+    assert cli.main(["solve", "case1", "--json"]) == 0
+    out, err = capsys.readouterr()
+    assert json.loads(out)["warnings"] == list(sol.warnings)
+    assert len(err.strip().splitlines()) == 1 and "numerical warning" in err
+    # A clean solve has none, and emits none.
+    monkeypatch.setattr(gare, "solve_dare", real)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert solve_gare(paper_case(1)).warnings == ()
+
+
+@pytest.mark.parametrize("runner, options", [
+    ("nested_gradient", dict(max_iter=2)),
+    ("alternating_gradient", dict(max_iter=2)),
+    ("gradient_descent_ascent", dict(max_iter=2)),
+    ("model_free_nested", dict(iterations=1, inner_iterations=1, n_samples=4, horizon=20)),
+])
+def test_every_run_keeps_its_warnings(runner, options):
+    import warnings
+
+    import lqverify.algorithms as algorithms
+    from lqverify import paper_case
+    from lqverify.errors import NumericalWarning
+
+    def callback(i, row):
+        warnings.warn(f"step {i} lost precision", RuntimeWarning)
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        r = getattr(algorithms, runner)(paper_case(1), callback=callback, **options)
+    assert r.warnings and r.warnings[0] == "RuntimeWarning: step 0 lost precision"
+    assert r.to_dict()["warnings"] == list(r.warnings)
+    assert [w.category for w in caught] == [NumericalWarning]

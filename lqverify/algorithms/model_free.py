@@ -65,6 +65,7 @@ from typing import Any
 
 import numpy as np
 
+from .._diagnostics import records_warnings
 from ..errors import InnerProblemError, InvalidOptionError, NotStabilizingError
 from ..game import ZeroSumLQGame
 from ..generators import as_generator
@@ -851,6 +852,7 @@ def estimate_nested_gradient_L(game: ZeroSumLQGame, L: Any, *, K0: Any, seed: An
                             n_initial_states=int(n_initial_states), inner=inner)
 
 
+@records_warnings
 def model_free_nested(
     game: ZeroSumLQGame,
     *,

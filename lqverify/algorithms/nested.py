@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from .._threads import limit_blas_by_size
+from .._diagnostics import records_warnings
 from ..errors import AlgorithmError, InnerProblemError, InvalidOptionError, NotStabilizingError
 from ..game import ZeroSumLQGame
 from ..policy import PolicyEvaluation, W_matrix, evaluate
@@ -108,6 +109,7 @@ class _InnerNotConverged(Exception):
 
 
 @limit_blas_by_size
+@records_warnings
 def nested_gradient(
     game: ZeroSumLQGame,
     *,

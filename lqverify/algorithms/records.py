@@ -96,6 +96,9 @@ class RunResult:
         Every option the run used (step sizes, tolerances, seed, ...).
     elapsed : float
         Seconds.
+    warnings : tuple of str
+        Numerical warnings met during the run (one line per distinct
+        message, with its count); empty normally.
     """
 
     method: str
@@ -115,6 +118,7 @@ class RunResult:
     history: History
     options: dict[str, Any]
     elapsed: float
+    warnings: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form: the result, its options and its history."""
@@ -137,5 +141,6 @@ class RunResult:
             },
             "options": self.options,
             "elapsed": self.elapsed,
+            "warnings": list(self.warnings),
             "history": self.history.as_dict(),
         }

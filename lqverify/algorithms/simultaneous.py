@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from .._threads import limit_blas_by_size
+from .._diagnostics import records_warnings
 from ..errors import NotStabilizingError
 from ..game import ZeroSumLQGame
 from ..policy import PolicyEvaluation, evaluate
@@ -156,6 +157,7 @@ def _run(game, *, method, update, alpha, eta, inner_steps, K0, L0, seed, tol, ma
 
 
 @limit_blas_by_size
+@records_warnings
 def alternating_gradient(
     game: ZeroSumLQGame,
     *,
@@ -216,6 +218,7 @@ def alternating_gradient(
 
 
 @limit_blas_by_size
+@records_warnings
 def gradient_descent_ascent(
     game: ZeroSumLQGame,
     *,

@@ -34,6 +34,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from .._diagnostics import records_warnings
 from .._threads import limit_blas_by_size
 from .._linalg import min_eig, symmetrize
 from .._linalg import spectral_radius as _spectral_radius
@@ -240,6 +241,10 @@ class GameSolution:
         fallback), with ``"+newton"`` when Newton steps polished it.
     iterations : int
         Doubling plus Newton steps.
+    warnings : tuple of str
+        Numerical warnings met during the solve (one line per distinct
+        message, with its count); empty normally.  They were also summarized
+        as one :class:`~lqverify.errors.NumericalWarning`.
     """
 
     P: np.ndarray
@@ -255,6 +260,7 @@ class GameSolution:
     message: str
     method: str = ""
     iterations: int = 0
+    warnings: tuple[str, ...] = ()
 
     @property
     def residual(self) -> float:
@@ -276,6 +282,7 @@ class GameSolution:
 
 
 @limit_blas_by_size
+@records_warnings
 def solve_gare(game: ZeroSumLQGame, *, method: Literal["auto", "sda", "qz"] = "auto",
                cross_check: bool = False, max_newton: int = 50) -> GameSolution:
     r"""Solve the GARE ``equ:P_GARE`` for ``P*``, ``K*``, ``L*``.
