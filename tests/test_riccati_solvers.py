@@ -145,15 +145,25 @@ def test_scipy_darex_cases(case):
     (darex 12-14) where scipy's test allows residuals of 2e-2, 2e-4, 1.5e-6:
     every one is solved to relative residual <= 1e-12 and stabilizing; as
     games (C = 0 and a small disturbance) where Q and R are positive
-    definite, otherwise by the DARE layer."""
+    definite, as the C = 0 game where Q is only semidefinite, otherwise by
+    the DARE layer."""
     name, a, b, q, r, _ = case
     a, b, q, r = (np.asarray(x, dtype=float) for x in (a, b, q, r))
     sol = solve_dare(a, b, q, r)
     assert sol.converged and sol.residual <= 1e-12, (sol.method, sol.residual)
     assert dare_residual(a, b, q, r, sol.P) <= 1e-12
-    try:  # a game only when the game's validator accepts Q and R as positive definite
-        ZeroSumLQGame(A=a, B=b, C=np.zeros((a.shape[0], 1)), Q=q, Ru=r, Rv=np.eye(1))
+    try:  # a game only when the game's validator accepts Q (>= 0) and R (> 0)
+        lqr = ZeroSumLQGame(A=a, B=b, C=np.zeros((a.shape[0], 1)), Q=q, Ru=r, Rv=np.eye(1))
     except InvalidGameError:
+        return
+    if not lqr.Q_positive_definite:
+        # Singular Q (darex 1, 8, 11, 14): the game without disturbance is
+        # the DARE; it is solved, and P* > 0 (Assumption 1 (i)) is decided
+        # honestly from the solution, not assumed.
+        gs = solve_gare(lqr)
+        assert gs.riccati_residual <= 1e-12, gs.message
+        np.testing.assert_allclose(gs.P, sol.P, rtol=1e-9, atol=1e-9 * np.linalg.norm(sol.P))
+        assert (gs.status == "solved") == (gs.assumption.P_min_eig > 0), gs.message
         return
     for C in (np.zeros((a.shape[0], 1)), _disturbance(a, b, q, r)):
         game = ZeroSumLQGame(A=a, B=b, C=C, Q=q, Ru=r, Rv=np.eye(1), name=name)
@@ -219,3 +229,14 @@ def test_best_response_K_lazy_parts_match_policy_evaluation():
     qz = best_response_K(game, L, method="qz")
     assert qz.method.startswith("qz")
     np.testing.assert_allclose(qz.P, br.P, rtol=1e-10, atol=0)
+
+
+def test_best_response_L_needs_a_stabilizing_K():
+    """Against a K with rho(A - B K) >= 1, v = 0 already gives an infinite
+    cost: no best response exists (the Riccati solution that stabilizes
+    A - B K - C L is not the supremum), and the message says so."""
+    game = paper_case(1)
+    K = np.array([[5.0, 5.0, 5.0]])
+    assert np.max(np.abs(np.linalg.eigvals(game.A - game.B @ K))) > 1
+    with pytest.raises(NoStabilizingSolutionError, match=r"does not stabilize A - B K \(rho = 3.79"):
+        best_response_L(game, K)

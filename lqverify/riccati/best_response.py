@@ -259,8 +259,10 @@ def best_response_L(game: ZeroSumLQGame, K: Any, *, method: Literal["auto", "sda
     Raises
     ------
     NoStabilizingSolutionError
-        No stabilizing solution, or ``Rv - C^T P C`` is not positive
-        definite (player 2 can gain without bound against ``K``).
+        ``A - B K`` is not stable (then ``v = 0`` already gives player 2 an
+        infinite cost, so the supremum is not attained by any ``L``), no
+        stabilizing solution, or ``Rv - C^T P C`` is not positive definite
+        (player 2 can gain without bound against ``K``).
 
     Examples
     --------
@@ -274,6 +276,11 @@ def best_response_L(game: ZeroSumLQGame, K: Any, *, method: Literal["auto", "sda
     _check_options(method, max_newton)
     K = validate_gain(game, K, "K")
     A_K = game.A - game.B @ K
+    rho_K = spectral_radius(A_K)
+    if not rho_K < 1.0:
+        raise NoStabilizingSolutionError(
+            f"u = -K x does not stabilize A - B K (rho = {rho_K:.6g}): against it player 2 gets an "
+            "infinite cost already with v = 0, so sup_v C(K, v) is infinite")
     Q_K = symmetrize(game.Q + K.T @ game.Ru @ K)
     try:
         sol = solve_dare(A_K, game.C, Q_K, -game.Rv, method=method, max_newton=max_newton)
