@@ -308,3 +308,38 @@ def test_every_run_keeps_its_warnings(runner, options):
     assert r.warnings and r.warnings[0] == "RuntimeWarning: step 0 lost precision"
     assert r.to_dict()["warnings"] == list(r.warnings)
     assert [w.category for w in caught] == [NumericalWarning]
+
+
+#: Inputs a command must load before it can judge them (groups 4 and 7): a
+#: file that is not a JSON game is bad input (exit 2); a valid game that
+#: fails a condition is reported as such (exit 1); one line either way, and
+#: no output file is created.  (file name, content, argv, exit, fragment)
+INPUT_CASES = [
+    ("g.yaml", "A: [[0.9]]\n", "solve {g}", 2, "is a YAML file: lqverify reads only JSON"),
+    ("g.npz", b"PK\x03\x04\xff\xfe", "run {g} --json {tmp}/r.json", 2, "reads only JSON game files"),
+    ("g.json", '{"A": [[1]],}', "certify {g} --claim nash -o {tmp}/c.json", 2, "not valid JSON"),
+    ("g.json", '{"A": 0.5, "B": 1, "C": 1, "Q": -1, "Ru": 1, "Rv": 1}', "solve {g}", 2,
+     "Q must be positive semidefinite"),
+    ("g.json", '{"A": [[1.2, 0], [0, 0.5]], "B": [1, 1], "C": [0.1, 0.1], '
+               '"Q": [[0, 0], [0, 1]], "Ru": 1, "Rv": 10}', "run {g} --json {tmp}/r.json", 1,
+     "(Q, A) is not detectable"),
+    ("g.json", '{"A": [[0.9, 0], [0, 0.9]], "B": [1, 0], "C": [3, 3], "Q": [[1, 0], [0, 1]], '
+               '"Ru": 1, "Rv": 0.01}', "run {g} --plot {tmp}/r.png", 1, "no saddle point"),
+    ("g.json", '{"A": [[1.5]], "B": [[0]], "C": [[0]], "Q": 1, "Ru": 1, "Rv": 1}',
+     "certify {g} --claim stabilizing -o {tmp}/c.json", 1, "no stabilizing solution"),
+    ("g.json", '{"A": 0.5, "B": 1, "C": 1, "Q": 1, "Ru": 1, "Rv": 1}',
+     "certify {g} --claim nash --K [[3]] -o {tmp}/c.json", 1, "does not stabilize A - B K"),
+]
+
+
+@pytest.mark.parametrize("name, content, argv, code, fragment", INPUT_CASES,
+                         ids=[f"{c[2].split()[0]} #{i}" for i, c in enumerate(INPUT_CASES)])
+def test_bad_or_failing_games_are_one_line(tmp_path, capsys, name, content, argv, code, fragment):
+    game = tmp_path / name
+    game.write_bytes(content if isinstance(content, bytes) else content.encode())
+    before = sorted(os.listdir(tmp_path))
+    assert cli.main(argv.format(g=game, tmp=tmp_path).split()) == code
+    err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert len(err) == 1 and err[0].startswith(f"lqverify {argv.split()[0]}:"), err
+    assert fragment in err[0], err[0]
+    assert sorted(os.listdir(tmp_path)) == before
