@@ -19,8 +19,12 @@ then write ``theorem-checks.md`` with per-result statistics and figures.
 ``lqverify report --out docs --profile thorough --force`` regenerates the
 committed ``docs/theorem-checks.md``.
 
-It needs the project checkout (the ``property_tests`` folder next to the
-package).
+The property tests are the ``property_tests`` folder of the checkout; a
+wheel ships the same files as the subpackage ``lqverify._property_tests``
+(see ``pyproject.toml``), so ``lqverify report`` also runs from an install
+with the test extra (``pip install 'lqverify[test]'``, for pytest).  Run
+from an install, pytest runs isolated from the folders around the
+environment and writes nothing into site-packages (:func:`_pytest_invocation`).
 """
 
 from __future__ import annotations
@@ -73,6 +77,11 @@ RESULTS: tuple[tuple[str, str, str], ...] = (
 )
 
 PROFILES = ("ci", "thorough")
+#: The subpackage that holds the property tests in an installed wheel
+#: (``pyproject.toml`` maps the checkout's ``property_tests/`` to it).
+INSTALLED_TESTS = "_property_tests"
+#: The pytest configuration of a run outside a checkout (passed with ``-c``).
+PYTEST_INI = "_report_pytest.ini"
 #: Sub-folder of the report's folder for its raw data.
 DATA_DIR = "theorem-checks-data"
 
@@ -165,16 +174,26 @@ class ResultSummary(_Extremes):
 
 
 def find_property_tests() -> Path:
-    """The ``property_tests`` folder of the checkout (next to the package,
-    or in the current directory)."""
-    for base in (Path(__file__).resolve().parents[1], Path.cwd()):
-        if (base / "property_tests").is_dir():
-            return base / "property_tests"
+    """The property tests that ``lqverify report`` runs.
+
+    In this order: the ``property_tests`` folder of the checkout the package
+    runs from (next to the ``lqverify`` folder: a checkout, an editable
+    install); the copy a wheel installs (``lqverify/_property_tests``); a
+    ``property_tests`` folder in the current directory.  A folder counts if
+    it holds ``conftest.py`` (which registers the hypothesis profiles).
+    """
+    pkg = Path(__file__).resolve().parent
+    candidates = (pkg.parent / "property_tests", pkg / INSTALLED_TESTS,
+                  Path.cwd() / "property_tests")
+    for d in candidates:
+        if (d / "conftest.py").is_file():
+            return d
     raise InvalidOptionError(
-        "lqverify report runs the project's property tests, which are not installed with the "
-        "package: no property_tests folder next to the lqverify package or in the current "
-        "directory; run it from a checkout of the lqverify repository (its root holds "
-        "property_tests/), e.g. `make test` there, or pass tests_dir"
+        f"no property tests to run: this lqverify has none in {pkg / INSTALLED_TESTS} (where a "
+        f"wheel built from the repository puts them), and there is no property_tests folder of "
+        f"a checkout next to {pkg} or in the current directory; reinstall lqverify from the "
+        f"repository (pip install '<checkout>[test]', or a wheel built from it), or run it "
+        f"from a checkout of the lqverify repository (its root holds property_tests/)"
     )
 
 
@@ -185,8 +204,8 @@ def _require_pytest() -> None:
 
     if importlib.util.find_spec("pytest") is None:
         raise InvalidOptionError(
-            "lqverify report runs the property tests with pytest, which is not installed; "
-            "install the test extra: pip install 'lqverify[test]'")
+            "the property tests run with pytest, which is not installed here; install the test "
+            f"extra into this environment: {sys.executable} -m pip install 'lqverify[test]'")
 
 
 def _module_docstring(path: Path) -> str:
@@ -467,17 +486,51 @@ def _markdown(summaries, profile, elapsed, repro, figs, pytest_tail) -> str:
 _TEST_LINE = re.compile(r"^(\S+::\S+)\s+(PASSED|FAILED|ERROR|SKIPPED|XFAIL|XPASS)\b.*?(\[\s*\d+%\])?\s*$")
 
 
+def _pytest_invocation(tests_dir: Path, junit: Path,
+                       workdir: Path) -> tuple[list[str], Path, dict[str, str]]:
+    """The pytest command line for ``tests_dir``, its working directory and
+    the environment variables it adds.
+
+    In a checkout (``pyproject.toml`` next to ``tests_dir``) pytest runs from
+    the checkout's root with the project's configuration, as ``make test``
+    does.  Anywhere else -- the copy a wheel installs in site-packages -- the
+    run is isolated from what is around it and writes nothing next to the
+    tests:
+
+    * ``-c lqverify/_report_pytest.ini`` and ``--rootdir``/``--confcutdir``
+      ``tests_dir``: no ``pytest.ini``, ``pyproject.toml``, ``setup.cfg``,
+      ``tox.ini`` or ``conftest.py`` of the folders around the environment
+      applies, only ``tests_dir/conftest.py`` (the hypothesis profiles);
+    * the working directory is ``workdir`` (the report's data folder), where
+      hypothesis keeps its example database (``.hypothesis/``, profile
+      ``thorough``);
+    * ``PYTHONDONTWRITEBYTECODE=1``: pytest does not cache its rewritten test
+      modules in ``__pycache__`` next to them;
+
+    and, in both cases, ``-p no:cacheprovider``: no ``.pytest_cache``.
+    """
+    cmd = [sys.executable, "-m", "pytest", "-v", "-p", "no:cacheprovider"]
+    if (tests_dir.parent / "pyproject.toml").is_file():
+        return cmd + [str(tests_dir), f"--junitxml={junit}"], tests_dir.parent, {}
+    cmd += ["-c", str(Path(__file__).resolve().parent / PYTEST_INI), f"--rootdir={tests_dir}",
+            f"--confcutdir={tests_dir}", str(tests_dir), f"--junitxml={junit}"]
+    return cmd, workdir, {"PYTHONDONTWRITEBYTECODE": "1"}
+
+
 def _run_pytest(tests_dir: Path, junit: Path, env: dict[str, str],
                 progress: TextIO | None) -> list[str]:
     """Run pytest on ``tests_dir``; echo each finished test to ``progress``.
 
     Returns pytest's output lines (the report quotes its summary).
     """
-    cmd = [sys.executable, "-m", "pytest", "-v", "-p", "no:cacheprovider", str(tests_dir),
-           f"--junitxml={junit}"]
+    cmd, cwd, extra = _pytest_invocation(tests_dir, junit, junit.parent)
+    # pytest names each test relative to its working directory: outside a
+    # checkout that is "../../venv/lib/.../_property_tests/test_x.py::...";
+    # announce it relative to the tests' parent, as in a checkout.
+    long, short = os.path.relpath(tests_dir, cwd) + os.sep, tests_dir.name + os.sep
     lines: list[str] = []
     start = time.perf_counter()
-    with subprocess.Popen(cmd, cwd=tests_dir.parent, env=env, stdout=subprocess.PIPE,
+    with subprocess.Popen(cmd, cwd=cwd, env=dict(env, **extra), stdout=subprocess.PIPE,
                           stderr=subprocess.STDOUT, text=True, bufsize=1) as proc:
         assert proc.stdout is not None
         for line in proc.stdout:
@@ -485,7 +538,9 @@ def _run_pytest(tests_dir: Path, junit: Path, env: dict[str, str],
             m = _TEST_LINE.match(line)
             if progress is not None and m:
                 pct = (m.group(3) or "").strip()
-                progress.write(f"lqverify report: {pct} {m.group(1)} {m.group(2)} "
+                test = m.group(1)
+                test = short + test[len(long):] if test.startswith(long) else test
+                progress.write(f"lqverify report: {pct} {test} {m.group(2)} "
                                f"({time.perf_counter() - start:.0f} s)\n")
                 progress.flush()
     return lines
@@ -515,7 +570,8 @@ def run_report(out: str | os.PathLike[str], *, profile: str = "ci", overwrite: b
     ``--out docs`` puts the report next to the other documentation.
 
     Returns the path of ``theorem-checks.md`` and the per-result summaries.
-    ``tests_dir`` defaults to the checkout's ``property_tests``.  With a
+    ``tests_dir`` defaults to :func:`find_property_tests` (the checkout's
+    ``property_tests``, else the installed copy).  With a
     ``progress`` stream (the CLI passes stderr), each finished test and each
     reproduction run is announced on it as one line: the thorough profile
     takes about 20 minutes.
@@ -525,7 +581,7 @@ def run_report(out: str | os.PathLike[str], *, profile: str = "ci", overwrite: b
     FileExistsError
         If ``out/theorem-checks.md`` exists and ``overwrite`` is false.
     InvalidOptionError
-        Unknown profile, or no ``property_tests`` folder.
+        Unknown profile, pytest not installed, or no property tests.
     """
     if profile not in PROFILES:
         raise InvalidOptionError(f"profile must be one of {', '.join(PROFILES)}; got {profile!r}")

@@ -4,6 +4,7 @@ no computation (a spy on the game loader and on the heavy entry points),
 nothing created or overwritten."""
 
 import os
+import sys
 
 import pytest
 
@@ -174,15 +175,20 @@ def test_report_without_pytest_or_property_tests_says_what_to_install(tmp_path, 
                         lambda name, *a: None if name == "pytest" else real_find_spec(name, *a))
     assert cli.main(["report", "--out", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err
-    assert "pip install 'lqverify[test]'" in err and len(err.strip().splitlines()) == 1
+    # the exact command for this environment
+    assert f"{sys.executable} -m pip install 'lqverify[test]'" in err
+    assert len(err.strip().splitlines()) == 1 and err.startswith("lqverify report: ")
     assert not (tmp_path / "r").exists()
     monkeypatch.setattr(importlib.util, "find_spec", real_find_spec)
-    # an installed package: no property_tests beside it nor in the cwd
+    # an installed package without the property tests (not from a wheel of
+    # this repository): no lqverify/_property_tests, no property_tests
+    # beside the package nor in the cwd
     monkeypatch.setattr(report, "__file__", str(tmp_path / "site" / "lqverify" / "report.py"))
     monkeypatch.chdir(tmp_path)
     assert cli.main(["report", "--out", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err
-    assert "not installed with the package" in err and "checkout" in err
+    assert "no property tests to run" in err and "_property_tests" in err and "checkout" in err
+    assert len(err.strip().splitlines()) == 1
     assert not (tmp_path / "r").exists()
 
 

@@ -113,7 +113,9 @@ def test_report_announces_each_finished_test(tmp_path, fake_tests):
     lines = stream.getvalue().splitlines()
     assert len(lines) == 5  # the four Lemma 3 tests and the one Lemma 6 test
     assert all(line.startswith("lqverify report: [") for line in lines)
-    assert sum("test_lemma06_cost_difference.py::test_fails FAILED" in line for line in lines) == 1
+    # named relative to the tests' parent folder, not pytest's working directory
+    assert sum(" property_tests/test_lemma06_cost_difference.py::test_fails FAILED" in line
+               for line in lines) == 1
     assert sum(" PASSED (" in line for line in lines) == 4
 
 
