@@ -107,6 +107,7 @@ class SDPSolution:
         The cvxpy status of the last attempt (``cp.OPTIMAL`` is
         ``"optimal"``).
     solver : str
+        The solver and its version, :data:`SOLVER_NAME`.
     solve_time : float
         Wall-clock seconds of the cvxpy calls, all attempts together.
     attempts : tuple of str

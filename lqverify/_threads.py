@@ -48,8 +48,19 @@ def _get_controller() -> Any:
 
 
 def blas_threads_for(d: int) -> int | None:
-    """The BLAS thread limit for a problem of state dimension ``d``
-    (``None``: leave the library's setting)."""
+    """The BLAS thread limit for a problem of state dimension ``d``.
+
+    Parameters
+    ----------
+    d : int
+        The state dimension of the game.
+
+    Returns
+    -------
+    int or None
+        ``1`` for ``SMALL_D <= d < MULTITHREAD_MIN_D``; ``None`` (leave the
+        library's setting) otherwise.
+    """
     if d < SMALL_D or d >= MULTITHREAD_MIN_D:
         return None
     return 1
@@ -74,7 +85,23 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 
 def limit_blas_by_size(func: F) -> F:
-    """Run ``func(game, ...)`` under the BLAS thread limit for ``game.d``."""
+    """Run ``func(game, ...)`` under the BLAS thread limit for ``game.d``.
+
+    A decorator.  Nested calls keep the limit of the outermost one, and
+    for ``game.d < SMALL_D`` no limit is set.
+
+    Parameters
+    ----------
+    func : callable
+        A function whose first argument is the game (an object with an
+        ``int`` attribute ``d``; without one it runs unlimited).
+
+    Returns
+    -------
+    callable
+        ``func`` wrapped (with :func:`functools.wraps`) so that each call
+        runs under :func:`blas_threads_for` ``(game.d)`` BLAS threads.
+    """
 
     @functools.wraps(func)
     def wrapper(game: Any, *args: Any, **kwargs: Any) -> Any:
