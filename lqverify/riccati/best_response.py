@@ -50,7 +50,9 @@ class BestResponse:
         1: ``K = K(L)`` for the given ``L`` (the inner problem);
         2: ``L = L(K)`` for the given ``K``.
     K : ndarray, shape (m1, d)
+        Player 1's gain: ``K(L)`` (responder 1) or the given ``K``.
     L : ndarray, shape (m2, d)
+        Player 2's gain: the given ``L`` or ``L(K)`` (responder 2).
     P : ndarray, shape (d, d)
         ``P_{K,L}`` at the best response: ``P_L*`` (responder 1) or
         ``P_K*`` (responder 2).
@@ -66,17 +68,39 @@ class BestResponse:
         ``rho(A - B K - C L)``.
     residual : float
         Relative residual of the best response's Riccati equation.
-    converged, status, iterations, method, message
-        As for :class:`lqverify.riccati.dare.RiccatiSolution` (``status``
-        is ``"converged"``).
+    converged : bool
+        Always ``True`` (a best response that failed raises instead).
+    status : str
+        Always ``"converged"``.
+    iterations : int
+        Doubling steps (0 for QZ) plus Newton steps, as for
+        :class:`lqverify.riccati.dare.RiccatiSolution`.
+    method : str
+        As for :class:`lqverify.riccati.dare.RiccatiSolution`; for
+        responder 1 also ``"newton"`` when both Riccati solvers failed
+        and Newton steps from ``K = 0`` (``A - C L`` stable) found ``P``.
+    message : str
+        Why a fallback was taken, if one was.
     A_cl : ndarray, shape (d, d)
         ``A - B K - C L``.
+    stein : SteinSolver
+        The factorization of ``A_cl`` (computed on first use).
+    Sigma : ndarray, shape (d, d)
+        ``Sigma_{K,L}`` (computed on first use).
+    grad : ndarray
+        The nested gradient of the outer player (computed on first use):
+        ``2 F_{K(L),L} Sigma``, shape (m2, d), for responder 1 and
+        ``2 E_{K,L(K)} Sigma``, shape (m1, d), for responder 2.
+    evaluation : PolicyEvaluation
+        The full :class:`lqverify.policy.PolicyEvaluation` at ``(K, L)``
+        (computed on first use).
 
-    ``Sigma`` (``Sigma_{K,L}``), ``grad`` (the nested gradient of the
-    outer player, ``2 F_{K(L),L} Sigma`` for responder 1, ``2 E_{K,L(K)}
-    Sigma`` for responder 2) and ``evaluation`` (the full
-    :class:`lqverify.policy.PolicyEvaluation`) are computed on first use,
-    with one factorization of ``A_cl`` for all of them.
+    Notes
+    -----
+    ``Sigma``, ``grad`` and ``evaluation`` share one factorization of
+    ``A_cl`` (``stein``).  Instances are built by :func:`best_response_K`
+    and :func:`best_response_L`; the private field ``_game`` is the game
+    they were computed for.
     """
 
     responder: int
@@ -130,7 +154,30 @@ InnerSolution = BestResponse
 
 
 def inner_riccati_residual(game: ZeroSumLQGame, L: np.ndarray, P: np.ndarray) -> float:
-    """Relative residual of ``equ:Inner_Riccati`` at ``P`` for the given ``L``."""
+    """Relative residual of ``equ:Inner_Riccati`` at ``P`` for the given ``L``.
+
+    The DARE of ``(A - C L, B, Q - L^T Rv L, Ru)``, measured by
+    :func:`lqverify.riccati.dare.dare_residual`.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    L : ndarray, shape (m2, d)
+        Player 2's fixed gain (not validated).
+    P : ndarray, shape (d, d)
+        The candidate ``P_L*``.
+
+    Returns
+    -------
+    float
+        The relative residual.
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        ``Ru + B^T P B`` is singular.
+    """
     return dare_residual(game.A - game.C @ L, game.B, symmetrize(game.Q - L.T @ game.Rv @ L),
                          game.Ru, P)
 
@@ -165,16 +212,32 @@ def best_response_K(game: ZeroSumLQGame, L: Any, *, method: Literal["auto", "sda
     Parameters
     ----------
     game : ZeroSumLQGame
+        The game.
     L : array_like, shape (m2, d)
+        Player 2's fixed gain (``v = -L x``).
     method : {"auto", "sda", "qz"}, default "auto"
         As for :func:`lqverify.riccati.dare.solve_dare`.
     max_newton : int, default 50
+        Cap on the Newton polishing steps.
+
+    Returns
+    -------
+    BestResponse
+        ``responder == 1``: ``K = K(L)``, ``P = P_L*``, ``cost = C~(L)``,
+        ``W = W_L`` and, on first use, the nested gradient ``grad``.
 
     Raises
     ------
+    InvalidOptionError
+        ``max_newton`` is not a positive integer or ``method`` is not one
+        of ``"auto"``, ``"sda"``, ``"qz"``.
+    InvalidPolicyError
+        ``L`` has the wrong shape or a non-finite entry.
     InnerProblemError
         The inner LQR has no stabilizing solution with ``Ru + B^T P B > 0``
-        (for example when ``L`` is far outside ``Omega``).
+        (for example when ``L`` is far outside ``Omega``), or the best
+        ``P`` found has a relative residual above
+        ``NON_SOLUTION_RESIDUAL``.
 
     Examples
     --------
@@ -234,8 +297,29 @@ def solve_inner(game: ZeroSumLQGame, L: Any, *, max_newton: int = 50,
     r"""Solve the inner problem for a fixed ``L``: ``P_L*``, ``K(L)`` and the
     nested gradient.  The same as :func:`best_response_K`.
 
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    L : array_like, shape (m2, d)
+        Player 2's fixed gain (``v = -L x``).
+    max_newton : int, default 50
+        Cap on the Newton polishing steps.
+    method : {"auto", "sda", "qz"}, default "auto"
+        As for :func:`lqverify.riccati.dare.solve_dare`.
+
+    Returns
+    -------
+    BestResponse
+        As :func:`best_response_K` returns it (``responder == 1``).
+
     Raises
     ------
+    InvalidOptionError
+        ``max_newton`` is not a positive integer or ``method`` is not one
+        of ``"auto"``, ``"sda"``, ``"qz"``.
+    InvalidPolicyError
+        ``L`` has the wrong shape or a non-finite entry.
     InnerProblemError
         The inner LQR has no stabilizing solution with ``Ru + B^T P B > 0``
         (for example when ``L`` is far outside ``Omega``).
@@ -258,10 +342,34 @@ def best_response_L(game: ZeroSumLQGame, K: Any, *, method: Literal["auto", "sda
     and ``L(K) = -(Rv - C^T P C)^{-1} C^T P A_K``.  It is player 2's best
     response only when ``Rv - C^T P_K* C > 0``.
 
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    K : array_like, shape (m1, d)
+        Player 1's fixed gain (``u = -K x``).
+    method : {"auto", "sda", "qz"}, default "auto"
+        As for :func:`lqverify.riccati.dare.solve_dare`.
+    max_newton : int, default 50
+        Cap on the Newton polishing steps.
+
+    Returns
+    -------
+    BestResponse
+        ``responder == 2``: ``L = L(K)``, ``P = P_K*``,
+        ``cost = max_L C(K, L)``, ``W = Ru + B^T [P + P C (Rv - C^T P C)^{-1}
+        C^T P] B``.
+
     Raises
     ------
+    InvalidOptionError
+        ``max_newton`` is not a positive integer or ``method`` is not one
+        of ``"auto"``, ``"sda"``, ``"qz"``.
+    InvalidPolicyError
+        ``K`` has the wrong shape or a non-finite entry.
     NoStabilizingSolutionError
-        No stabilizing solution, or ``Rv - C^T P C`` is not positive
+        No stabilizing solution, or one whose relative residual is above
+        ``NON_SOLUTION_RESIDUAL``, or ``Rv - C^T P C`` is not positive
         definite (player 2 can gain without bound against ``K``).
 
     Examples

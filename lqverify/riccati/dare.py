@@ -93,6 +93,8 @@ class RiccatiSolution:
     Attributes
     ----------
     P : ndarray, shape (n, n)
+        The solution found (symmetric; the stabilizing one when
+        ``converged``).
     F : ndarray, shape (m, n)
         ``(R + B^T P B)^{-1} B^T P A``.
     A_cl : ndarray, shape (n, n)
@@ -128,6 +130,22 @@ class RiccatiSolution:
 def dare_gains(A: np.ndarray, B: np.ndarray, R: np.ndarray, P: np.ndarray) -> np.ndarray:
     """``F = (R + B^T P B)^{-1} B^T P A``.
 
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+        The state matrix.
+    B : ndarray, shape (n, m)
+        The input matrix.
+    R : ndarray, shape (m, m)
+        The input weight (symmetric, possibly indefinite).
+    P : ndarray, shape (n, n)
+        A symmetric matrix, usually a DARE solution.
+
+    Returns
+    -------
+    F : ndarray, shape (m, n)
+        The gain of ``P``.
+
     Raises
     ------
     numpy.linalg.LinAlgError
@@ -155,6 +173,29 @@ def dare_residual(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
 
         \frac{\|A^T P A + Q - A^T P B (R + B^T P B)^{-1} B^T P A - P\|_F}
              {\|A^T P A\|_F + \|Q\|_F + \|A^T P B (R + B^T P B)^{-1} B^T P A\|_F + \|P\|_F}.
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+        The state matrix.
+    B : ndarray, shape (n, m)
+        The input matrix.
+    Q : ndarray, shape (n, n)
+        The state weight (symmetric).
+    R : ndarray, shape (m, m)
+        The input weight (symmetric, possibly indefinite).
+    P : ndarray, shape (n, n)
+        The candidate solution.
+
+    Returns
+    -------
+    float
+        The relative residual (:func:`lqverify._linalg.relative_residual`).
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        ``R + B^T P B`` is singular.
     """
     AtPA, corr, _ = _residual_terms(A, B, Q, R, P)
     return relative_residual(AtPA + Q - corr - P, AtPA, Q, corr, P)
@@ -166,9 +207,37 @@ def newton_step(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, P: n
 
     .. math:: P_F = (A - B F)^T P_F (A - B F) + Q + F^T R F
 
-    (``equ:P_KL_Sol`` for the GARE, ``F = [K; L]``).  Returns
-    ``(P_F, F, A_cl, rho)``; ``P_F`` is ``None`` when ``A - B F`` is not
-    Schur stable (the step is then undefined).
+    (``equ:P_KL_Sol`` for the GARE, ``F = [K; L]``).
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+        The state matrix.
+    B : ndarray, shape (n, m)
+        The input matrix.
+    Q : ndarray, shape (n, n)
+        The state weight (symmetric).
+    R : ndarray, shape (m, m)
+        The input weight (symmetric, possibly indefinite).
+    P : ndarray, shape (n, n)
+        The current iterate.
+
+    Returns
+    -------
+    P_F : ndarray, shape (n, n), or None
+        The next iterate; ``None`` when ``A - B F`` is not Schur stable
+        (the step is then undefined).
+    F : ndarray, shape (m, n)
+        ``F(P) = (R + B^T P B)^{-1} B^T P A``.
+    A_cl : ndarray, shape (n, n)
+        ``A - B F``.
+    rho : float
+        ``rho(A - B F)``.
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        ``R + B^T P B`` is singular.
     """
     F = dare_gains(A, B, R, P)
     A_cl = A - B @ F
@@ -182,7 +251,37 @@ def newton_step(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, P: n
 def newton_polish(A, B, Q, R, P0, *, max_iter: int, residual: float | None = None):
     """Newton steps from ``P0`` while they lower the residual.
 
-    Returns ``(P, residual, steps)`` for the best iterate.
+    The steps (:func:`newton_step`) stop at the first that raises the
+    residual (it is not kept), is undefined (a singular ``R + B^T P B``, an unstable
+    ``A - B F``, non-finite entries), changes ``P`` by less than
+    ``NEWTON_STOP`` relatively, or reaches a residual of machine epsilon.
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+        The state matrix.
+    B : ndarray, shape (n, m)
+        The input matrix.
+    Q : ndarray, shape (n, n)
+        The state weight (symmetric).
+    R : ndarray, shape (m, m)
+        The input weight (symmetric, possibly indefinite).
+    P0 : ndarray, shape (n, n)
+        The starting point.
+    max_iter : int
+        The most Newton steps taken (keyword-only, required).
+    residual : float or None, default None
+        :func:`dare_residual` at ``P0`` when the caller already has it;
+        ``None`` computes it.
+
+    Returns
+    -------
+    P : ndarray, shape (n, n)
+        The last iterate kept (``P0`` if every step raised the residual).
+    residual : float
+        Its relative residual.
+    steps : int
+        The Newton steps attempted (the last may have been rejected).
     """
     P = P0
     res = dare_residual(A, B, Q, R, P) if residual is None else residual
@@ -279,7 +378,9 @@ def solve_dare(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, *,
     Parameters
     ----------
     A : ndarray, shape (n, n)
+        The state matrix.
     B : ndarray, shape (n, m)
+        The input matrix.
     Q : ndarray, shape (n, n)
         Symmetric.
     R : ndarray, shape (m, m)
@@ -299,10 +400,13 @@ def solve_dare(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, *,
 
     Raises
     ------
+    InvalidOptionError
+        ``method`` is not one of :data:`METHODS`.
     NoStabilizingSolutionError
         Neither method produced a solution (``R + B^T P B`` singular at
         it, or QZ failed: e.g. not stabilizable, or eigenvalues of the
-        pencil on the unit circle).
+        pencil on the unit circle), or ``method="sda"`` and doubling
+        failed.
 
     Examples
     --------

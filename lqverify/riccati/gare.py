@@ -69,6 +69,23 @@ def gare_residual(game: ZeroSumLQGame, P: np.ndarray) -> float:
         \frac{\|A^T P A + Q - A^T P G H^{-1} G^T P A - P\|_F}
              {\|A^T P A\|_F + \|Q\|_F + \|A^T P G H^{-1} G^T P A\|_F + \|P\|_F},
         \qquad H = R + G^T P G.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game (``G = [B C]``, ``R = diag(Ru, -Rv)``).
+    P : ndarray, shape (d, d)
+        The candidate solution.
+
+    Returns
+    -------
+    float
+        The relative residual.
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        ``R + G^T P G`` is singular.
     """
     G, R = _stacked(game)
     return dare_residual(game.A, G, game.Q, R, P)
@@ -78,10 +95,25 @@ def gare_gains(game: ZeroSumLQGame, P: np.ndarray) -> tuple[np.ndarray, np.ndarr
     """``K*`` and ``L*`` from ``P`` by the paper's formulas ``equ:K_GARE``,
     ``equ:L_GARE`` (Schur complements of the block matrix ``R + G^T P G``).
 
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    P : ndarray, shape (d, d)
+        A GARE solution (usually ``P*``).
+
     Returns
     -------
     K : ndarray, shape (m1, d)
+        Player 1's gain ``K*``.
     L : ndarray, shape (m2, d)
+        Player 2's gain ``L*``.
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        ``Ru + B^T P B``, ``-Rv + C^T P C`` or one of their Schur
+        complements is singular.
     """
     A, B, C, Ru, Rv = game.A, game.B, game.C, game.Ru, game.Rv
     BPB, BPC, CPC = B.T @ P @ B, B.T @ P @ C, C.T @ P @ C
@@ -103,8 +135,20 @@ class AssumptionReport:
 
     (i) holds when ``P* > 0``, ``Rv - C^T P* C > 0`` and ``(K*, L*)`` is
     stabilizing; (ii) when ``Q - L*^T Rv L* > 0``.  Each margin is a
-    smallest eigenvalue (``1 - rho`` for stability), so its sign says
-    whether the condition holds and its size by how much.
+    smallest eigenvalue, so its sign says whether the condition holds and
+    its size by how much; stability is the spectral radius itself (it
+    holds when ``spectral_radius < 1``).
+
+    Attributes
+    ----------
+    P_min_eig : float
+        ``lambda_min(P*)``.
+    Rv_minus_CtPC_min_eig : float
+        ``lambda_min(Rv - C^T P* C)``.
+    spectral_radius : float
+        ``rho(A - B K* - C L*)``.
+    Q_minus_LtRvL_min_eig : float
+        ``lambda_min(Q - L*^T Rv L*)``.
     """
 
     P_min_eig: float
@@ -128,7 +172,14 @@ class AssumptionReport:
         return self.Q_minus_LtRvL_min_eig > 0
 
     def failures(self) -> list[str]:
-        """One message per failed condition, saying by how much it fails."""
+        """One message per failed condition, saying by how much it fails.
+
+        Returns
+        -------
+        list of str
+            Empty when Assumption 1 (i) and (ii) both hold; the (ii)
+            message, when present, is the last.
+        """
         out = []
         if not self.P_min_eig > 0:
             out.append(f"Assumption 1 (i) fails: P* is not positive definite "
@@ -145,7 +196,14 @@ class AssumptionReport:
         return out
 
     def as_dict(self) -> dict[str, Any]:
-        """JSON-ready form (keys as in ``lqverify solve --json``)."""
+        """JSON-ready form (keys as in ``lqverify solve --json``).
+
+        Returns
+        -------
+        dict
+            ``i``, ``ii``, ``stabilizing`` (bool) and the four margins
+            (float).
+        """
         return {
             "i": self.i,
             "ii": self.ii,
@@ -159,8 +217,27 @@ class AssumptionReport:
 
 def assumption_report(game: ZeroSumLQGame, P: np.ndarray, K: np.ndarray, L: np.ndarray, *,
                       spectral_radius: float | None = None) -> AssumptionReport:
-    """Evaluate Assumption 1 at ``(P, K, L)`` (``spectral_radius``, when
-    the caller already has ``rho(A - B K - C L)``, is not recomputed)."""
+    """Evaluate Assumption 1 at ``(P, K, L)``.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    P : ndarray, shape (d, d)
+        A GARE solution (``P*``).
+    K : ndarray, shape (m1, d)
+        Player 1's gain (``K*``).
+    L : ndarray, shape (m2, d)
+        Player 2's gain (``L*``).
+    spectral_radius : float or None, default None
+        ``rho(A - B K - C L)`` when the caller already has it (it is then
+        not recomputed); ``None`` computes it.
+
+    Returns
+    -------
+    AssumptionReport
+        The margins of Assumption 1 (i) and (ii).
+    """
     rho = (_spectral_radius(game.A - game.B @ K - game.C @ L) if spectral_radius is None
            else float(spectral_radius))
     return AssumptionReport(
@@ -182,6 +259,7 @@ class CrossCheck:
     converged : bool
         Whether it reached a stabilizing fixed point.
     iterations : int
+        Newton steps attempted (0 when the solve raised an error).
     residual : float
         Its relative GARE residual.
     relative_difference : float
@@ -212,6 +290,7 @@ class GameSolution:
     riccati_residual : float
         Relative GARE residual (see :func:`gare_residual`).
     assumption : AssumptionReport
+        The margins of Assumption 1 at ``(P*, K*, L*)``.
     cross_check : CrossCheck or None
         The independent solve, when asked for (``cross_check=True``).
     converged : bool
@@ -219,6 +298,9 @@ class GameSolution:
     status : str
         ``"solved"`` or ``"assumption_i_fails"``.
     message : str
+        What was found: that Assumption 1 (i) holds and whether (ii) does,
+        or the failed conditions of (i) with their margins; the fallback
+        taken by the solver, if any, in parentheses.
     method : str
         What produced ``P``: ``"sda"`` (doubling) or ``"qz"`` (scipy's
         fallback), with ``"+newton"`` when Newton steps polished it.
@@ -248,6 +330,16 @@ class GameSolution:
     def require_assumption(self, *, ii: bool = False) -> "GameSolution":
         """Return ``self`` if Assumption 1 (i) (and (ii) if asked) holds.
 
+        Parameters
+        ----------
+        ii : bool, default False
+            Also require Assumption 1 (ii).
+
+        Returns
+        -------
+        GameSolution
+            ``self``, unchanged.
+
         Raises
         ------
         AssumptionError
@@ -267,6 +359,7 @@ def solve_gare(game: ZeroSumLQGame, *, method: Literal["auto", "sda", "qz"] = "a
     Parameters
     ----------
     game : ZeroSumLQGame
+        The game.
     method : {"auto", "sda", "qz"}, default "auto"
         ``"auto"``: doubling, falling back to QZ when doubling meets a
         singular ``I + G H``, stagnates or does not converge (see
@@ -288,10 +381,14 @@ def solve_gare(game: ZeroSumLQGame, *, method: Literal["auto", "sda", "qz"] = "a
 
     Raises
     ------
+    InvalidOptionError
+        ``max_newton`` is not a positive integer, or ``method`` is not one
+        of ``"auto"``, ``"sda"``, ``"qz"``.
     NoStabilizingSolutionError
         No stabilizing solution of the GARE exists or could be computed
         (e.g. ``(A, [B C])`` not stabilizable, or eigenvalues of the
-        symplectic pencil on the unit circle).
+        symplectic pencil on the unit circle), or the best ``P`` found
+        has a relative residual above ``NON_SOLUTION_RESIDUAL``.
 
     Examples
     --------

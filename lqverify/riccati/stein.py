@@ -156,11 +156,35 @@ class SteinSolver:
         return symmetrize(X)
 
     def solve(self, W: np.ndarray) -> np.ndarray:
-        """``X`` with ``X = F X F^T + W`` (``W`` symmetric), symmetrized."""
+        """``X`` with ``X = F X F^T + W`` (``W`` symmetric), symmetrized.
+
+        Parameters
+        ----------
+        W : ndarray, shape (n, n)
+            The right-hand side, symmetric.
+
+        Returns
+        -------
+        X : ndarray, shape (n, n)
+            The symmetrized solution, refined once when its relative
+            residual is above :data:`STEIN_REFINE`.
+        """
         return self._refined(W, False)
 
     def solve_transposed(self, W: np.ndarray) -> np.ndarray:
-        """``X`` with ``X = F^T X F + W`` (``W`` symmetric), symmetrized."""
+        """``X`` with ``X = F^T X F + W`` (``W`` symmetric), symmetrized.
+
+        Parameters
+        ----------
+        W : ndarray, shape (n, n)
+            The right-hand side, symmetric.
+
+        Returns
+        -------
+        X : ndarray, shape (n, n)
+            The symmetrized solution, refined once when its relative
+            residual is above :data:`STEIN_REFINE`.
+        """
         return self._refined(W, True)
 
     @property
@@ -198,9 +222,26 @@ def _quasi_triangular_eigenvalues(T: np.ndarray) -> np.ndarray:
 def solve_stein(F: np.ndarray, W: np.ndarray) -> np.ndarray:
     r"""Solve the Stein (discrete Lyapunov) equation :math:`X = F X F^T + W`.
 
-    ``W`` symmetric; the solution is symmetrized and refined once when its
-    relative residual is above :data:`STEIN_REFINE`.  To solve with the
-    same ``F`` more than once (or the transposed equation), build one
-    :class:`SteinSolver` instead.
+    To solve with the same ``F`` more than once (or the transposed
+    equation), build one :class:`SteinSolver` instead.
+
+    Parameters
+    ----------
+    F : ndarray, shape (n, n)
+        No two eigenvalues with product 1; for ``n > KRONECKER_MAX`` also
+        not ``-1`` as an eigenvalue (see :class:`SteinSolver`).
+    W : ndarray, shape (n, n)
+        The right-hand side, symmetric.
+
+    Returns
+    -------
+    X : ndarray, shape (n, n)
+        The solution, symmetrized and refined once when its relative
+        residual is above :data:`STEIN_REFINE`.
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        The equation is singular for this ``F``.
     """
     return SteinSolver(F).solve(W)
