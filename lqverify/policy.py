@@ -81,11 +81,19 @@ def validate_policy(game: ZeroSumLQGame, K: Any, L: Any) -> tuple[np.ndarray, np
     Parameters
     ----------
     game : ZeroSumLQGame
+        The game whose shapes ``(m1, d)``, ``(m2, d)`` the gains must have.
     K : array_like, shape (m1, d)
         Player 1's gain (``u = -K x``).  A flat length-``d`` vector is
         accepted when ``m1 = 1``.
     L : array_like, shape (m2, d)
         Player 2's gain (``v = -L x``); likewise.
+
+    Returns
+    -------
+    K : ndarray, shape (m1, d)
+        ``K`` as a float array (a copy).
+    L : ndarray, shape (m2, d)
+        ``L`` as a float array (a copy).
 
     Raises
     ------
@@ -99,18 +107,78 @@ def validate_policy(game: ZeroSumLQGame, K: Any, L: Any) -> tuple[np.ndarray, np
 
 
 def closed_loop(game: ZeroSumLQGame, K: Any, L: Any) -> np.ndarray:
-    """``A - B K - C L``, shape (d, d)."""
+    """``A - B K - C L``, shape (d, d).
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    K : array_like, shape (m1, d)
+        Player 1's gain (``u = -K x``).
+    L : array_like, shape (m2, d)
+        Player 2's gain (``v = -L x``).
+
+    Returns
+    -------
+    ndarray, shape (d, d)
+        The closed-loop matrix ``A_cl``.
+
+    Raises
+    ------
+    InvalidPolicyError
+        ``K`` or ``L`` has the wrong shape or a non-finite entry.
+    """
     K, L = validate_policy(game, K, L)
     return game.A - game.B @ K - game.C @ L
 
 
 def closed_loop_spectral_radius(game: ZeroSumLQGame, K: Any, L: Any) -> float:
-    """``rho(A - B K - C L)``."""
+    """``rho(A - B K - C L)``.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    K : array_like, shape (m1, d)
+        Player 1's gain (``u = -K x``).
+    L : array_like, shape (m2, d)
+        Player 2's gain (``v = -L x``).
+
+    Returns
+    -------
+    float
+        The spectral radius of the closed loop.
+
+    Raises
+    ------
+    InvalidPolicyError
+        ``K`` or ``L`` has the wrong shape or a non-finite entry.
+    """
     return spectral_radius(closed_loop(game, K, L))
 
 
 def is_stabilizing(game: ZeroSumLQGame, K: Any, L: Any) -> bool:
-    """Whether ``rho(A - B K - C L) < 1``."""
+    """Whether ``rho(A - B K - C L) < 1``.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    K : array_like, shape (m1, d)
+        Player 1's gain (``u = -K x``).
+    L : array_like, shape (m2, d)
+        Player 2's gain (``v = -L x``).
+
+    Returns
+    -------
+    bool
+        ``True`` when the pair is stabilizing.
+
+    Raises
+    ------
+    InvalidPolicyError
+        ``K`` or ``L`` has the wrong shape or a non-finite entry.
+    """
     return closed_loop_spectral_radius(game, K, L) < 1.0
 
 
@@ -175,6 +243,7 @@ class PolicyEvaluation:
     Attributes
     ----------
     K, L : ndarray, shapes (m1, d), (m2, d)
+        The pair evaluated (validated float arrays).
     A_cl : ndarray, shape (d, d)
         ``A - B K - C L``.
     spectral_radius : float
@@ -213,10 +282,25 @@ def evaluate(game: ZeroSumLQGame, K: Any, L: Any) -> PolicyEvaluation:
 
     Two Stein equations are solved once each; everything else follows.
 
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    K : array_like, shape (m1, d)
+        Player 1's gain (``u = -K x``).
+    L : array_like, shape (m2, d)
+        Player 2's gain (``v = -L x``).
+
+    Returns
+    -------
+    PolicyEvaluation
+        ``P_{K,L}``, ``Sigma_{K,L}``, the cost, ``E``, ``F``, both
+        gradients and the larger Lyapunov residual.
+
     Raises
     ------
     InvalidPolicyError
-        Bad shapes or entries.
+        ``K`` or ``L`` has the wrong shape or a non-finite entry.
     NotStabilizingError
         ``rho(A - B K - C L) >= 1``.
 
@@ -257,10 +341,26 @@ def evaluate(game: ZeroSumLQGame, K: Any, L: Any) -> PolicyEvaluation:
 def P_KL(game: ZeroSumLQGame, K: Any, L: Any) -> np.ndarray:
     """``P_{K,L}`` from the Lyapunov equation ``equ:P_KL_Sol``, shape (d, d).
 
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    K : array_like, shape (m1, d)
+        Player 1's gain (``u = -K x``).
+    L : array_like, shape (m2, d)
+        Player 2's gain (``v = -L x``).
+
+    Returns
+    -------
+    ndarray, shape (d, d)
+        ``P_{K,L}``.
+
     Raises
     ------
+    InvalidPolicyError
+        ``K`` or ``L`` has the wrong shape or a non-finite entry.
     NotStabilizingError
-        If the pair is not stabilizing.
+        ``rho(A - B K - C L) >= 1``.
     """
     K, L = validate_policy(game, K, L)
     A_cl = game.A - game.B @ K - game.C @ L
@@ -270,10 +370,26 @@ def P_KL(game: ZeroSumLQGame, K: Any, L: Any) -> np.ndarray:
 def Sigma_KL(game: ZeroSumLQGame, K: Any, L: Any) -> np.ndarray:
     """``Sigma_{K,L} = sum_t A_cl^t Sigma0 (A_cl^t)^T``, shape (d, d).
 
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    K : array_like, shape (m1, d)
+        Player 1's gain (``u = -K x``).
+    L : array_like, shape (m2, d)
+        Player 2's gain (``v = -L x``).
+
+    Returns
+    -------
+    ndarray, shape (d, d)
+        ``Sigma_{K,L}``.
+
     Raises
     ------
+    InvalidPolicyError
+        ``K`` or ``L`` has the wrong shape or a non-finite entry.
     NotStabilizingError
-        If the pair is not stabilizing.
+        ``rho(A - B K - C L) >= 1``.
     """
     K, L = validate_policy(game, K, L)
     A_cl = game.A - game.B @ K - game.C @ L
@@ -287,11 +403,32 @@ def cost(
 
     Parameters
     ----------
+    game : ZeroSumLQGame
+        The game.
+    K : array_like, shape (m1, d)
+        Player 1's gain (``u = -K x``).
+    L : array_like, shape (m2, d)
+        Player 2's gain (``v = -L x``).
     unstable : {"raise", "inf"}, default "raise"
         For a non-stabilizing pair, raise :class:`NotStabilizingError`
         or return ``+inf``.  (``+inf`` is the natural value for player 1's
         view; for player 2 the sum may also diverge to ``-inf``, so callers
         that maximize should keep the default.)
+
+    Returns
+    -------
+    float
+        ``C(K, L)``, or ``inf`` for a non-stabilizing pair when
+        ``unstable="inf"``.
+
+    Raises
+    ------
+    InvalidOptionError
+        ``unstable`` is neither ``"raise"`` nor ``"inf"``.
+    InvalidPolicyError
+        ``K`` or ``L`` has the wrong shape or a non-finite entry.
+    NotStabilizingError
+        ``rho(A - B K - C L) >= 1`` and ``unstable="raise"``.
     """
     if unstable not in ("raise", "inf"):
         raise InvalidOptionError(f"unstable must be 'raise' or 'inf'; got {unstable!r}")
@@ -305,22 +442,110 @@ def cost(
 
 
 def E_KL(game: ZeroSumLQGame, K: Any, L: Any) -> np.ndarray:
-    """``E_{K,L} = (Ru + B^T P B) K - B^T P (A - C L)`` (``equ:def_E_F_mu_1``)."""
+    """``E_{K,L} = (Ru + B^T P B) K - B^T P (A - C L)`` (``equ:def_E_F_mu_1``).
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    K : array_like, shape (m1, d)
+        Player 1's gain (``u = -K x``).
+    L : array_like, shape (m2, d)
+        Player 2's gain (``v = -L x``).
+
+    Returns
+    -------
+    ndarray, shape (m1, d)
+        ``E_{K,L}`` with ``P = P_{K,L}``.
+
+    Raises
+    ------
+    InvalidPolicyError
+        ``K`` or ``L`` has the wrong shape or a non-finite entry.
+    NotStabilizingError
+        ``rho(A - B K - C L) >= 1``.
+    """
     return evaluate(game, K, L).E
 
 
 def F_KL(game: ZeroSumLQGame, K: Any, L: Any) -> np.ndarray:
-    """``F_{K,L} = (-Rv + C^T P C) L - C^T P (A - B K)`` (``equ:def_E_F_mu_2``)."""
+    """``F_{K,L} = (-Rv + C^T P C) L - C^T P (A - B K)`` (``equ:def_E_F_mu_2``).
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    K : array_like, shape (m1, d)
+        Player 1's gain (``u = -K x``).
+    L : array_like, shape (m2, d)
+        Player 2's gain (``v = -L x``).
+
+    Returns
+    -------
+    ndarray, shape (m2, d)
+        ``F_{K,L}`` with ``P = P_{K,L}``.
+
+    Raises
+    ------
+    InvalidPolicyError
+        ``K`` or ``L`` has the wrong shape or a non-finite entry.
+    NotStabilizingError
+        ``rho(A - B K - C L) >= 1``.
+    """
     return evaluate(game, K, L).F
 
 
 def grad_K(game: ZeroSumLQGame, K: Any, L: Any) -> np.ndarray:
-    """``nabla_K C(K, L)`` (``equ:policy_grad_K_form``), shape (m1, d)."""
+    """``nabla_K C(K, L)`` (``equ:policy_grad_K_form``), shape (m1, d).
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    K : array_like, shape (m1, d)
+        Player 1's gain (``u = -K x``).
+    L : array_like, shape (m2, d)
+        Player 2's gain (``v = -L x``).
+
+    Returns
+    -------
+    ndarray, shape (m1, d)
+        ``2 E_{K,L} Sigma_{K,L}``.
+
+    Raises
+    ------
+    InvalidPolicyError
+        ``K`` or ``L`` has the wrong shape or a non-finite entry.
+    NotStabilizingError
+        ``rho(A - B K - C L) >= 1``.
+    """
     return evaluate(game, K, L).grad_K
 
 
 def grad_L(game: ZeroSumLQGame, K: Any, L: Any) -> np.ndarray:
-    """``nabla_L C(K, L)`` (``equ:policy_grad_L_form``), shape (m2, d)."""
+    """``nabla_L C(K, L)`` (``equ:policy_grad_L_form``), shape (m2, d).
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    K : array_like, shape (m1, d)
+        Player 1's gain (``u = -K x``).
+    L : array_like, shape (m2, d)
+        Player 2's gain (``v = -L x``).
+
+    Returns
+    -------
+    ndarray, shape (m2, d)
+        ``2 F_{K,L} Sigma_{K,L}``.
+
+    Raises
+    ------
+    InvalidPolicyError
+        ``K`` or ``L`` has the wrong shape or a non-finite entry.
+    NotStabilizingError
+        ``rho(A - B K - C L) >= 1``.
+    """
     return evaluate(game, K, L).grad_L
 
 
@@ -330,6 +555,23 @@ def W_matrix(game: ZeroSumLQGame, P: np.ndarray) -> np.ndarray:
     With ``P = P_{K(L),L}`` this is the paper's ``W_L``, the Gauss-Newton
     preconditioner of the outer loop; see :func:`lqverify.riccati.solve_inner`,
     which returns it for a given ``L``.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    P : ndarray, shape (d, d)
+        A symmetric matrix, usually ``P_{K(L),L}`` (not validated).
+
+    Returns
+    -------
+    ndarray, shape (m2, m2)
+        ``W``, symmetrized.
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        ``Ru + B^T P B`` is singular.
     """
     B, C = game.B, game.C
     PB = P @ B
@@ -345,8 +587,40 @@ def evaluation_from_solutions(
     the caller already solved for (e.g. :func:`lqverify.riccati.solve_inner`),
     so the two Lyapunov equations are not solved twice.  The residuals are
     recomputed, so a wrong ``P`` or ``Sigma`` shows up in ``residual``.
-    ``A_cl`` and ``spectral_radius``, when the caller has them for this
-    pair, are not recomputed."""
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    K : array_like, shape (m1, d)
+        Player 1's gain (``u = -K x``).
+    L : array_like, shape (m2, d)
+        Player 2's gain (``v = -L x``).
+    P : ndarray, shape (d, d)
+        ``P_{K,L}`` as solved by the caller (trusted, checked only through
+        the residual).
+    Sigma : ndarray, shape (d, d)
+        ``Sigma_{K,L}`` likewise.
+    A_cl : ndarray, shape (d, d), or None, default None
+        ``A - B K - C L`` when the caller has it for this pair (not
+        recomputed then); ``None`` computes it.
+    spectral_radius : float or None, default None
+        ``rho(A_cl)`` when the caller has it (not recomputed then);
+        ``None`` computes it.
+
+    Returns
+    -------
+    PolicyEvaluation
+        Built from ``P`` and ``Sigma``; ``residual`` is the larger
+        relative residual of the two Lyapunov equations at them.
+
+    Raises
+    ------
+    InvalidPolicyError
+        ``K`` or ``L`` has the wrong shape or a non-finite entry.
+    NotStabilizingError
+        ``rho(A - B K - C L) >= 1``.
+    """
     K, L = validate_policy(game, K, L)
     if A_cl is None:
         A_cl = game.A - game.B @ K - game.C @ L
