@@ -19,7 +19,24 @@ __all__ = ["as_generator", "random_spd", "random_game", "shrink_C_until_assumpti
 
 
 def as_generator(seed: int | np.random.Generator | None) -> np.random.Generator:
-    """A ``numpy.random.Generator`` from a seed or a generator (passed through)."""
+    """A ``numpy.random.Generator`` from a seed or a generator (passed through).
+
+    Parameters
+    ----------
+    seed : int, numpy.random.Generator or None
+        An integer seed (not a ``bool``), ``None`` for fresh OS entropy, or
+        a generator, returned unchanged.
+
+    Returns
+    -------
+    numpy.random.Generator
+        ``seed`` itself or ``numpy.random.default_rng(seed)``.
+
+    Raises
+    ------
+    InvalidOptionError
+        ``seed`` is of another type.
+    """
     if isinstance(seed, np.random.Generator):
         return seed
     if seed is None or (isinstance(seed, (int, np.integer)) and not isinstance(seed, bool)):
@@ -30,7 +47,30 @@ def as_generator(seed: int | np.random.Generator | None) -> np.random.Generator:
 def random_spd(rng: np.random.Generator, n: int, *, cond: float = 10.0, scale: float = 1.0) -> np.ndarray:
     """A random symmetric positive definite ``(n, n)`` matrix with eigenvalues
     spread geometrically in ``[scale / cond, scale]`` (so its condition
-    number is at most ``cond``) and a Haar-random eigenbasis."""
+    number is at most ``cond``) and a Haar-random eigenbasis.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        The source of randomness.
+    n : int
+        The order of the matrix.
+    cond : float, default 10.0
+        The condition number, ``>= 1`` (attained for ``n >= 2``: both ends
+        of the spectrum are pinned).
+    scale : float, default 1.0
+        The largest eigenvalue, ``> 0``.
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+        The matrix, exactly symmetric.
+
+    Raises
+    ------
+    InvalidOptionError
+        ``cond < 1`` or ``scale <= 0``.
+    """
     if not cond >= 1.0:
         raise InvalidOptionError(f"cond must be >= 1; got {cond!r}")
     if not scale > 0:
@@ -70,11 +110,44 @@ def random_game(
     so the loop ends (a Gaussian ``(A, B)`` is stabilizable with
     probability one).
 
+    Parameters
+    ----------
+    seed : int, numpy.random.Generator or None, default None
+        Seed of the random draws; a ``Generator`` is used as is (see
+        :func:`as_generator`).
+    d : int, default 3
+        The state dimension.
+    m1 : int, default 1
+        Player 1's input dimension.
+    m2 : int, default 1
+        Player 2's input dimension.
+    open_loop_radius : float, default 1.05
+        ``rho(A)``, ``> 0`` (above 1: the open loop is unstable).
+    margin_i : float, default 0.1
+        Relative margin of Assumption 1 (i), in ``[0, 1)``.
+    margin_ii : float, default 0.1
+        Relative margin of Assumption 1 (ii), in ``[0, 1)``.
+    cond : float, default 10.0
+        Condition number of ``Q``, ``Ru``, ``Rv`` and ``Sigma0``.
+    max_halvings : int, default 60
+        The most halvings of ``C`` (see :func:`shrink_C_until_assumption_1`).
+
     Returns
     -------
     game : ZeroSumLQGame
+        The game, named ``"random"``.
     solution : GameSolution
-        Its exact solution, computed on the way.
+        Its GARE solution (:func:`lqverify.riccati.solve_gare`), computed
+        on the way.
+
+    Raises
+    ------
+    InvalidOptionError
+        ``d``, ``m1`` or ``m2`` is not a positive integer, a margin is
+        outside ``[0, 1)``, ``open_loop_radius <= 0``, ``cond < 1`` or
+        ``seed`` is not a seed.
+    NoStabilizingSolutionError
+        No game with the margins after ``max_halvings`` halvings.
     """
     for key, val in (("d", d), ("m1", m1), ("m2", m2)):
         if not (isinstance(val, int) and val >= 1):
@@ -111,8 +184,40 @@ def shrink_C_until_assumption_1(
     (``L* -> 0``, ``P*`` positive definite), so for a stabilizable
     ``(A, B)`` the loop ends.
 
+    Parameters
+    ----------
+    A : ndarray, shape (d, d)
+        The state matrix.
+    B : ndarray, shape (d, m1)
+        Player 1's input matrix.
+    C : ndarray, shape (d, m2)
+        Player 2's input matrix, the one halved.
+    Q : ndarray, shape (d, d)
+        State weight, symmetric positive definite.
+    Ru : ndarray, shape (m1, m1)
+        Player 1's input weight, symmetric positive definite.
+    Rv : ndarray, shape (m2, m2)
+        Player 2's input weight, symmetric positive definite.
+    Sigma0 : ndarray, shape (d, d)
+        ``E[x0 x0^T]``, symmetric positive definite.
+    margin_i : float, default 0.1
+        Relative margin of Assumption 1 (i).
+    margin_ii : float, default 0.1
+        Relative margin of Assumption 1 (ii).
+    max_halvings : int, default 60
+        The most games tried (``C``, ``C / 2``, ...).
+
+    Returns
+    -------
+    game : ZeroSumLQGame
+        The first game with the margins, named ``"random"``.
+    solution : GameSolution
+        Its GARE solution.
+
     Raises
     ------
+    InvalidGameError
+        The matrices do not make a valid game.
     NoStabilizingSolutionError
         After ``max_halvings`` halvings (``(A, B)`` not stabilizable).
     """
@@ -151,10 +256,45 @@ def random_stabilizing_pair(
 ) -> tuple[np.ndarray, np.ndarray]:
     """A random stabilizing pair ``(K, L)`` near a stabilizing ``center``.
 
-    ``center`` defaults to ``(K*, L*)`` of the game.  A Gaussian direction is
-    scaled to relative size ``radius`` (Frobenius norm relative to
-    ``max(1, ||center||)``) and halved until ``rho(A - B K - C L) <=
-    max_rho``; since the center is stabilizing, this ends.
+    A Gaussian direction is scaled to relative size ``radius`` (Frobenius
+    norm relative to ``max(1, ||center||)``) and halved until
+    ``rho(A - B K - C L) <= max_rho``; since the center is stabilizing,
+    this ends.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    seed : int, numpy.random.Generator or None, default None
+        Seed of the random draws; a ``Generator`` is used as is (see
+        :func:`as_generator`).
+    center : tuple of ndarray or None, default None
+        ``(K, L)`` with ``rho(A - B K - C L) <= max_rho``; ``None`` uses
+        ``(K*, L*)`` of the game.
+    radius : float, default 0.5
+        Relative size of the first step away from ``center``.
+    max_rho : float, default 0.999
+        The spectral radius the pair must not exceed.
+    max_halvings : int, default 60
+        The most halvings of the step; after them ``center`` itself is
+        returned.
+
+    Returns
+    -------
+    K : ndarray, shape (m1, d)
+        Player 1's gain.
+    L : ndarray, shape (m2, d)
+        Player 2's gain.
+
+    Raises
+    ------
+    InvalidOptionError
+        ``center`` has ``rho > max_rho``, or ``seed`` is not a seed.
+    InvalidPolicyError
+        ``center`` has the wrong shapes or a non-finite entry.
+    NoStabilizingSolutionError
+        ``center`` is ``None`` and the game's GARE has no stabilizing
+        solution.
     """
     from .policy import closed_loop_spectral_radius
 
@@ -195,8 +335,32 @@ def random_initial_pair(
     exact inner solution) plus a Gaussian perturbation of relative size
     ``K_radius``, halved until ``rho(A - B K0 - C L0) <= max_rho``.
 
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    seed : int, numpy.random.Generator or None, default None
+        Seed of the random draws; a ``Generator`` is used as is (see
+        :func:`as_generator`).
+    L_scale : float, default 0.5
+        ``||Rv^{1/2} L0 Q^{-1/2}||_2``, in ``[0, 1)``.
+    K_radius : float, default 0.3
+        Relative size of the perturbation of ``K(L0)``.
+    max_rho : float, default 0.999
+        The spectral radius ``(K0, L0)`` must not exceed (after 60
+        halvings ``K(L0)`` itself is returned).
+
+    Returns
+    -------
+    K0 : ndarray, shape (m1, d)
+        Player 1's initial gain.
+    L0 : ndarray, shape (m2, d)
+        Player 2's initial gain.
+
     Raises
     ------
+    InvalidOptionError
+        ``L_scale`` is outside ``[0, 1)``, or ``seed`` is not a seed.
     InnerProblemError
         If the inner problem at ``L0`` has no stabilizing solution.
     """

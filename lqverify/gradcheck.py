@@ -48,8 +48,9 @@ def central_difference_gradient(
     f : callable
         ``f(X) -> float`` for arrays of ``X``'s shape.
     X : ndarray
-    step : float or "adaptive", optional
-        Absolute step.  Default ``eps**(1/(order+1)) * max(1, max|X|)``,
+        The point (any shape; converted to float).
+    step : float, "adaptive" or None, default None
+        Absolute step.  ``None``: ``eps**(1/(order+1)) * max(1, max|X|)``,
         which balances the ``O(h^order)`` truncation error against the
         ``O(noise/h)`` rounding error for ``f`` accurate to ``eps``
         (``eps^(1/3) ~ 6e-6``, ``eps^(1/5) ~ 7e-4``).  ``"adaptive"`` (with
@@ -71,6 +72,18 @@ def central_difference_gradient(
         ``(8 [f(X + h) - f(X - h)] - [f(X + 2h) - f(X - 2h)]) / 12h``
         (truncation ``h^4 f^(5) / 30``; ``X +- 2h`` must lie in ``f``'s
         domain).
+
+    Returns
+    -------
+    ndarray
+        The estimate of ``nabla f(X)``, of ``X``'s shape.
+
+    Raises
+    ------
+    InvalidOptionError
+        ``order`` is not 2 or 4; ``step`` is not positive, or is a string
+        other than ``"adaptive"``, or ``"adaptive"`` without ``order=4``;
+        or every adaptive step left ``f``'s domain.
     """
     X = np.asarray(X, dtype=float)
     if order not in (2, 4):
@@ -116,7 +129,9 @@ class GradientCheck:
     relative_error : float
         ``||G - G_fd||_F / max(||G||_F, ||G_fd||_F)``.
     rtol : float
+        The tolerance the check used.
     finite_difference : ndarray
+        The central-difference estimate ``G_fd``, of ``X``'s shape.
     """
 
     passed: bool
@@ -141,6 +156,33 @@ def check_gradient(
     A gradient that is (numerically) zero gives ``relative_error = 0`` only
     when the finite difference is zero too; compare at points away from
     stationarity.
+
+    Parameters
+    ----------
+    f : callable
+        ``f(X) -> float`` for arrays of ``X``'s shape.
+    X : ndarray
+        The point.
+    G : array_like
+        The analytic gradient at ``X``, of ``X``'s shape.
+    rtol : float, default 1e-6
+        The largest relative error that passes, ``> 0``.
+    step : float, "adaptive" or None, default None
+        As for :func:`central_difference_gradient`.
+    order : {2, 4}, default 2
+        As for :func:`central_difference_gradient`.
+
+    Returns
+    -------
+    GradientCheck
+        Whether ``||G - G_fd||_F / max(||G||_F, ||G_fd||_F) <= rtol``,
+        the error and ``G_fd``.
+
+    Raises
+    ------
+    InvalidOptionError
+        ``rtol <= 0``, ``G`` does not have ``X``'s shape, or ``step`` or
+        ``order`` is invalid (see :func:`central_difference_gradient`).
     """
     if not rtol > 0:
         raise InvalidOptionError(f"rtol must be > 0; got {rtol!r}")

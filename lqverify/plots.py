@@ -51,7 +51,27 @@ def plot_runs(runs: Sequence[RunResult], path: str | os.PathLike[str], *, title:
               value: float | None = None, cost_label: str = r"$\mathcal{C}(K(L_t),L_t)$") -> Path:
     """Three panels, as in the paper's Figure 1 and Appendix C figures:
     (a) the cost, (b) the gradient-mapping norm squared (log scale),
-    (c) ``lambda_min(Q - L_t^T Rv L_t)``."""
+    (c) ``lambda_min(Q - L_t^T Rv L_t)``.
+
+    Parameters
+    ----------
+    runs : sequence of RunResult
+        The runs drawn, one curve each (styled by their ``update``).
+    path : str or os.PathLike
+        The PNG file written (overwritten if it exists).
+    title : str
+        The figure title (keyword-only, required).
+    value : float or None, default None
+        The value of the game, drawn as a dotted line in panel (a);
+        ``None`` draws none.
+    cost_label : str, default ``C(K(L_t), L_t)`` in LaTeX
+        The y-axis label of panel (a) (matplotlib mathtext).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2), constrained_layout=True)
     _cost_panel(axes[0], runs, value, cost_label)
     axes[0].set_title("(a) cost")
@@ -81,7 +101,27 @@ def plot_runs(runs: Sequence[RunResult], path: str | os.PathLike[str], *, title:
 
 def plot_costs(groups: Sequence[tuple[str, Sequence[RunResult]]], path: str | os.PathLike[str], *,
                title: str, value: float | None = None) -> Path:
-    """One cost panel per group (the paper's Figure 2: NG, AG, GDA on Case 2)."""
+    """One cost panel per group (the paper's Figure 2: NG, AG, GDA on Case 2).
+
+    Parameters
+    ----------
+    groups : sequence of (str, sequence of RunResult)
+        ``(name, runs)`` per panel (only the first eight are drawn); the
+        y-axis label is ``C(K(L_t), L_t)`` when the group's first run is
+        nested and ``C(K_t, L_t)`` otherwise.
+    path : str or os.PathLike
+        The PNG file written (overwritten if it exists).
+    title : str
+        The figure title (keyword-only, required).
+    value : float or None, default None
+        The value of the game, drawn as a dotted line in every panel;
+        ``None`` draws none.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     fig, axes = plt.subplots(1, len(groups), figsize=(5 * len(groups), 4.2),
                              constrained_layout=True, squeeze=False)
     for ax, (name, runs), letter in zip(axes[0], groups, "abcdefgh"):

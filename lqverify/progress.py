@@ -25,10 +25,12 @@ class Progress:
     Parameters
     ----------
     label : str
-    total : int, optional
+        Shown at the start of the line (tqdm's ``desc``).
+    total : int or None, default None
         The iteration cap, shown as ``t/cap`` in log lines (kept for the
         callers' signature; nothing is scaled to it).
-    stream : file, default sys.stderr
+    stream : file or None, default None
+        Where progress is written; ``None`` is ``sys.stderr``.
     enabled : bool, optional
         Default (None) and True: show progress (tqdm on a terminal, log
         lines otherwise); False: nothing.
