@@ -114,7 +114,50 @@ class CheckSummary(_Extremes):
 
 @dataclass
 class ResultSummary(_Extremes):
-    """What the report says about one result of the paper."""
+    """What the report says about one result of the paper.
+
+    Built by :func:`run_report` from the JUnit XML of the property tests
+    and the observations they recorded.
+
+    Attributes
+    ----------
+    result : str
+        The result's name in the compiled paper, e.g. ``"Lemma 3"``.
+    label : str
+        Its LaTeX label, e.g. ``"lemma:policy_grad"``.
+    module : str
+        The file name of its property-test module in ``property_tests``.
+    docstring : str, default ""
+        That module's docstring (the statement and how it is checked).
+    tests_passed : int, default 0
+        Test functions of the module that passed.
+    tests_failed : int, default 0
+        Test functions that failed or errored.
+    broken : int, default 0
+        Observations of deliberately broken variants.
+    broken_rejected : int, default 0
+        Those of them the check rejected.
+    per_check : dict of str to CheckSummary
+        The checked instances, per check name.
+    failures : list of str
+        ``"test name: message"`` per failed test.
+    counterexamples : list of (str, str, bool)
+        Explicit counterexamples to the paper's statement.
+    unchecked : dict of str to int
+        Instances on which a check could not be made, per check.
+    instances : int
+        Instances checked, over all checks (a property).
+    instances_passed : int
+        Those that passed (a property).
+    margins : list of float
+        Every observed margin, over all checks (a property).
+    ratios : list of float
+        Every observed ratio, over all checks (a property).
+    rates : list of float
+        Every fitted rate, over all checks (a property).
+    ok : bool
+        Whether the result is fully confirmed (a property; see :attr:`ok`).
+    """
 
     result: str
     label: str
@@ -139,26 +182,33 @@ class ResultSummary(_Extremes):
 
     @property
     def instances(self) -> int:
+        """Instances checked, summed over the checks."""
         return sum(c.instances for c in self.per_check.values())
 
     @property
     def instances_passed(self) -> int:
+        """Instances that passed, summed over the checks."""
         return sum(c.instances_passed for c in self.per_check.values())
 
     @property
     def margins(self) -> list[float]:
+        """Every observed margin, over all checks (their units mix)."""
         return self._all("margins")
 
     @property
     def ratios(self) -> list[float]:
+        """Every observed ratio, over all checks (their units mix)."""
         return self._all("ratios")
 
     @property
     def rates(self) -> list[float]:
+        """Every fitted rate, over all checks."""
         return self._all("rates")
 
     @property
     def ok(self) -> bool:
+        """Some test ran, none failed, every instance passed and every
+        broken variant was rejected."""
         return (self.tests_failed == 0 and self.tests_passed > 0
                 and self.instances_passed == self.instances
                 and self.broken_rejected == self.broken)
@@ -166,7 +216,20 @@ class ResultSummary(_Extremes):
 
 def find_property_tests() -> Path:
     """The ``property_tests`` folder of the checkout (next to the package,
-    or in the current directory)."""
+    or in the current directory).
+
+    Returns
+    -------
+    pathlib.Path
+        The first of ``<parent of the lqverify package>/property_tests``
+        and ``./property_tests`` that is a directory.
+
+    Raises
+    ------
+    InvalidOptionError
+        Neither exists (e.g. lqverify installed from a wheel, run outside
+        a checkout).
+    """
     for base in (Path(__file__).resolve().parents[1], Path.cwd()):
         if (base / "property_tests").is_dir():
             return base / "property_tests"
@@ -514,18 +577,39 @@ def run_report(out: str | os.PathLike[str], *, profile: str = "ci", overwrite: b
     the pytest JUnit XML, the reproduction's results and figures), so that
     ``--out docs`` puts the report next to the other documentation.
 
-    Returns the path of ``theorem-checks.md`` and the per-result summaries.
-    ``tests_dir`` defaults to the checkout's ``property_tests``.  With a
-    ``progress`` stream (the CLI passes stderr), each finished test and each
-    reproduction run is announced on it as one line: the thorough profile
-    takes about 20 minutes.
+    Parameters
+    ----------
+    out : str or os.PathLike
+        The report's folder (created if needed).  Its
+        ``theorem-checks-data/observations`` is emptied first.
+    profile : {"ci", "thorough"}, default "ci"
+        The hypothesis profile of the property tests (``HYPOTHESIS_PROFILE``).
+    overwrite : bool, default False
+        Replace an existing ``out/theorem-checks.md``.
+    reproduction : bool, default True
+        Also run the paper reproduction (:func:`lqverify.reproduce.reproduce`)
+        into ``out/theorem-checks-data/reproduction`` (replacing it).
+    tests_dir : str, os.PathLike or None, default None
+        The property-test folder; ``None`` is :func:`find_property_tests`.
+    progress : file or None, default None
+        A text stream (the CLI passes stderr) on which each finished test
+        and each reproduction run is announced as one line: the thorough
+        profile takes about 20 minutes.  ``None`` announces nothing.
+
+    Returns
+    -------
+    path : pathlib.Path
+        The path of ``theorem-checks.md``.
+    summaries : list of ResultSummary
+        One per entry of :data:`RESULTS`, in that order.
 
     Raises
     ------
     FileExistsError
         If ``out/theorem-checks.md`` exists and ``overwrite`` is false.
     InvalidOptionError
-        Unknown profile, or no ``property_tests`` folder.
+        Unknown profile, pytest not installed, or no ``property_tests``
+        folder.
     """
     if profile not in PROFILES:
         raise InvalidOptionError(f"profile must be one of {', '.join(PROFILES)}; got {profile!r}")

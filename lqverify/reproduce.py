@@ -52,8 +52,12 @@ class Reproduction:
     runs : dict
         ``(case, method, update) -> RunResult``.
     out : Path
+        The output directory.
     figures : list of Path
+        The PNG files written, in the order of :data:`FIGURES`.
     summary_md, summary_json : Path
+        The summary table (``summary.md``) and its data with the
+        acceptance bounds (``summary.json``).
     all_reached_ne : bool
         Every run converged with relative cost error ``<= 1e-8`` and
         ``||L - L*||_F <= 1e-6``.
@@ -115,12 +119,24 @@ def reproduce(out: str | os.PathLike[str], *, seed: int = 0, overwrite: bool = F
 
     Parameters
     ----------
-    out : path
+    out : str or os.PathLike
         Output directory (created).  Existing output files are replaced only
         with ``overwrite=True``.
     seed : int, default 0
-    progress : callable, optional
-        ``progress(label)`` returns a run callback (or ``None``) for each run.
+        Seed of the random stabilizing start, the same for every run of a
+        case.
+    overwrite : bool, default False
+        Replace existing figures, ``summary.md``, ``summary.json`` and the
+        files of ``runs/``.
+    progress : callable or None, default None
+        ``progress(label)`` returns a run callback (or ``None``) for each
+        run; a callback with a ``close`` method is closed after its run.
+
+    Returns
+    -------
+    Reproduction
+        The runs, the files written and whether every run reached the
+        NE (:data:`ACCEPT_REL_COST`, :data:`ACCEPT_DIST_L`).
 
     Raises
     ------
