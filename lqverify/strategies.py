@@ -83,7 +83,26 @@ def grid_arrays(shape: int | tuple[int, ...], *, bound: float = 1.0
     subnormals such as ``2.2e-313`` (products of those lose all relative
     precision, and a check with a relative tolerance fails on rounding, not on
     the property under test).  Every nonzero entry has magnitude at least
-    ``bound 2^-20``; draws shrink towards zero."""
+    ``bound 2^-20``; draws shrink towards zero.
+
+    Parameters
+    ----------
+    shape : int or tuple of int
+        The array shape (non-negative integers).
+    bound : float, default 1.0
+        The largest magnitude of an entry, finite and ``> 0``.
+
+    Returns
+    -------
+    SearchStrategy of ndarray
+        The float64 arrays.
+
+    Raises
+    ------
+    InvalidOptionError
+        ``shape`` has a negative or non-integer entry, or ``bound`` is not
+        a finite number ``> 0``.
+    """
     shape = (shape,) if isinstance(shape, int) else tuple(shape)
     if not all(isinstance(n, int) and n >= 0 for n in shape):
         raise InvalidOptionError(f"shape must be a tuple of non-negative integers; got {shape!r}")
@@ -133,7 +152,27 @@ def _spd(draw: Any, n: int, cond: float, scale: float) -> np.ndarray:
 def spd_matrices(n: int, *, cond: float = 10.0, scale: float = 1.0) -> st.SearchStrategy[np.ndarray]:
     """Symmetric positive definite ``(n, n)`` matrices ``U diag(s) U^T`` with
     ``U`` orthogonal and ``s`` in ``[scale / cond, scale]`` (so the condition
-    number is at most ``cond``)."""
+    number is at most ``cond``).
+
+    Parameters
+    ----------
+    n : int
+        The order, ``>= 1``.
+    cond : float, default 10.0
+        The largest condition number, ``>= 1``.
+    scale : float, default 1.0
+        The largest eigenvalue, ``> 0``.
+
+    Returns
+    -------
+    SearchStrategy of ndarray
+        The ``(n, n)`` matrices, exactly symmetric.
+
+    Raises
+    ------
+    InvalidOptionError
+        ``n`` is not a positive integer, ``cond < 1`` or ``scale <= 0``.
+    """
     if not (isinstance(n, int) and n >= 1):
         raise InvalidOptionError(f"n must be a positive integer; got {n!r}")
     if not (isinstance(cond, (int, float)) and cond >= 1):
@@ -218,7 +257,39 @@ def games(*, d: int | st.SearchStrategy[int] = st.integers(1, 4),
     again (documented fallback; the thorough profile found a game with
     ``||P*|| = 5.8e11`` before it existed).
 
-    Yields ``(game, solution)``.
+    Parameters
+    ----------
+    d : int or SearchStrategy of int, default st.integers(1, 4)
+        The state dimension, or a strategy drawing it (an int must lie in
+        ``[1, 60]``).
+    m1 : int or SearchStrategy of int, default st.integers(1, 2)
+        Player 1's input dimension, likewise.
+    m2 : int or SearchStrategy of int, default st.integers(1, 2)
+        Player 2's input dimension, likewise.
+    margin_i : float, default 0.1
+        Relative margin of Assumption 1 (i), in ``[0, 1)``.
+    margin_ii : float, default 0.1
+        Relative margin of Assumption 1 (ii), in ``[0, 1)``.
+    open_loop_radius : tuple of float, default (0.5, 1.2)
+        ``(low, high)`` with ``0 < low <= high``: the range of ``rho(A)``
+        drawn from.
+    cond : float, default 10.0
+        The condition number bound of ``Q``, ``Ru``, ``Rv``, ``Sigma0``
+        (not range-checked here; it should be ``>= 1``).
+    max_P_norm : float, default 1e4
+        The bound on ``||P*||_2 / ||Q||_2``, ``>= 2``.
+
+    Returns
+    -------
+    SearchStrategy of (ZeroSumLQGame, GameSolution)
+        Draws ``(game, solution)``.
+
+    Raises
+    ------
+    InvalidOptionError
+        A margin is outside ``[0, 1)``, ``open_loop_radius`` is not
+        ``(low, high)`` with ``0 < low <= high``, ``max_P_norm < 2``, or a
+        dimension is neither a strategy nor an integer in ``[1, 60]``.
     """
     _check_unit("margin_i", margin_i)
     _check_unit("margin_ii", margin_ii)
@@ -304,6 +375,32 @@ def games_failing_ii(*, d: int | st.SearchStrategy[int] = st.integers(1, 4),
     ``optimal_inaccurate`` (the Theorem 2 property test found this); without
     the ``P*`` bound, a game with ``||P*|| = 1e6`` (an unstable mode ``B``
     barely reaches) made Theorem 2's broken variant uninformative.
+
+    Parameters
+    ----------
+    d : int or SearchStrategy of int, default st.integers(1, 4)
+        The state dimension, or a strategy drawing it (an int must lie in
+        ``[1, 60]``).
+    m1 : int or SearchStrategy of int, default st.integers(1, 2)
+        Player 1's input dimension, likewise.
+    m2 : int or SearchStrategy of int, default st.integers(1, 2)
+        Player 2's input dimension, likewise.
+    max_halvings : int, default 12
+        The most doublings of ``C`` and, separately, the most halvings of
+        ``Q``; a positive integer.
+    max_P_norm : float, default 1e4
+        The bound on ``||P*||_2 / ||Q_drawn||_2``, ``>= 2``.
+
+    Returns
+    -------
+    SearchStrategy of (ZeroSumLQGame, GameSolution)
+        Draws ``(game, solution)`` with ``solution.assumption.ii`` false.
+
+    Raises
+    ------
+    InvalidOptionError
+        ``max_halvings`` is not a positive integer, ``max_P_norm < 2``, or
+        a dimension is neither a strategy nor an integer in ``[1, 60]``.
     """
     if not (isinstance(max_halvings, int) and max_halvings >= 1):
         raise InvalidOptionError(f"max_halvings must be a positive integer; got {max_halvings!r}")
@@ -339,7 +436,33 @@ def stabilizing_pairs(game: ZeroSumLQGame, *, center: tuple[Any, Any] | None = N
     """Stabilizing pairs ``(K, L)`` of ``game`` around ``center`` (default
     ``(K*, L*)``, which must be stabilizing with ``rho <= max_rho``): a
     drawn direction of relative size up to ``radius``, halved until
-    ``rho(A - B K - C L) <= max_rho``."""
+    ``rho(A - B K - C L) <= max_rho``.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    center : tuple of array_like or None, default None
+        ``(K, L)`` to draw around, stabilizing with ``rho <= max_rho``;
+        ``None`` uses ``(K*, L*)`` (solved when the strategy draws).  It is
+        not checked: if after 60 halvings no pair has ``rho <= max_rho``,
+        ``center`` itself is drawn.
+    radius : float, default 0.5
+        The largest relative size of the step away from ``center``,
+        ``>= 0``.
+    max_rho : float, default 0.999
+        The spectral radius bound, in ``[0, 1)``.
+
+    Returns
+    -------
+    SearchStrategy of (ndarray, ndarray)
+        Draws ``(K, L)``.
+
+    Raises
+    ------
+    InvalidOptionError
+        ``radius < 0`` or ``max_rho`` is outside ``[0, 1)``.
+    """
     if not (isinstance(radius, (int, float)) and radius >= 0):
         raise InvalidOptionError(f"radius must be >= 0; got {radius!r}")
     _check_unit("max_rho", max_rho)
@@ -372,8 +495,31 @@ def omega_members(game: ZeroSumLQGame, *, zeta: float, max_fill: float = 1.0
     """``L`` in ``Omega = {L : Q - L^T Rv L >= zeta I}`` (``equ:def_Omega``):
     ``L = (u / n) G`` with ``n = ||Rv^{1/2} G (Q - zeta I)^{-1/2}||_2`` and
     ``u`` in ``[0, max_fill]``, so ``Q - zeta I - L^T Rv L >= (1 - u^2)(Q - zeta I)``.
-    Requires ``0 <= zeta < lambda_min(Q)``; ``max_fill = 1`` reaches the
-    boundary of ``Omega``."""
+    ``max_fill = 1`` reaches the boundary of ``Omega``.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    zeta : float
+        The margin of ``Omega`` (keyword-only, required), in
+        ``[0, lambda_min(Q))``.
+    max_fill : float, default 1.0
+        The largest ``u``, in ``[0, 1]``.
+
+    Returns
+    -------
+    SearchStrategy of ndarray
+        Draws ``L``, shape ``(m2, d)``, in ``Omega`` (near the boundary
+        pulled in until the float test ``lambda_min(Q - L^T Rv L) >= zeta``
+        the algorithms apply passes).
+
+    Raises
+    ------
+    InvalidOptionError
+        ``zeta`` is outside ``[0, lambda_min(Q))`` or ``max_fill`` outside
+        ``[0, 1]``.
+    """
     lam = float(np.linalg.eigvalsh(game.Q)[0])
     if not (isinstance(zeta, (int, float)) and 0 <= zeta < lam):
         raise InvalidOptionError(f"zeta must lie in [0, lambda_min(Q) = {lam:.6g}); got {zeta!r}")
@@ -385,7 +531,25 @@ def omega_members(game: ZeroSumLQGame, *, zeta: float, max_fill: float = 1.0
 def omega_underline_members(game: ZeroSumLQGame, *, max_fill: float = 0.99
                             ) -> st.SearchStrategy[np.ndarray]:
     """``L`` in ``Omega_ = {L : Q - L^T Rv L > 0}`` (``equ:def_Omega_underline``):
-    :func:`omega_members` with ``zeta = 0`` and ``max_fill < 1``."""
+    :func:`omega_members` with ``zeta = 0`` and ``max_fill < 1``.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    max_fill : float, default 0.99
+        The largest ``u``, in ``[0, 1)`` (so the boundary is never reached).
+
+    Returns
+    -------
+    SearchStrategy of ndarray
+        Draws ``L``, shape ``(m2, d)``.
+
+    Raises
+    ------
+    InvalidOptionError
+        ``max_fill`` is outside ``[0, 1)``.
+    """
     if not (isinstance(max_fill, (int, float)) and 0 <= max_fill < 1):
         raise InvalidOptionError(f"max_fill must lie in [0, 1); got {max_fill!r}")
     return _omega(game, 0.0, float(max_fill))
