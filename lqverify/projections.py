@@ -366,9 +366,22 @@ def omega_margin(game: ZeroSumLQGame, L: Any, zeta: float) -> float:
     Parameters
     ----------
     game : ZeroSumLQGame
+        The game (``Q``, ``Rv`` define ``Omega``).
     L : array_like, shape (m2, d)
+        Player 2's gain.
     zeta : float
-        The ``zeta`` of ``equ:def_Omega``.
+        The ``zeta`` of ``equ:def_Omega`` (not range-checked here).
+
+    Returns
+    -------
+    float
+        The margin, ``>= 0`` exactly when ``L`` is in ``Omega`` (as
+        computed in floating point).
+
+    Raises
+    ------
+    InvalidPolicyError
+        ``L`` has the wrong shape or a non-finite entry.
 
     Examples
     --------
@@ -389,7 +402,27 @@ def _margin(Q: np.ndarray, Rv: np.ndarray, L: np.ndarray, zeta: float) -> float:
 
 def in_omega(game: ZeroSumLQGame, L: Any, zeta: float) -> bool:
     """Whether ``Q - L^T Rv L >= zeta I`` (``equ:def_Omega``), i.e.
-    :func:`omega_margin` ``>= 0``."""
+    :func:`omega_margin` ``>= 0``.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game (``Q``, ``Rv`` define ``Omega``).
+    L : array_like, shape (m2, d)
+        Player 2's gain.
+    zeta : float
+        The ``zeta`` of ``equ:def_Omega`` (not range-checked here).
+
+    Returns
+    -------
+    bool
+        ``omega_margin(game, L, zeta) >= 0``.
+
+    Raises
+    ------
+    InvalidPolicyError
+        ``L`` has the wrong shape or a non-finite entry.
+    """
     return bool(omega_margin(game, L, zeta) >= 0.0)
 
 
@@ -407,10 +440,16 @@ def default_zeta(game: ZeroSumLQGame, *, solution: Any = None, fraction: float =
     Parameters
     ----------
     game : ZeroSumLQGame
-    solution : GameSolution, optional
-        ``solve_gare(game)``, computed here if not given.
+        The game.
+    solution : GameSolution or None, default None
+        ``solve_gare(game)``, computed here if ``None``.
     fraction : float, default 0.5
         In the open interval (0, 1).
+
+    Returns
+    -------
+    float
+        ``fraction * lambda_min(Q - L*^T Rv L*)``.
 
     Raises
     ------
@@ -418,6 +457,8 @@ def default_zeta(game: ZeroSumLQGame, *, solution: Any = None, fraction: float =
         If Assumption 1 (ii) fails (then no ``zeta`` keeps ``L*`` in ``Omega``).
     InvalidOptionError
         If ``fraction`` is not in (0, 1).
+    NoStabilizingSolutionError
+        ``solution`` is ``None`` and the GARE has no stabilizing solution.
 
     Examples
     --------
@@ -454,13 +495,32 @@ def projection_objective(
     Parameters
     ----------
     game : ZeroSumLQGame
-    L_tilde, L : array_like, shape (m2, d)
+        The game (``Q``, ``Rv`` define ``Omega``).
+    L_tilde : array_like, shape (m2, d)
+        The point projected, ``L~``.
+    L : array_like, shape (m2, d)
+        The candidate ``L``.
     kind : {"gd", "ng", "gn"}, default "gd"
-        ``(M, S) = (I, I)``, ``(I, Sigma)`` or ``(W, Sigma)``.
-    Sigma : array_like, shape (d, d)
-        Required for ``"ng"`` and ``"gn"``; symmetric positive definite.
-    W : array_like, shape (m2, m2)
-        Required for ``"gn"``; symmetric positive definite.
+        The metric: ``(M, S) = (I, I)``, ``(I, Sigma)`` or ``(W, Sigma)``.
+    Sigma : array_like, shape (d, d), or None, default None
+        Required for ``"ng"`` and ``"gn"`` (symmetric positive definite);
+        ignored by ``"gd"``.
+    W : array_like, shape (m2, m2), or None, default None
+        Required for ``"gn"`` (symmetric positive definite); ignored
+        otherwise.
+
+    Returns
+    -------
+    float
+        ``f(L)``.
+
+    Raises
+    ------
+    InvalidPolicyError
+        ``L_tilde`` or ``L`` has the wrong shape or a non-finite entry.
+    InvalidOptionError
+        Unknown ``kind``; ``Sigma`` or ``W`` missing where ``kind`` needs
+        it, or not symmetric positive definite of the right shape.
     """
     zeros = np.zeros((game.m1, game.d))
     L_tilde = validate_policy(game, zeros, L_tilde)[1]
@@ -510,11 +570,37 @@ def dual_objective(
     Parameters
     ----------
     game : ZeroSumLQGame
+        The game (``Q``, ``Rv`` define ``Omega``).
     L_tilde : array_like, shape (m2, d)
+        The point projected, ``L~``.
     Z : array_like, shape (d + m2, d + m2)
+        The dual matrix (symmetrized here; its semidefiniteness is not
+        checked).
     zeta : float
-    kind, Sigma, W
-        As for :func:`projection_objective`.
+        The ``zeta`` of ``equ:def_Omega``, ``0 < zeta <= lambda_min(Q)``
+        (keyword-only, required).
+    kind : {"gd", "ng", "gn"}, default "gd"
+        The metric: ``(M, S) = (I, I)``, ``(I, Sigma)`` or ``(W, Sigma)``.
+    Sigma : array_like, shape (d, d), or None, default None
+        Required for ``"ng"`` and ``"gn"`` (symmetric positive definite);
+        ignored by ``"gd"``.
+    W : array_like, shape (m2, m2), or None, default None
+        Required for ``"gn"`` (symmetric positive definite); ignored
+        otherwise.
+
+    Returns
+    -------
+    float
+        ``g(Z)``.
+
+    Raises
+    ------
+    InvalidPolicyError
+        ``L_tilde`` or ``L`` has the wrong shape or a non-finite entry.
+    InvalidOptionError
+        ``zeta`` is not in ``(0, lambda_min(Q)]``; unknown ``kind``;
+        ``Sigma`` or ``W`` missing where ``kind`` needs it, or not
+        symmetric positive definite of the right shape, or ``Z`` has the wrong shape.
     """
     prob = _setup(game, L_tilde, zeta, kind, Sigma, W)
     Z = np.asarray(Z, dtype=float)
@@ -595,12 +681,38 @@ def kkt_residual(
     Parameters
     ----------
     game : ZeroSumLQGame
-    L_tilde, L : array_like, shape (m2, d)
+        The game (``Q``, ``Rv`` define ``Omega``).
+    L_tilde : array_like, shape (m2, d)
+        The point projected, ``L~``.
+    L : array_like, shape (m2, d)
+        The candidate projection.
     Lam : array_like, shape (d, d)
-        The multiplier of ``Q - zeta I - L^T Rv L >= 0``.
+        The multiplier of ``Q - zeta I - L^T Rv L >= 0`` (symmetrized here).
     zeta : float
-    kind, Sigma, W
-        As for :func:`projection_objective`.
+        The ``zeta`` of ``equ:def_Omega``, ``0 < zeta <= lambda_min(Q)``
+        (keyword-only, required).
+    kind : {"gd", "ng", "gn"}, default "gd"
+        The metric: ``(M, S) = (I, I)``, ``(I, Sigma)`` or ``(W, Sigma)``.
+    Sigma : array_like, shape (d, d), or None, default None
+        Required for ``"ng"`` and ``"gn"`` (symmetric positive definite);
+        ignored by ``"gd"``.
+    W : array_like, shape (m2, m2), or None, default None
+        Required for ``"gn"`` (symmetric positive definite); ignored
+        otherwise.
+
+    Returns
+    -------
+    float
+        The largest of the four relative residuals above.
+
+    Raises
+    ------
+    InvalidPolicyError
+        ``L_tilde`` or ``L`` has the wrong shape or a non-finite entry.
+    InvalidOptionError
+        ``zeta`` is not in ``(0, lambda_min(Q)]``; unknown ``kind``;
+        ``Sigma`` or ``W`` missing where ``kind`` needs it, or not
+        symmetric positive definite of the right shape, or ``Lam`` has the wrong shape.
     """
     prob, L = _setup(game, L_tilde, zeta, kind, Sigma, W, L)
     Lam = np.asarray(Lam, dtype=float)
@@ -809,14 +921,37 @@ def certify(
     Parameters
     ----------
     game : ZeroSumLQGame
-    L_tilde, L : array_like, shape (m2, d)
+        The game (``Q``, ``Rv`` define ``Omega``).
+    L_tilde : array_like, shape (m2, d)
+        The point projected, ``L~``.
+    L : array_like, shape (m2, d)
+        The candidate projection.
     zeta : float
-    kind, Sigma, W
-        As for :func:`projection_objective`.
+        The ``zeta`` of ``equ:def_Omega``, ``0 < zeta <= lambda_min(Q)``
+        (keyword-only, required).
+    kind : {"gd", "ng", "gn"}, default "gd"
+        The metric: ``(M, S) = (I, I)``, ``(I, Sigma)`` or ``(W, Sigma)``.
+    Sigma : array_like, shape (d, d), or None, default None
+        Required for ``"ng"`` and ``"gn"`` (symmetric positive definite);
+        ignored by ``"gd"``.
+    W : array_like, shape (m2, m2), or None, default None
+        Required for ``"gn"`` (symmetric positive definite); ignored
+        otherwise.
 
     Returns
     -------
     ProjectionCertificate
+        The objective, the dual bound, the gap (``inf`` when ``L`` is not
+        in ``Omega``), the multiplier and the KKT residual.
+
+    Raises
+    ------
+    InvalidPolicyError
+        ``L_tilde`` or ``L`` has the wrong shape or a non-finite entry.
+    InvalidOptionError
+        ``zeta`` is not in ``(0, lambda_min(Q)]``; unknown ``kind``;
+        ``Sigma`` or ``W`` missing where ``kind`` needs it, or not
+        symmetric positive definite of the right shape.
     """
     prob, L = _setup(game, L_tilde, zeta, kind, Sigma, W, L)
     return _certify(prob, L)
@@ -1502,16 +1637,17 @@ def project(
     Parameters
     ----------
     game : ZeroSumLQGame
+        The game (``Q``, ``Rv`` define ``Omega``).
     L_tilde : array_like, shape (m2, d)
         The point to project (e.g. ``L + eta * grad``).
     zeta : float
         ``0 < zeta <= lambda_min(Q)``; see :func:`default_zeta`.
     kind : {"gd", "ng", "gn"}, default "gd"
         Which projection.
-    Sigma : array_like, shape (d, d)
+    Sigma : array_like, shape (d, d), or None, default None
         ``Sigma_{K(L),L}``; required for ``"ng"`` and ``"gn"``, ignored by
         ``"gd"``.  Symmetric positive definite.
-    W : array_like, shape (m2, m2)
+    W : array_like, shape (m2, m2), or None, default None
         ``W_L`` (``eq:define_wll``); required for ``"gn"``, ignored
         otherwise.  Symmetric positive definite.
     polish : bool, default True
@@ -1533,9 +1669,9 @@ def project(
     InvalidPolicyError
         ``L_tilde`` has the wrong shape or a non-finite entry.
     InvalidOptionError
-        Unknown ``kind`` or ``method``; ``Sigma`` or ``W`` missing or not
-        symmetric positive definite of the right shape; ``zeta <= 0`` or
-        ``zeta > lambda_min(Q)`` (``Omega`` empty).
+        Unknown ``kind`` or ``method``; ``polish`` not a bool; ``Sigma`` or
+        ``W`` missing or not symmetric positive definite of the right
+        shape; ``zeta <= 0`` or ``zeta > lambda_min(Q)`` (``Omega`` empty).
     ProjectionError
         The SDP solver status is not optimal (e.g. ``optimal_inaccurate``),
         or the result fails its optimality check
