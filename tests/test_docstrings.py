@@ -14,7 +14,8 @@ For a function or method:
 * every parameter of ``inspect.signature`` except ``self``/``cls`` has an
   entry ``name : type`` followed by an indented description in
   ``Parameters`` or ``Other Parameters`` (``*args`` and ``**kwargs`` by
-  those names); an entry for a parameter with a default says ``default``;
+  those names, the type optional); an entry for a parameter with a default
+  says ``default``;
 * no entry names a parameter that is not in the signature;
 * if it returns something other than ``None`` (its return annotation, or a
   ``return <value>`` / ``yield`` in its source when unannotated) it has a
@@ -301,7 +302,8 @@ def check_parameters(params: list[inspect.Parameter], sections: dict[str, list[s
                 hint = " (numpydoc wants 'name : type', with spaces around the colon)"
             problems.append(f"{title} documents {name!r}, which is not a parameter{hint}")
             continue
-        if not entry.type:
+        if not entry.type and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD):
+            # numpydoc lets ``*args`` and ``**kwargs`` go without a type
             problems.append(f"{name!r} has no type (numpydoc: 'name : type')")
         if not entry.description.strip():
             problems.append(f"{name!r} has no description")
