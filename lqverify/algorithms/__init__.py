@@ -52,9 +52,37 @@ _RUNNERS = {
 def run(game: ZeroSumLQGame, *, method: str = "nested", update: str = "gn",
         **options: Any) -> RunResult:
     """Run ``method`` (``"nested"``, ``"alternating"`` or ``"gda"``) with
-    ``update`` (``"pg"``, ``"npg"``, ``"gn"``); ``options`` go to
-    :func:`nested_gradient`, :func:`alternating_gradient` or
-    :func:`gradient_descent_ascent`."""
+    ``update`` (``"pg"``, ``"npg"``, ``"gn"``).
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    method : {"nested", "alternating", "gda"}, default "nested"
+        The outer algorithm: :func:`nested_gradient`,
+        :func:`alternating_gradient` or :func:`gradient_descent_ascent`.
+    update : {"pg", "npg", "gn"}, default "gn"
+        The update (policy gradient, natural PG, Gauss-Newton).
+    **options
+        Passed to the chosen function unchanged (step sizes, ``K0``,
+        ``L0``, ``seed``, ``tol``, ``max_iter``, ``solution``,
+        ``callback``, ...); see its documentation for what it accepts.
+
+    Returns
+    -------
+    RunResult
+        The run's result and history.
+
+    Raises
+    ------
+    InvalidOptionError
+        ``method`` or ``update`` is not one of the values above, or an
+        option is out of range (raised by the chosen function).
+    TypeError
+        An option the chosen function does not take.
+    AlgorithmError
+        The run cannot start (see the chosen function).
+    """
     check_choice("method", method, METHODS)
     check_choice("update", update, UPDATES)
     return _RUNNERS[method](game, update=update, **options)

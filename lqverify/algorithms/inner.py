@@ -42,10 +42,13 @@ class InnerRun:
     evaluation : PolicyEvaluation
         Policy evaluation at ``(K, L)`` (reused by the outer loop).
     converged : bool
+        Whether the stationarity tolerance was met.
     status : str
         ``"converged"``, ``"max_iterations"`` or ``"left_stabilizing_set"``.
     message : str
+        A sentence explaining the status.
     iterations : int
+        Inner iterations taken (steps accepted).
     residual : float
         Relative stationarity ``||E|| / (||(Ru+B^T P B) K|| + ||B^T P A_L||)``.
     alpha : float
@@ -73,6 +76,21 @@ def default_alpha(game: ZeroSumLQGame, ev: PolicyEvaluation, update: str) -> flo
     ``Ru + B^T P B`` is a multiple of the identity.  ``pg``: that divided by
     ``||Sigma_0||`` (``Sigma`` of the initial pair), the scaling that makes a
     gradient step comparable to a natural one.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    ev : PolicyEvaluation
+        Policy evaluation at the initial pair ``(K0, L)``.
+    update : {"pg", "npg", "gn"}
+        The inner update (not checked: anything but ``"gn"`` and ``"npg"``
+        is treated as ``"pg"``).
+
+    Returns
+    -------
+    float
+        The step size ``alpha``.
     """
     if update == "gn":
         return 0.5
@@ -98,23 +116,41 @@ def run_inner(
     Parameters
     ----------
     game : ZeroSumLQGame
+        The game.
     L : array_like, shape (m2, d)
+        Player 2's fixed gain.
     K0 : array_like, shape (m1, d)
         Stabilizing together with ``L``.
     update : {"pg", "npg", "gn"}, default "gn"
-    alpha : float, optional
-        Step size; default :func:`default_alpha`.
+        The inner update (``equ:inner_gd``, ``equ:inner_natural_gd``,
+        ``equ:inner_gauss_newton``).
+    alpha : float or None, default None
+        Step size, positive; ``None`` uses :func:`default_alpha`.
     tol : float, default 1e-12
         Stop when the relative stationarity of ``K`` is ``<= tol``.
     max_iter : int, default 10000
-    evaluation : PolicyEvaluation, optional
+        The most inner iterations.
+    evaluation : PolicyEvaluation or None, default None
         Policy evaluation at ``(K0, L)`` if the caller has it (saves the
-        two Lyapunov solves).
+        two Lyapunov solves; it is trusted, not recomputed).
+
+    Returns
+    -------
+    InnerRun
+        The last stabilizing ``K`` and its evaluation; a step that leaves
+        the stabilizing set ends the run with
+        ``status="left_stabilizing_set"`` rather than raising.
 
     Raises
     ------
+    InvalidOptionError
+        Unknown ``update``, or ``alpha``, ``tol`` or ``max_iter`` not
+        positive.
+    InvalidPolicyError
+        ``K0`` or ``L`` has the wrong shape or a non-finite entry.
     NotStabilizingError
-        If ``(K0, L)`` is not stabilizing.
+        If ``(K0, L)`` is not stabilizing (checked only when
+        ``evaluation`` is not given).
     """
     check_choice("update", update, UPDATES)
     check_positive("alpha", alpha)

@@ -161,10 +161,22 @@ def sample_initial_states(game: ZeroSumLQGame, n: int, rng: Any) -> np.ndarray:
     Parameters
     ----------
     game : ZeroSumLQGame
+        The game (its ``Sigma0``).
     n : int
         Number of states, ``>= 1``.
     rng : numpy.random.Generator or int
         The source of randomness (an int is a seed).
+
+    Returns
+    -------
+    ndarray, shape (n, d)
+        One initial state per row.
+
+    Raises
+    ------
+    InvalidOptionError
+        ``n`` is not a positive integer, or ``rng`` is neither a seed nor
+        a generator.
     """
     check_count("n", n)
     rng = _rng("rng", rng)
@@ -329,19 +341,33 @@ def simulate(game: ZeroSumLQGame, K: Any, L: Any, *, x0: Any,
     Parameters
     ----------
     game : ZeroSumLQGame
+        The game (the simulator's dynamics and costs).
     K : array_like, shape (m1, d)
+        Player 1's gain (``u = -K x``).
     L : array_like, shape (m2, d)
+        Player 2's gain (``v = -L x``).
     x0 : array_like, shape (d,) or (n, d)
-        One initial state or a batch (simulated together, vectorized).
+        One initial state or a batch (simulated together, vectorized);
+        keyword-only, required.
     horizon : int
-        The rollout length ``R >= 1`` (states ``x_0 .. x_{R-1}``).
+        The rollout length ``R >= 1`` (states ``x_0 .. x_{R-1}``);
+        keyword-only, required.
 
     Returns
     -------
     cost : float
-        The batch mean of ``sum_t c_t``.
+        The batch mean of ``sum_t c_t`` (``inf`` or ``nan`` if a rollout
+        overflowed).
     Sigma_hat : ndarray, shape (d, d)
         The batch mean of ``sum_t x_t x_t^T``.
+
+    Raises
+    ------
+    InvalidPolicyError
+        ``K`` or ``L`` has the wrong shape or a non-finite entry.
+    InvalidOptionError
+        ``horizon`` is not a positive integer, or ``x0`` is not a finite
+        array of shape ``(d,)`` or ``(n, d)`` with ``n >= 1``.
 
     Examples
     --------
@@ -488,10 +514,14 @@ def estimate_gradient_K(game: ZeroSumLQGame, K: Any, L: Any, *, rng: Any,
     Parameters
     ----------
     game : ZeroSumLQGame
+        The game (the simulator's dynamics and costs).
     K : array_like, shape (m1, d)
+        Player 1's gain (``u = -K x``).
     L : array_like, shape (m2, d)
+        Player 2's gain (``v = -L x``).
     rng : numpy.random.Generator or int
-        All sampling (``U_i`` and ``x0``) draws from it; an int is a seed.
+        All sampling (``U_i`` and ``x0``) draws from it; an int is a seed
+        (keyword-only, required).
     n_samples : int, default 200
         ``m``, the number of perturbations (``"two-point"`` simulates
         ``2 m`` trajectories).
@@ -502,10 +532,22 @@ def estimate_gradient_K(game: ZeroSumLQGame, K: Any, L: Any, *, rng: Any,
         ``r``; ``K ± U`` should stay stabilizing (the paper's requirement on
         ``r``), which is not checked here.
     estimator : {"paper", "two-point"}, default "paper"
+        The one-point estimate of the paper or the two-point one.
 
     Returns
     -------
     GradientEstimate
+        ``grad`` estimates ``nabla_K C(K, L)``, ``Sigma`` estimates
+        ``Sigma_{K,L}``.
+
+    Raises
+    ------
+    InvalidPolicyError
+        ``K`` or ``L`` has the wrong shape or a non-finite entry.
+    InvalidOptionError
+        ``n_samples`` or ``horizon`` not a positive integer, ``radius`` not
+        positive, unknown ``estimator``, or ``rng`` neither a seed nor a
+        generator.
 
     Examples
     --------
@@ -605,10 +647,14 @@ class ModelFreeInnerRun:
     iterations : int
         Updates applied (fewer than asked if a step left the set).
     update, estimator : str
+        The options the run used (``"pg"``/``"npg"``,
+        ``"paper"``/``"two-point"``).
     alpha : float
         The step size used.
     n_samples, horizon : int
+        Perturbations per estimate and rollout length used.
     radius : float
+        The smoothing radius used.
     rollouts : int
         Trajectories simulated.
     K_history : list of ndarray
@@ -655,10 +701,13 @@ def model_free_inner(game: ZeroSumLQGame, L: Any, K0: Any, *, update: str = "npg
     Parameters
     ----------
     game : ZeroSumLQGame
+        The game (the simulator).
     L : array_like, shape (m2, d)
+        Player 2's fixed gain.
     K0 : array_like, shape (m1, d)
         ``(K0, L)`` must be stabilizing.
     update : {"pg", "npg"}, default "npg"
+        Gradient or natural-gradient update.
     alpha : float, optional
         Step size; default :data:`DEFAULT_ALPHA` (0.1 for ``npg``, 0.3 for
         ``pg``, sized for the paper's games).
@@ -679,6 +728,8 @@ def model_free_inner(game: ZeroSumLQGame, L: Any, K0: Any, *, update: str = "npg
     Returns
     -------
     ModelFreeInnerRun
+        The last stabilizing ``K`` and the run's record (``converged`` is
+        always ``False``).
 
     Raises
     ------
@@ -686,6 +737,8 @@ def model_free_inner(game: ZeroSumLQGame, L: Any, K0: Any, *, update: str = "npg
         If ``(K0, L)`` is not stabilizing.
     InvalidOptionError
         An option is out of range (the message names it).
+    InvalidPolicyError
+        ``K0`` or ``L`` has the wrong shape or a non-finite entry.
     """
     cfg = _inner_config(update, alpha, iterations, n_samples, radius, horizon, estimator,
                         names=("update", "alpha", "iterations", "n_samples", "radius"))
@@ -796,12 +849,15 @@ def estimate_nested_gradient_L(game: ZeroSumLQGame, L: Any, K0: Any, *, rng: Any
     Parameters
     ----------
     game : ZeroSumLQGame
+        The game (the simulator).
     L : array_like, shape (m2, d)
+        Player 2's gain at which the nested gradient is estimated.
     K0 : array_like, shape (m1, d)
         Warm start of every inner loop (e.g. ``K_hat(L)``); every
         ``(K0, L_i)`` must be stabilizing.
     rng : numpy.random.Generator or int
-        All sampling draws from it; an int is a seed.
+        All sampling draws from it; an int is a seed (keyword-only,
+        required).
     n_samples : int, default 40
         ``m``, the number of perturbations ``V_i``.
     horizon : int, default 100
@@ -816,6 +872,7 @@ def estimate_nested_gradient_L(game: ZeroSumLQGame, L: Any, K0: Any, *, rng: Any
         against ``inner_iterations`` inner estimates for the ``K_hat(L_i)``,
         so several are cheap; they reduce the initial-state noise of ``C_i``.
     inner_update : {"pg", "npg"}, default "npg"
+        The update of the inner loops.
     inner_alpha : float, optional
         Inner step size; default :data:`DEFAULT_ALPHA`.
     inner_iterations : int, default 3
@@ -835,6 +892,11 @@ def estimate_nested_gradient_L(game: ZeroSumLQGame, L: Any, K0: Any, *, rng: Any
     NotStabilizingError
         If some ``(K0, L_i)`` is not stabilizing (the inner loops cannot
         start).
+    InvalidPolicyError
+        ``K0`` or ``L`` has the wrong shape or a non-finite entry.
+    InvalidOptionError
+        An option is out of range (the message names it), or ``rng`` is
+        neither a seed nor a generator.
     """
     K, L = validate_policy(game, K0, L)
     _check_sampling(n_samples, horizon, radius)
@@ -899,7 +961,10 @@ def model_free_nested(
     Parameters
     ----------
     game : ZeroSumLQGame
+        The game (the simulator; the model is used only as described
+        above).
     update : {"pg", "npg"}, default "npg"
+        Gradient or natural-gradient update, outer and inner.
     eta : float, optional
         Outer step size; default :data:`DEFAULT_ETA` (0.25 for ``npg``,
         0.35 for ``pg``, sized for the paper's games).
@@ -929,22 +994,25 @@ def model_free_nested(
     zeta : float, optional
         Default :func:`lqverify.projections.default_zeta`; ``L0`` must lie
         in ``Omega`` when the projection is on.
-    L0, K0 : array_like, optional
-        The initial pair; default
-        :func:`lqverify.generators.random_initial_pair` drawn from ``seed``
+    L0 : array_like, shape (m2, d), or None, default None
+        Player 2's initial gain; ``None`` draws the pair with
+        :func:`lqverify.generators.random_initial_pair` from ``seed``
         (the same pair as :func:`lqverify.algorithms.nested_gradient` with
         the same integer seed; it is built with the model, as an
         initialization, not as part of the algorithm).
+    K0 : array_like, shape (m1, d), or None, default None
+        Player 1's initial gain (the start of the first inner loop);
+        ``None`` draws it likewise.
     seed : int or numpy.random.Generator, default 0
         Seeds the initial pair (when drawn) and then all sampling.
     estimator : {"paper", "two-point"}, default "two-point"
         See :func:`estimate_gradient_K`.  The paper's one-point estimate
         needs several thousand times more samples for the same accuracy
         (docs/model_free.md).
-    callback : callable, optional
+    callback : callable or None, default None
         ``callback(t, row)`` after each recorded history row.
-    solution : GameSolution, optional
-        The exact solution for the distances; computed if not given.
+    solution : GameSolution or None, default None
+        The exact solution for the distances; computed if ``None``.
 
     Returns
     -------
@@ -964,6 +1032,20 @@ def model_free_nested(
         the last row, from which no step is taken); ``inner_iterations`` is
         ``inner_iterations``.  ``options["rollouts"]`` counts the simulated
         trajectories.
+
+    Raises
+    ------
+    InvalidOptionError
+        An option is out of range (the message names it), ``projection``
+        is not a bool, or ``seed`` is neither a seed nor a generator.
+    InvalidPolicyError
+        ``K0`` or ``L0`` has the wrong shape or a non-finite entry.
+    AlgorithmError
+        ``(K0, L0)`` is not stabilizing, or with the projection no default
+        ``zeta`` exists or ``L0`` is not in ``Omega``.
+    InnerProblemError
+        ``K0`` or ``L0`` is ``None`` and the inner problem at the drawn
+        ``L0`` has no stabilizing solution.
 
     Examples
     --------

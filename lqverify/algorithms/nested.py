@@ -64,6 +64,21 @@ def default_eta_nested(update: str, ev0: PolicyEvaluation, W0: np.ndarray) -> fl
     steps conservative relative to Gauss-Newton (as the paper's step-size
     conditions ``equ:stepsz_cond_*`` are), so the ordering of speed
     GN < NPG < PG is a property of the methods, not of tuning.
+
+    Parameters
+    ----------
+    update : {"pg", "npg", "gn"}
+        The outer update (not checked: anything but ``"gn"`` and ``"npg"``
+        is treated as ``"pg"``).
+    ev0 : PolicyEvaluation
+        Policy evaluation at ``(K(L_0), L_0)`` (its ``Sigma`` is used).
+    W0 : ndarray, shape (m2, m2)
+        ``W_{L_0}`` (``eq:define_wll``).
+
+    Returns
+    -------
+    float
+        The step size ``eta``.
     """
     if update == "gn":
         return 0.5
@@ -136,46 +151,86 @@ def nested_gradient(
     Parameters
     ----------
     game : ZeroSumLQGame
+        The game.
     update : {"pg", "npg", "gn"}, default "gn"
         Outer update: nested gradient, natural nested gradient, Gauss-Newton.
-    eta : float, optional
-        Outer step size; default :func:`default_eta_nested`.
+    eta : float or None, default None
+        Outer step size, positive; ``None`` uses :func:`default_eta_nested`.
     inner : {"exact", "pg", "npg", "gn"}, default "exact"
         How ``K(L_t)`` is found: the inner Riccati equation, or the inner
         policy-optimization loop (:func:`lqverify.algorithms.inner.run_inner`)
         warm-started from the previous ``K``.
-    inner_alpha, inner_tol, inner_max_iter
-        Options of the inner loop.
+    inner_alpha : float or None, default None
+        Step size of an iterative inner loop (``alpha`` of
+        :func:`lqverify.algorithms.inner.run_inner`); ``None`` uses its
+        default.  Ignored by ``inner="exact"``.
+    inner_tol : float, default 1e-13
+        Stationarity tolerance of an iterative inner loop; one that stops
+        without reaching it ends the run (``status="inner_not_converged"``).
+    inner_max_iter : int, default 100000
+        Iteration cap of an iterative inner loop.
     projection : bool, default False
         Project onto ``Omega`` with the projection matching ``update``
         (``P^GD``, ``P^NG``, ``P^GN``).  The paper's experiments ran without.
-    zeta : float, optional
-        ``Omega``'s margin; default
+    zeta : float or None, default None
+        ``Omega``'s margin; ``None`` uses
         :func:`lqverify.projections.default_zeta`, ``lambda_min(Q - L*^T Rv L*) / 2``
         (none when Assumption 1 (ii) fails).  ``L0`` must lie in
-        ``Omega`` when the projection is on.
-    K0, L0 : array_like, optional
-        The initial pair (``K0`` starts an iterative inner loop); default
-        :func:`lqverify.generators.random_initial_pair` from ``seed``.
-    seed : int, default 0
+        ``Omega`` when the projection is on.  Used only with
+        ``projection=True``.
+    K0 : array_like, shape (m1, d), or None, default None
+        Player 1's initial gain (it starts an iterative inner loop);
+        ``None`` draws it with :func:`lqverify.generators.random_initial_pair`
+        from ``seed``.
+    L0 : array_like, shape (m2, d), or None, default None
+        Player 2's initial gain; ``None`` draws it likewise.
+    seed : int or None, default 0
+        Seed of the random initial pair (used only when ``K0`` or ``L0``
+        is ``None``).
     tol : float, default 1e-11
         Stop when the relative stationarity of ``L_t``,
         ``||F|| / (||(-Rv + C^T P C) L|| + ||C^T P (A - B K)||)``, is ``<= tol``.
     max_iter : int, default 5000
+        The most outer iterations.
     backtracking : bool, default False
         Halve the step (up to 30 times per iteration, starting from the
         last accepted step) until the inner problem at
         the next iterate is solvable and ``C~`` rises by at least ``1e-4``
         times the first-order prediction (Armijo).  Beyond
         the paper; the fixed-step update is the default.
-    solution : GameSolution, optional
-        The exact solution for distances; computed if not given.
-    callback : callable, optional
-        ``callback(t, row)`` after each iteration.
+    solution : GameSolution or None, default None
+        The exact solution for distances; computed if ``None`` (distances
+        are not reported if the game has none).
+    callback : callable or None, default None
+        ``callback(t, row)`` after each iteration, with the history row
+        just recorded.
 
     Returns
     -------
     RunResult
+        ``method="nested"``; a run that fails after its start ends with a
+        status (``"inner_problem_failed"``, ``"inner_not_converged"``,
+        ``"diverged"``, ``"max_iterations"``) instead of raising.
+
+    Raises
+    ------
+    InvalidOptionError
+        Unknown ``update`` or ``inner``; a step size, ``zeta`` or a
+        tolerance not positive; ``max_iter`` or ``inner_max_iter`` not a
+        positive integer.
+    InvalidPolicyError
+        ``K0`` or ``L0`` has the wrong shape or a non-finite entry.
+    AlgorithmError
+        The run cannot start: ``(K0, L0)`` is not stabilizing, the inner
+        problem at ``L0`` cannot be solved (or an iterative inner loop
+        does not converge there), or with the projection no default
+        ``zeta`` exists or ``L0`` is not in ``Omega``.
+    InnerProblemError
+        ``K0`` or ``L0`` is ``None`` and the inner problem at the drawn
+        ``L0`` has no stabilizing solution.
+    NotStabilizingError
+        ``update="gn"`` and ``W_L`` at an iterate is not positive definite
+        (the Gauss-Newton direction is undefined there).
     """
     check_choice("update", update, UPDATES)
     check_choice("inner", inner, INNER_SOLVERS)

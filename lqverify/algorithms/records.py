@@ -27,7 +27,30 @@ HISTORY_FIELDS = (
 class History:
     """Per-iteration lists, appended by the algorithms (one entry per outer
     iteration ``t = 0, 1, ...``; entry ``t`` describes the iterate ``L_t``
-    and the step taken from it)."""
+    and the step taken from it).
+
+    Attributes
+    ----------
+    cost : list of float
+        ``C(K(L_t), L_t)`` (nested) or ``C(K_t, L_t)`` (AG, GDA).
+    grad_mapping_sq : list of float
+        ``||(L_{t+1} - L_t) / (2 eta)||_F^2`` (``equ:def_check_G`` for the
+        update used).
+    nested_grad_sq : list of float
+        ``||grad_L C~(L_t)||_F^2`` (nested) or ``||grad_L C(K_t, L_t)||_F^2``.
+    grad_K_sq : list of float
+        ``||grad_K C(K_t, L_t)||_F^2`` (0 for an exact inner solve).
+    lambda_min_QL : list of float
+        ``lambda_min(Q - L_t^T Rv L_t)``.
+    projection_active : list of bool
+        Whether the projection moved ``L``.
+    inner_iterations : list of int
+        Inner-loop iterations spent at step ``t``.
+    eta : list of float
+        The step size used at step ``t`` (changes only with backtracking).
+    elapsed : list of float
+        Seconds since the start of the run.
+    """
 
     cost: list[float] = field(default_factory=list)
     grad_mapping_sq: list[float] = field(default_factory=list)
@@ -40,7 +63,19 @@ class History:
     elapsed: list[float] = field(default_factory=list)
 
     def append(self, **row: Any) -> None:
-        """Append one iteration; every field must be given."""
+        """Append one iteration; every field must be given.
+
+        Parameters
+        ----------
+        **row
+            One value per name of :data:`HISTORY_FIELDS` (extra keys are
+            ignored).
+
+        Raises
+        ------
+        TypeError
+            A field of :data:`HISTORY_FIELDS` is missing.
+        """
         missing = set(HISTORY_FIELDS) - set(row)
         if missing:
             raise TypeError(f"history row is missing {sorted(missing)}")
@@ -51,7 +86,14 @@ class History:
         return len(self.cost)
 
     def as_dict(self) -> dict[str, list]:
-        """JSON-ready lists."""
+        """JSON-ready lists.
+
+        Returns
+        -------
+        dict of str to list
+            One list per name of :data:`HISTORY_FIELDS`, with numpy scalars
+            converted to Python numbers.
+        """
         return {k: [v.item() if isinstance(v, np.generic) else v for v in getattr(self, k)]
                 for k in HISTORY_FIELDS}
 
@@ -92,6 +134,7 @@ class RunResult:
     failed_at : dict or None
         For a failed run: the iterate ``{"K", "L"}`` that left the set.
     history : History
+        The per-iteration record.
     options : dict
         Every option the run used (step sizes, tolerances, seed, ...).
     elapsed : float
@@ -117,7 +160,14 @@ class RunResult:
     elapsed: float
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready form: the result, its options and its history."""
+        """JSON-ready form: the result, its options and its history.
+
+        Returns
+        -------
+        dict
+            Every attribute, with arrays as nested lists and ``history`` as
+            :meth:`History.as_dict`.
+        """
         return {
             "method": self.method,
             "update": self.update,

@@ -52,6 +52,21 @@ def default_eta_game(game: ZeroSumLQGame, ev0: PolicyEvaluation, update: str) ->
 
     ``gn``: ``1/2`` (player 2's policy-iteration step).  ``npg``:
     ``1 / (4 ||Rv - C^T P_0 C||)``; ``pg``: that divided by ``||Sigma_0||``.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    ev0 : PolicyEvaluation
+        Policy evaluation at the initial pair (``P_0``, ``Sigma_0``).
+    update : {"pg", "npg", "gn"}
+        The update (not checked: anything but ``"gn"`` and ``"npg"`` is
+        treated as ``"pg"``).
+
+    Returns
+    -------
+    float
+        The step size ``eta``.
     """
     if update == "gn":
         return 0.5
@@ -180,22 +195,37 @@ def alternating_gradient(
     Parameters
     ----------
     game : ZeroSumLQGame
+        The game.
     update : {"pg", "npg", "gn"}, default "gn"
-    alpha : float, optional
-        Player 1's step size; default
+        The update of both players: gradient, natural gradient or
+        Gauss-Newton (see :mod:`lqverify.algorithms._steps`).
+    alpha : float or None, default None
+        Player 1's step size, positive; ``None`` uses
         :func:`lqverify.algorithms.inner.default_alpha` at ``(K0, L0)``.
-    eta : float, optional
-        Player 2's step size; default :func:`default_eta_game`.
+    eta : float or None, default None
+        Player 2's step size, positive; ``None`` uses
+        :func:`default_eta_game`.
     inner_steps : int, default 5
         Player-1 updates per outer step (the paper's ``T``-calligraphic).
-    K0, L0 : array_like, optional
-        Stabilizing initial pair; default random from ``seed``.
-    seed : int, default 0
+    K0 : array_like, shape (m1, d), or None, default None
+        Player 1's initial gain; ``None`` draws it with
+        :func:`lqverify.generators.random_initial_pair` from ``seed``.
+    L0 : array_like, shape (m2, d), or None, default None
+        Player 2's initial gain; ``None`` draws it likewise.  ``(K0, L0)``
+        must be stabilizing.
+    seed : int or None, default 0
+        Seed of the random initial pair (used only when ``K0`` or ``L0``
+        is ``None``).
     tol : float, default 1e-11
         Stop when both players' relative stationarity is ``<= tol``.
     max_iter : int, default 20000
-    solution : GameSolution, optional
-    callback : callable, optional
+        The most outer iterations.
+    solution : GameSolution or None, default None
+        The exact solution for distances; computed if ``None`` (distances
+        are not reported if the game has none).
+    callback : callable or None, default None
+        ``callback(t, row)`` after each iteration, with the history row
+        just recorded.
     backtracking : bool, default True
         The safe adaptive step: when a step leaves the stabilizing set (or
         its cost is not finite), both step sizes are halved, for the rest
@@ -208,8 +238,25 @@ def alternating_gradient(
     Returns
     -------
     RunResult
-        ``status`` ``"converged"``, ``"max_iterations"``, ``"diverged"`` or
-        ``"left_stabilizing_set"``.
+        ``method="alternating"``; ``status`` ``"converged"``,
+        ``"max_iterations"``, ``"diverged"`` or ``"left_stabilizing_set"``.
+
+    Raises
+    ------
+    InvalidOptionError
+        Unknown ``update``; ``alpha``, ``eta`` or ``tol`` not positive;
+        ``max_iter`` or ``inner_steps`` not a positive integer.
+    InvalidPolicyError
+        ``K0`` or ``L0`` has the wrong shape or a non-finite entry.
+    AlgorithmError
+        ``(K0, L0)`` is not stabilizing.
+    InnerProblemError
+        ``K0`` or ``L0`` is ``None`` and the inner problem at the drawn
+        ``L0`` has no stabilizing solution.
+    NotStabilizingError
+        ``update="gn"`` and ``Rv - C^T P C`` is not positive definite at
+        the final iterate, where the recorded direction is computed
+        outside the backtracking.
     """
     _checks(update, alpha, eta, tol, max_iter)
     check_count("inner_steps", inner_steps)
@@ -236,8 +283,72 @@ def gradient_descent_ascent(
 ) -> RunResult:
     """Gradient-descent-ascent with simultaneous updates (``alg:GDA``).
 
-    Parameters and result as for :func:`alternating_gradient` (without
-    ``inner_steps``), including the safe adaptive step ``backtracking``.
+    Both players step from ``(K_t, L_t)``; otherwise as
+    :func:`alternating_gradient` (without ``inner_steps``).
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    update : {"pg", "npg", "gn"}, default "gn"
+        The update of both players: gradient, natural gradient or
+        Gauss-Newton (see :mod:`lqverify.algorithms._steps`).
+    alpha : float or None, default None
+        Player 1's step size, positive; ``None`` uses
+        :func:`lqverify.algorithms.inner.default_alpha` at ``(K0, L0)``.
+    eta : float or None, default None
+        Player 2's step size, positive; ``None`` uses
+        :func:`default_eta_game`.
+    K0 : array_like, shape (m1, d), or None, default None
+        Player 1's initial gain; ``None`` draws it with
+        :func:`lqverify.generators.random_initial_pair` from ``seed``.
+    L0 : array_like, shape (m2, d), or None, default None
+        Player 2's initial gain; ``None`` draws it likewise.  ``(K0, L0)``
+        must be stabilizing.
+    seed : int or None, default 0
+        Seed of the random initial pair (used only when ``K0`` or ``L0``
+        is ``None``).
+    tol : float, default 1e-11
+        Stop when both players' relative stationarity is ``<= tol``.
+    max_iter : int, default 20000
+        The most outer iterations.
+    solution : GameSolution or None, default None
+        The exact solution for distances; computed if ``None`` (distances
+        are not reported if the game has none).
+    callback : callable or None, default None
+        ``callback(t, row)`` after each iteration, with the history row
+        just recorded.
+    backtracking : bool, default True
+        The safe adaptive step: when a step leaves the stabilizing set (or
+        its cost is not finite), both step sizes are halved, for the rest
+        of the run, and the step is retried (at most :data:`MAX_HALVINGS`
+        times); the final sizes and the number of halvings are in
+        ``options``.  A step that stays stabilizing is never changed, so
+        runs that converge with fixed steps are identical.  ``False``: the
+        paper's fixed steps (status ``left_stabilizing_set`` at once).
+
+    Returns
+    -------
+    RunResult
+        ``method="gda"``; ``status`` ``"converged"``, ``"max_iterations"``,
+        ``"diverged"`` or ``"left_stabilizing_set"``.
+
+    Raises
+    ------
+    InvalidOptionError
+        Unknown ``update``; ``alpha``, ``eta`` or ``tol`` not positive;
+        ``max_iter`` not a positive integer.
+    InvalidPolicyError
+        ``K0`` or ``L0`` has the wrong shape or a non-finite entry.
+    AlgorithmError
+        ``(K0, L0)`` is not stabilizing.
+    InnerProblemError
+        ``K0`` or ``L0`` is ``None`` and the inner problem at the drawn
+        ``L0`` has no stabilizing solution.
+    NotStabilizingError
+        ``update="gn"`` and ``Rv - C^T P C`` is not positive definite at
+        the final iterate, where the recorded direction is computed
+        outside the backtracking.
     """
     _checks(update, alpha, eta, tol, max_iter)
     return _run(game, method="gda", update=update, alpha=alpha, eta=eta, inner_steps=1,
