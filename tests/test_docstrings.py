@@ -272,13 +272,15 @@ def check_parameters(params: list[inspect.Parameter], sections: dict[str, list[s
     outside ``__init__``).
     """
     problems = []
-    documented: dict[str, tuple[str, Entry]] = {}
+    # name -> [(section, entry)]; a class may document a constructor
+    # parameter in Parameters and the attribute it becomes in Attributes.
+    documented: dict[str, list[tuple[str, Entry]]] = {}
     for title in allowed_sections:
         for entry in parse_entries(sections.get(title, [])):
             for name in entry.names:
-                if name in documented:
-                    problems.append(f"{name!r} is documented twice")
-                documented[name] = (title, entry)
+                if any(t == title for t, _ in documented.get(name, [])):
+                    problems.append(f"{name!r} is documented twice in {title}")
+                documented.setdefault(name, []).append((title, entry))
     wanted = {}
     for p in params:
         if p.name in ("self", "cls") and p.kind is p.POSITIONAL_OR_KEYWORD:
@@ -292,23 +294,27 @@ def check_parameters(params: list[inspect.Parameter], sections: dict[str, list[s
     for name in required_extra:
         if name not in documented and name not in wanted:
             problems.append(f"field {name!r} is not documented in {' or '.join(allowed_sections)}")
-    for name, (title, entry) in documented.items():
+    for name, places in documented.items():
         p = wanted.get(name)
-        if p is None:
-            if title == "Attributes" and (name in extra_known or name in required_extra):
+        for title, entry in places:
+            if p is None:
+                if title == "Attributes" and (name in extra_known or name in required_extra):
+                    continue
+                hint = ""
+                if ":" in entry.header and " : " not in entry.header:
+                    hint = " (numpydoc wants 'name : type', with spaces around the colon)"
+                problems.append(f"{title} documents {name!r}, which is not a parameter{hint}")
                 continue
-            hint = ""
-            if ":" in entry.header and " : " not in entry.header:
-                hint = " (numpydoc wants 'name : type', with spaces around the colon)"
-            problems.append(f"{title} documents {name!r}, which is not a parameter{hint}")
-            continue
-        if not entry.type and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD):
-            # numpydoc lets ``*args`` and ``**kwargs`` go without a type
-            problems.append(f"{name!r} has no type (numpydoc: 'name : type')")
-        if not entry.description.strip():
-            problems.append(f"{name!r} has no description")
-        if p.default is not inspect.Parameter.empty and title != "Attributes" and \
-                "default" not in (entry.type + " " + entry.description).lower():
+            if not entry.type and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD):
+                # numpydoc lets ``*args`` and ``**kwargs`` go without a type
+                problems.append(f"{name!r} has no type (numpydoc: 'name : type')")
+            if not entry.description.strip():
+                problems.append(f"{name!r} has no description")
+        # The default is stated where the parameter is documented as one
+        # (an Attributes entry describes the attribute, not the argument).
+        as_param = [e for t, e in places if t != "Attributes"]
+        if p is not None and as_param and p.default is not inspect.Parameter.empty and \
+                not any("default" in (e.type + " " + e.description).lower() for e in as_param):
             problems.append(f"{name!r} has a default ({p.default!r}) that its entry does not state")
     return problems
 
@@ -660,3 +666,40 @@ def test_checker_rejects_an_undocumented_default():
 def test_checker_rejects_an_undocumented_dataclass_field_and_method():
     assert any("parameter 'b' is not documented" in p for p in check_class(_Record))
     assert check_member(_Record.total) == ["no docstring"]
+
+
+class _Error(Exception):
+    """An error.
+
+    Parameters
+    ----------
+    message : str
+        The message.
+    where : str or None, default None
+        Where it happened.
+
+    Attributes
+    ----------
+    where : str or None
+        Where it happened.
+    """
+
+    def __init__(self, message, *, where=None):
+        super().__init__(message)
+        self.where = where
+
+
+def test_checker_accepts_a_parameter_that_is_also_an_attribute():
+    assert check_class(_Error) == []
+    doc = inspect.cleandoc(_Error.__doc__).replace(
+        "where : str or None, default None", "where : str or None")
+    sections, _ = parse_sections(doc)
+    params = list(inspect.signature(_Error.__init__).parameters.values())[1:]
+    assert check_parameters(params, sections, CLASS_PARAMETER_SECTIONS,
+                            extra_known=frozenset({"where"})) == [
+        "'where' has a default (None) that its entry does not state"]
+    twice = doc.replace("Attributes\n----------", "").replace("\nwhere : str or None\n    Where",
+                                                               "\nwhere : str\n    Where", 1)
+    sections, _ = parse_sections(twice)
+    assert "'where' is documented twice in Parameters" in check_parameters(
+        params, sections, CLASS_PARAMETER_SECTIONS)
