@@ -658,7 +658,33 @@ def _run_capturing_warnings(args: argparse.Namespace, prefix: str) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; return the exit code."""
+    """Run the CLI; return the exit code.
+
+    Every error is printed as one line on stderr (``lqverify COMMAND:
+    ...``), never as a traceback, and becomes the exit code.
+
+    Parameters
+    ----------
+    argv : sequence of str or None, default None
+        The arguments after the program name; ``None`` reads
+        ``sys.argv[1:]`` (argparse's default).
+
+    Returns
+    -------
+    int
+        :data:`EXIT_OK` (0); :data:`EXIT_FAILS` (1) when the game fails a
+        requirement of the command; :data:`EXIT_USAGE` (2) for bad input
+        or usage (a ``ValueError`` subclass of
+        :class:`~lqverify.errors.LQVerifyError`, or an ``OSError``);
+        :data:`EXIT_INTERNAL` (3) for any other exception (a bug); 130
+        when interrupted; 141 when stdout is a closed pipe.
+
+    Raises
+    ------
+    SystemExit
+        For ``--help`` and ``--version``, which argparse answers by
+        printing and exiting with status 0.
+    """
     parser = build_parser()
     # One message style: every error is one line "lqverify COMMAND: ...".
     prefix = "lqverify:"

@@ -50,7 +50,20 @@ class InvalidOptionError(LQVerifyError, ValueError):
 class NotStabilizingError(LQVerifyError, ArithmeticError):
     """The closed loop ``A - B K - C L`` has spectral radius ``>= 1``, so the
     cost ``C(K, L)`` is infinite and ``P_{K,L}``, ``Sigma_{K,L}`` do not
-    exist."""
+    exist.
+
+    Parameters
+    ----------
+    message : str
+        What is not stabilizing, and by how much.
+    spectral_radius : float or None, default None
+        ``rho(A - B K - C L)`` when known (keyword-only).
+
+    Attributes
+    ----------
+    spectral_radius : float or None
+        The spectral radius given, or ``None``.
+    """
 
     def __init__(self, message: str, *, spectral_radius: float | None = None):
         super().__init__(message)

@@ -64,6 +64,13 @@ class CertificateFormatError(_LQVerifyError, ValueError):
     :class:`~lqverify.certificates.checker.VerificationReport` with
     ``valid=False``, exit 1).
 
+    Parameters
+    ----------
+    message : str
+        What is wrong, naming the field.
+    path : str or None, default None
+        The field path the problem is in (keyword-only).
+
     Attributes
     ----------
     path : str or None
@@ -81,6 +88,15 @@ class CertificateLimitError(CertificateFormatError):
     ``max_digits``.  It is not a judgement of the certificate, which was
     not checked; the message says which limit and how to raise it.  A
     :class:`CertificateFormatError` (exit status 2).
+
+    Parameters
+    ----------
+    message : str
+        Which limit was exceeded and how to raise it.
+    limit : str
+        The limit's name (keyword-only, required).
+    path : str or None, default None
+        The field path, if known (keyword-only).
 
     Attributes
     ----------
