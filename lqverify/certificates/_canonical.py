@@ -61,6 +61,26 @@ def canonical_value(value: Any, path: str = "value") -> Any:
     Lists of lists become canonical matrices, lists of numbers canonical
     vectors, numbers (including number strings) canonical number strings,
     other strings stay, objects are mapped key by key.
+
+    Parameters
+    ----------
+    value : object
+        A JSON-like value (mapping, list, number or string).
+    path : str, default "value"
+        Its field path, used in error messages.
+
+    Returns
+    -------
+    object
+        Its canonical form: ``{"shape": [r, c], "entries": [...]}`` for a
+        matrix, ``{"shape": [n], "entries": [...]}`` for a vector, a
+        canonical number string, a plain string, or a dict of those.
+
+    Raises
+    ------
+    CertificateFormatError
+        A non-string object key, an empty list, ragged rows, a vector with
+        non-number entries, or an entry that is not a certificate number.
     """
     if isinstance(value, Mapping):
         out = {}
@@ -87,7 +107,27 @@ def canonical_value(value: Any, path: str = "value") -> Any:
 
 
 def canonical_json(obj: Any) -> str:
-    """``json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=True)``."""
+    """``json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=True)``.
+
+    Also with ``allow_nan=False``.
+
+    Parameters
+    ----------
+    obj : object
+        A JSON-serializable value (normally a canonical value).
+
+    Returns
+    -------
+    str
+        The canonical JSON text (ASCII, sorted keys, no spaces).
+
+    Raises
+    ------
+    ValueError
+        ``obj`` contains a NaN or an infinity.
+    TypeError
+        ``obj`` contains a value ``json`` cannot serialize.
+    """
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False)
 
 
@@ -108,6 +148,12 @@ def game_fingerprint(game: Mapping[str, Any]) -> str:
     -------
     str
         64 lowercase hex digits.
+
+    Raises
+    ------
+    CertificateFormatError
+        ``game`` is not an object with exactly those keys, or a matrix is
+        malformed.
     """
     if not isinstance(game, Mapping):
         raise _fail(f"game must be an object; found {_describe(game)}", "game")
@@ -125,6 +171,26 @@ def content_fingerprint(cert: Mapping[str, Any], *, game_sha256: str | None = No
     from the certificate), so this needs only ``claim``, ``game``,
     ``parameters`` and ``witness``; a caller that has just computed it
     passes it as ``game_sha256``.
+
+    Parameters
+    ----------
+    cert : mapping
+        The certificate (``claim``, ``game``, ``parameters``, ``witness``
+        are read).
+    game_sha256 : str or None, default None
+        The game's fingerprint when the caller has it; ``None`` computes
+        it with :func:`game_fingerprint`.
+
+    Returns
+    -------
+    str
+        64 lowercase hex digits.
+
+    Raises
+    ------
+    CertificateFormatError
+        ``claim`` is not a string, ``parameters`` or ``witness`` is not an
+        object, or the game or a value is malformed.
     """
     claim = cert.get("claim")
     if not isinstance(claim, str):
@@ -222,7 +288,30 @@ def dumps_certificate(cert: Mapping[str, Any], *, indent: int | None = 1,
     strings and numpy values plain lists/numbers; floats stay JSON floats
     (exact: ``json`` writes ``repr``, which round-trips); an integer over
     Python's int-to-str limit (4,300 digits) becomes its exact decimal
-    string.  ``limits`` as for :func:`seal`.
+    string.
+
+    Parameters
+    ----------
+    cert : mapping
+        A sealed certificate (see :func:`seal`).
+    indent : int or None, default 1
+        Passed to :func:`json.dumps` (``None``: one line).
+    limits : CheckerLimits or None, default None
+        The limits the validation applies, as for :func:`seal`; ``None``
+        is :data:`DEFAULT_LIMITS`.
+
+    Returns
+    -------
+    str
+        The JSON text, ending with a newline.
+
+    Raises
+    ------
+    CertificateFormatError
+        The certificate does not parse (:class:`CertificateLimitError` if
+        it is beyond ``limits``).
+    TypeError
+        A value of a type that cannot be encoded.
     """
     from .format import parse_certificate  # format imports this module
 

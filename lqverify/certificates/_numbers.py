@@ -253,12 +253,13 @@ def to_fraction(x: Any, *, path: str = "value") -> Fraction:
         ``numpy.int64`` and ``numpy.float32`` convert exactly).  A float
         means its exact binary64 value.  Strings follow the grammar of the
         module docstring.
-    path : str, keyword-only
-        The field path used in error messages.
+    path : str, default "value"
+        The field path used in error messages (keyword-only).
 
     Returns
     -------
     Fraction
+        The exact value.
 
     Raises
     ------
@@ -288,6 +289,22 @@ def canonical_number(x: Any) -> str:
     when the denominator is 1 (any size: large integers are written by
     FLINT, without Python's int-to-str digit limit).
 
+    Parameters
+    ----------
+    x : int, float, str, Fraction, fmpq, fmpz, Decimal or numbers.Real
+        A certificate number, as for :func:`to_fraction`.
+
+    Returns
+    -------
+    str
+        The canonical text (``-0.0`` is ``"0"``).
+
+    Raises
+    ------
+    CertificateFormatError
+        For a boolean, ``None``, a non-finite float, a malformed string or
+        any other type (the field path in the message is ``"value"``).
+
     Examples
     --------
     >>> canonical_number(0.75), canonical_number("6/3"), canonical_number(-0.0)
@@ -306,6 +323,22 @@ def encode_number(x: Any) -> str:
     A float is encoded as its exact binary64 value, so writing
     ``encode_number(x)`` loses nothing; writing the float itself as a JSON
     number is equally exact and more readable.
+
+    Parameters
+    ----------
+    x : int, float, str, Fraction, fmpq, fmpz, Decimal or numbers.Real
+        A certificate number, as for :func:`to_fraction`.
+
+    Returns
+    -------
+    str
+        :func:`canonical_number` of ``x``.
+
+    Raises
+    ------
+    CertificateFormatError
+        For a boolean, ``None``, a non-finite float, a malformed string or
+        any other type (the field path in the message is ``"value"``).
     """
     return canonical_number(x)
 
@@ -313,6 +346,23 @@ def encode_number(x: Any) -> str:
 def encode_matrix(rows: Any) -> list[list[str]]:
     """Encode a matrix (a sequence of rows, or a 2-D array) as rows of
     exact ``"p/q"`` strings.
+
+    Parameters
+    ----------
+    rows : sequence of sequence of numbers, or ndarray
+        The matrix; each entry is a certificate number (see
+        :func:`to_fraction`).
+
+    Returns
+    -------
+    list of list of str
+        :func:`encode_number` of each entry.
+
+    Raises
+    ------
+    CertificateFormatError
+        For a boolean, ``None``, a non-finite float, a malformed string or
+        any other type (the field path in the message is ``"value"``).
 
     Examples
     --------
@@ -323,7 +373,24 @@ def encode_matrix(rows: Any) -> list[list[str]]:
 
 
 def encode_vector(entries: Any) -> list[str]:
-    """Encode a vector (a sequence or 1-D array) as exact ``"p/q"`` strings."""
+    """Encode a vector (a sequence or 1-D array) as exact ``"p/q"`` strings.
+
+    Parameters
+    ----------
+    entries : sequence of numbers, or ndarray
+        The entries; each is a certificate number (see :func:`to_fraction`).
+
+    Returns
+    -------
+    list of str
+        :func:`encode_number` of each entry.
+
+    Raises
+    ------
+    CertificateFormatError
+        For a boolean, ``None``, a non-finite float, a malformed string or
+        any other type (the field path in the message is ``"value"``).
+    """
     return [encode_number(x) for x in entries]
 
 

@@ -52,19 +52,53 @@ fmpq_mat = flint.fmpq_mat
 
 
 def to_exact(M: np.ndarray | Iterable) -> fmpq_mat:
-    """The binary64 matrix ``M`` as exact rationals."""
+    """The binary64 matrix ``M`` as exact rationals.
+
+    Parameters
+    ----------
+    M : array_like
+        A float matrix (a vector or scalar is made 2-D by
+        ``numpy.atleast_2d``).
+
+    Returns
+    -------
+    fmpq_mat
+        The exact binary64 values of the entries.
+    """
     M = np.atleast_2d(np.asarray(M, dtype=float))
     flat = [fmpq(*float(x).as_integer_ratio()) for x in M.ravel()]
     return fmpq_mat(M.shape[0], M.shape[1], flat)
 
 
 def to_float(M: fmpq_mat) -> np.ndarray:
-    """Nearest binary64 matrix (each entry correctly rounded)."""
+    """Nearest binary64 matrix (each entry correctly rounded).
+
+    Parameters
+    ----------
+    M : fmpq_mat
+        An exact matrix.
+
+    Returns
+    -------
+    ndarray
+        Each entry correctly rounded (``+-inf`` beyond the float range).
+    """
     return np.array([[exact.to_float(x) for x in row] for row in M.tolist()], dtype=float)
 
 
 def max_abs(M: fmpq_mat) -> fmpq:
-    """``max |m_ij|``, exactly."""
+    """``max |m_ij|``, exactly.
+
+    Parameters
+    ----------
+    M : fmpq_mat
+        An exact matrix.
+
+    Returns
+    -------
+    fmpq
+        The largest magnitude of an entry (``0`` for an empty matrix).
+    """
     best = fmpq(0)
     for x in M.entries():
         if abs(x) > best:
@@ -74,7 +108,20 @@ def max_abs(M: fmpq_mat) -> fmpq:
 
 def round_to(M: fmpq_mat, bits: int) -> fmpq_mat:
     """``M`` rounded entrywise to the dyadic grid ``2^-bits`` (keeps the
-    witnesses' integers small; the rounding is part of what is checked)."""
+    witnesses' integers small; the rounding is part of what is checked).
+
+    Parameters
+    ----------
+    M : fmpq_mat
+        An exact matrix.
+    bits : int
+        The grid is ``2^-bits`` (``bits >= 0``).
+
+    Returns
+    -------
+    fmpq_mat
+        Each entry rounded to the nearest grid point (ties upwards).
+    """
     scale = 1 << bits
     flat = []
     for x in M.entries():
@@ -88,7 +135,29 @@ def _sym(M: fmpq_mat) -> fmpq_mat:
 
 
 def gains(A: fmpq_mat, B: fmpq_mat, R: fmpq_mat, P: fmpq_mat) -> fmpq_mat:
-    """``F = (R + B^T P B)^-1 B^T P A``, exactly."""
+    """``F = (R + B^T P B)^-1 B^T P A``, exactly.
+
+    Parameters
+    ----------
+    A : fmpq_mat, shape (n, n)
+        The state matrix, exact.
+    B : fmpq_mat, shape (n, m)
+        The input matrix, exact.
+    R : fmpq_mat, shape (m, m)
+        The input weight, exact (possibly indefinite).
+    P : fmpq_mat, shape (n, n)
+        The Riccati iterate.
+
+    Returns
+    -------
+    fmpq_mat, shape (m, n)
+        The gain ``F``.
+
+    Raises
+    ------
+    ZeroDivisionError
+        ``R + B^T P B`` is singular (FLINT's ``inv``).
+    """
     Bt = B.transpose()
     return (R + Bt * P * B).inv() * (Bt * P * A)
 
@@ -96,7 +165,33 @@ def gains(A: fmpq_mat, B: fmpq_mat, R: fmpq_mat, P: fmpq_mat) -> fmpq_mat:
 def exact_dare_residual(A: fmpq_mat, B: fmpq_mat, Q: fmpq_mat, R: fmpq_mat,
                         P: fmpq_mat) -> tuple[fmpq_mat, fmpq_mat]:
     """``(R(P), F)``: the exact DARE residual of the module docstring and the
-    gain ``F`` at ``P``."""
+    gain ``F`` at ``P``.
+
+    Parameters
+    ----------
+    A : fmpq_mat, shape (n, n)
+        The state matrix, exact.
+    B : fmpq_mat, shape (n, m)
+        The input matrix, exact.
+    Q : fmpq_mat, shape (n, n)
+        The state weight, exact.
+    R : fmpq_mat, shape (m, m)
+        The input weight, exact (possibly indefinite).
+    P : fmpq_mat, shape (n, n)
+        The Riccati iterate.
+
+    Returns
+    -------
+    residual : fmpq_mat, shape (n, n)
+        ``R(P)``, symmetrized exactly.
+    F : fmpq_mat, shape (m, n)
+        The gain at ``P`` (:func:`gains`).
+
+    Raises
+    ------
+    ZeroDivisionError
+        ``R + B^T P B`` is singular.
+    """
     F = gains(A, B, R, P)
     At = A.transpose()
     PA = P * A
@@ -115,13 +210,16 @@ def refine_dare(A: fmpq_mat, B: fmpq_mat, Q: fmpq_mat, R: fmpq_mat, P0: np.ndarr
     ----------
     A, B, Q, R : fmpq_mat
         The equation's data, exact (e.g. :func:`to_exact` of binary64 data,
-        or a closed loop with a refined gain).
+        or a closed loop with a refined gain): state matrix, input matrix,
+        state weight, input weight.
     P0 : ndarray or fmpq_mat
         An approximate stabilizing solution (e.g. from :func:`lqverify.solve_gare`).
     rtol : float or Fraction
         The relative residual to reach (may be far below binary64's 1e-16).
-    max_steps : int
+    max_steps : int, default 30
         Newton steps allowed.
+    what : str, default "Riccati equation"
+        What the equation is, for the error message.
 
     Returns
     -------
@@ -172,5 +270,16 @@ def refine_dare(A: fmpq_mat, B: fmpq_mat, Q: fmpq_mat, R: fmpq_mat, P0: np.ndarr
 
 
 def rational_strings(M: fmpq_mat) -> list[list[str]]:
-    """Rows of ``"p/q"`` (or ``"p"``) strings: the certificate's exact form."""
+    """Rows of ``"p/q"`` (or ``"p"``) strings: the certificate's exact form.
+
+    Parameters
+    ----------
+    M : fmpq_mat
+        An exact matrix.
+
+    Returns
+    -------
+    list of list of str
+        :func:`lqverify.certificates.exact.rational_str` of each entry.
+    """
     return [[exact.rational_str(x) for x in row] for row in M.tolist()]

@@ -128,6 +128,21 @@ def to_fmpq(x: "fmpq | fmpz | Fraction | int") -> fmpq:
     Floats are deliberately not accepted here: the certificate parser
     (:func:`lqverify.certificates.format.to_fraction`) decides what a float
     means before anything reaches this module.
+
+    Parameters
+    ----------
+    x : fmpq, fmpz, Fraction or int
+        The rational (not a ``bool``, not a ``float``).
+
+    Returns
+    -------
+    fmpq
+        The same rational (``x`` itself when it is an ``fmpq``).
+
+    Raises
+    ------
+    TypeError
+        ``x`` is a ``bool``, a ``float`` or any other type.
     """
     if isinstance(x, fmpq):
         return x
@@ -141,12 +156,39 @@ def to_fmpq(x: "fmpq | fmpz | Fraction | int") -> fmpq:
 
 
 def fmpq_to_fraction(q: fmpq) -> Fraction:
-    """The same rational as a :class:`fractions.Fraction`."""
+    """The same rational as a :class:`fractions.Fraction`.
+
+    Parameters
+    ----------
+    q : fmpq
+        The rational.
+
+    Returns
+    -------
+    Fraction
+        ``Fraction(q.p, q.q)``.
+    """
     return Fraction(int(q.p), int(q.q))
 
 
 def rational_str(q: "fmpq | Fraction | int") -> str:
-    """Reduced ``"p/q"`` string of ``q``, or ``"p"`` when ``q`` is an integer."""
+    """Reduced ``"p/q"`` string of ``q``, or ``"p"`` when ``q`` is an integer.
+
+    Parameters
+    ----------
+    q : fmpq, Fraction or int
+        The rational (see :func:`to_fmpq`).
+
+    Returns
+    -------
+    str
+        ``"p/q"`` in lowest terms with ``q > 0``, or ``"p"``.
+
+    Raises
+    ------
+    TypeError
+        ``q`` is not an exact rational.
+    """
     q = to_fmpq(q)
     # FLINT's own conversion: no Python int-to-str digit limit, and fast.
     return str(q.p) if q.q == 1 else f"{q.p}/{q.q}"
@@ -154,7 +196,23 @@ def rational_str(q: "fmpq | Fraction | int") -> str:
 
 def to_float(q: "fmpq | Fraction | int") -> float:
     """Nearest float to ``q`` (correctly rounded); ``+-inf`` beyond the
-    float range."""
+    float range.
+
+    Parameters
+    ----------
+    q : fmpq, Fraction or int
+        The rational (see :func:`to_fmpq`).
+
+    Returns
+    -------
+    float
+        ``q`` correctly rounded, or ``inf``/``-inf`` when it overflows.
+
+    Raises
+    ------
+    TypeError
+        ``q`` is not an exact rational.
+    """
     q = to_fmpq(q)
     p, d = int(q.p), int(q.q)  # already reduced: no gcd (quadratic on long integers)
     try:
@@ -180,6 +238,12 @@ def sqrt_upper(q: "fmpq | Fraction | int") -> float:
     ----------
     q : fmpq, Fraction or int
         Non-negative.
+
+    Returns
+    -------
+    float
+        An upper bound on ``sqrt(q)`` (``0.0`` for ``q = 0``, ``inf``
+        beyond the float range).
 
     Raises
     ------
@@ -213,7 +277,25 @@ def sqrt_upper(q: "fmpq | Fraction | int") -> float:
 def matrix(rows: Sequence[Sequence["fmpq | Fraction | int"]], ncols: int | None = None) -> fmpq_mat:
     """Build an ``fmpq_mat`` from a list of rows of exact rationals.
 
-    ``ncols`` must be given when every row is empty (an ``r x 0`` matrix).
+    Parameters
+    ----------
+    rows : sequence of sequence of (fmpq, Fraction or int)
+        The rows, all of the same length.
+    ncols : int or None, default None
+        The number of columns; ``None`` takes the length of the first row.
+        It must be given when every row is empty (an ``r x 0`` matrix).
+
+    Returns
+    -------
+    fmpq_mat
+        The ``len(rows) x ncols`` matrix.
+
+    Raises
+    ------
+    ValueError
+        The rows do not all have ``ncols`` entries.
+    TypeError
+        An entry is not an exact rational.
     """
     r = len(rows)
     c = len(rows[0]) if r and ncols is None else (ncols or 0)
@@ -224,23 +306,85 @@ def matrix(rows: Sequence[Sequence["fmpq | Fraction | int"]], ncols: int | None 
 
 
 def column(entries: Iterable["fmpq | Fraction | int"]) -> fmpq_mat:
-    """An ``n x 1`` column vector."""
+    """An ``n x 1`` column vector.
+
+    Parameters
+    ----------
+    entries : iterable of (fmpq, Fraction or int)
+        The ``n`` entries.
+
+    Returns
+    -------
+    fmpq_mat
+        The column.
+
+    Raises
+    ------
+    TypeError
+        An entry is not an exact rational.
+    """
     flat = [to_fmpq(x) for x in entries]
     return fmpq_mat(len(flat), 1, flat)
 
 
 def identity(n: int) -> fmpq_mat:
-    """The ``n x n`` identity."""
+    """The ``n x n`` identity.
+
+    Parameters
+    ----------
+    n : int
+        The order.
+
+    Returns
+    -------
+    fmpq_mat
+        ``I_n``.
+    """
     return fmpq_mat(n, n, [1 if i == j else 0 for i in range(n) for j in range(n)])
 
 
 def zeros(r: int, c: int) -> fmpq_mat:
-    """The ``r x c`` zero matrix."""
+    """The ``r x c`` zero matrix.
+
+    Parameters
+    ----------
+    r : int
+        Rows.
+    c : int
+        Columns.
+
+    Returns
+    -------
+    fmpq_mat
+        The zero matrix.
+    """
     return fmpq_mat(r, c)
 
 
 def block(M11: fmpq_mat, M12: fmpq_mat, M21: fmpq_mat, M22: fmpq_mat) -> fmpq_mat:
-    """The ``2 x 2`` block matrix ``[[M11, M12], [M21, M22]]``."""
+    """The ``2 x 2`` block matrix ``[[M11, M12], [M21, M22]]``.
+
+    Parameters
+    ----------
+    M11 : fmpq_mat
+        Top-left block.
+    M12 : fmpq_mat
+        Top-right block, as many rows as ``M11``.
+    M21 : fmpq_mat
+        Bottom-left block, as many columns as ``M11``.
+    M22 : fmpq_mat
+        Bottom-right block, as many rows as ``M21`` and columns as ``M12``.
+
+    Returns
+    -------
+    fmpq_mat
+        The assembled matrix.
+
+    Raises
+    ------
+    ValueError
+        The blocks' shapes do not fit together.
+    """
     if M11.nrows() != M12.nrows() or M21.nrows() != M22.nrows():
         raise ValueError("block rows have unequal heights")
     if M11.ncols() != M21.ncols() or M12.ncols() != M22.ncols():
@@ -253,7 +397,23 @@ def block(M11: fmpq_mat, M12: fmpq_mat, M21: fmpq_mat, M22: fmpq_mat) -> fmpq_ma
 
 
 def trace(M: fmpq_mat) -> fmpq:
-    """``tr(M)`` of a square matrix."""
+    """``tr(M)`` of a square matrix.
+
+    Parameters
+    ----------
+    M : fmpq_mat
+        A square matrix.
+
+    Returns
+    -------
+    fmpq
+        The sum of the diagonal, exactly.
+
+    Raises
+    ------
+    ValueError
+        ``M`` is not square.
+    """
     if M.nrows() != M.ncols():
         raise ValueError("trace of a non-square matrix")
     total = fmpq(0)
@@ -263,7 +423,25 @@ def trace(M: fmpq_mat) -> fmpq:
 
 
 def trace_product(A: fmpq_mat, B: fmpq_mat) -> fmpq:
-    """``tr(A B) = sum_ij A_ij B_ji``, exactly, in ``O(n^2)`` (no product matrix)."""
+    """``tr(A B) = sum_ij A_ij B_ji``, exactly, in ``O(n^2)`` (no product matrix).
+
+    Parameters
+    ----------
+    A : fmpq_mat, shape (r, c)
+        The left factor.
+    B : fmpq_mat, shape (c, r)
+        The right factor.
+
+    Returns
+    -------
+    fmpq
+        ``tr(A B)``.
+
+    Raises
+    ------
+    ValueError
+        The shapes are not ``(r, c)`` and ``(c, r)``.
+    """
     if A.nrows() != B.ncols() or A.ncols() != B.nrows():
         raise ValueError("trace_product needs A (r x c) and B (c x r)")
     NA, dA = A.numer_denom()
@@ -276,7 +454,16 @@ def asymmetry(M: fmpq_mat) -> tuple[int, int] | None:
     """The first ``(i, j)`` (row-major, ``i < j``) with ``M[i, j] != M[j, i]``,
     or ``None`` when ``M`` is exactly symmetric.
 
-    A non-square matrix reports ``(-1, -1)``.
+    Parameters
+    ----------
+    M : fmpq_mat
+        The matrix.
+
+    Returns
+    -------
+    tuple of (int, int) or None
+        The first asymmetric position; ``(-1, -1)`` for a non-square
+        matrix; ``None`` when ``M == M^T`` exactly.
     """
     if M.nrows() != M.ncols():
         return (-1, -1)
@@ -674,10 +861,32 @@ def definiteness(M: fmpq_mat, kind: Kind, *, method: Method = "auto") -> Definit
 
 
 def is_pd(M: fmpq_mat) -> bool:
-    """Whether ``M`` is exactly symmetric positive definite."""
+    """Whether ``M`` is exactly symmetric positive definite.
+
+    Parameters
+    ----------
+    M : fmpq_mat
+        The matrix.
+
+    Returns
+    -------
+    bool
+        ``definiteness(M, "pd").holds``.
+    """
     return definiteness(M, "pd").holds
 
 
 def is_psd(M: fmpq_mat) -> bool:
-    """Whether ``M`` is exactly symmetric positive semidefinite."""
+    """Whether ``M`` is exactly symmetric positive semidefinite.
+
+    Parameters
+    ----------
+    M : fmpq_mat
+        The matrix.
+
+    Returns
+    -------
+    bool
+        ``definiteness(M, "psd").holds``.
+    """
     return definiteness(M, "psd").holds
