@@ -27,7 +27,28 @@ def value_bound_sdp(game: ZeroSumLQGame, gain: np.ndarray, *, side: str) -> dict
     """Solve the lower (``side="lower"``, fixed ``L = gain``) or upper
     (``side="upper"``, fixed ``K = gain``) value-bound SDP.
 
-    Returns ``{"P", "objective", "status", "solver", "time"}``.
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    gain : ndarray
+        The fixed gain: ``L``, shape (m2, d), for ``"lower"``; ``K``,
+        shape (m1, d), for ``"upper"``.
+    side : {"lower", "upper"}
+        Which bound (keyword-only, required; any value other than
+        ``"lower"`` is treated as ``"upper"``).
+
+    Returns
+    -------
+    dict
+        ``{"P", "objective", "status", "solver", "time"}``: the optimal
+        ``P`` (symmetrized), ``tr(P Sigma0)`` at it, the cvxpy status
+        (``"optimal"``), ``"CLARABEL <version>"`` and the solve's seconds.
+
+    Raises
+    ------
+    NotCertifiedError
+        The solver failed or ended with a status other than optimal.
     """
     import cvxpy as cp
 

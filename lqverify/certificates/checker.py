@@ -191,7 +191,13 @@ class Check:
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict of the fields (a float beyond the binary64
         range is ``None``: strict JSON has no infinity; the exact value is
-        ``margin_exact``)."""
+        ``margin_exact``).
+
+        Returns
+        -------
+        dict
+            One key per attribute.
+        """
         return {
             "name": self.name,
             "description": self.description,
@@ -243,11 +249,24 @@ class VerificationReport:
     content_sha256: str = ""
 
     def failed_checks(self) -> tuple[Check, ...]:
-        """The non-informational checks that failed."""
+        """The non-informational checks that failed.
+
+        Returns
+        -------
+        tuple of Check
+            In the order of :attr:`checks`; empty when ``valid``.
+        """
         return tuple(c for c in self.checks if not c.passed and not c.informational)
 
     def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready dict (what ``--json`` prints)."""
+        """A JSON-ready dict (what ``--json`` prints).
+
+        Returns
+        -------
+        dict
+            The attributes, the checks as :meth:`Check.to_dict`, the names
+            of the failed checks, and non-finite derived floats as ``None``.
+        """
         return {
             "valid": self.valid,
             "claim": self.claim,
@@ -262,7 +281,15 @@ class VerificationReport:
         }
 
     def format_text(self) -> str:
-        """A human-readable report; the last line is the verdict."""
+        """A human-readable report; the last line is the verdict.
+
+        Returns
+        -------
+        str
+            The claim, the statement (control characters escaped), one line
+            per check with its margin, the derived quantities, the
+            conclusion and ``VALID: ...`` or ``INVALID: ...``.
+        """
         lines = [
             f"claim: {self.claim}",
             f"statement (from the producer, not checked): {_printable(self.statement)}",
@@ -640,8 +667,8 @@ def verify(cert: Any, *, method: str = "auto", limits: CheckerLimits | None = No
     cert : dict, str, bytes, os.PathLike or Certified
         The certificate object, its JSON text, a path to the file, or a
         producer's result (its ``certificate`` is verified afresh).
-    method : {"auto", "bound", "ldl"}, keyword-only
-        How the definiteness tests are decided
+    method : {"auto", "bound", "ldl"}, default "auto"
+        (Keyword-only.)  How the definiteness tests are decided
         (:func:`~lqverify.certificates.exact.definiteness`): ``"auto"``
         (the rounding-error bound, the exact elimination when it is
         inconclusive), or one method alone.  Every method is exact; they
@@ -663,6 +690,8 @@ def verify(cert: Any, *, method: str = "auto", limits: CheckerLimits | None = No
         If the input is not a structurally valid version-1 certificate or
         a fingerprint does not match (:class:`CertificateLimitError`, a
         subclass, if it is beyond ``limits``).
+    ValueError
+        ``method`` is not ``"auto"``, ``"bound"`` or ``"ldl"``.
 
     Examples
     --------
@@ -730,12 +759,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     Prints the statement, every check with its margin, the derived
     quantities and the conclusion (or, with ``--json``, the report as JSON).
 
+    Parameters
+    ----------
+    argv : sequence of str or None, default None
+        The arguments after the program name; ``None`` reads
+        ``sys.argv[1:]``.
+
     Returns
     -------
     int
         0 valid, 1 a check fails, 2 malformed certificate or beyond the
         limits (one line on stderr), 3 an internal error (one line, never a
         traceback).
+
+    Raises
+    ------
+    SystemExit
+        From argparse: status 2 for bad usage, 0 for ``--help``.
     """
     parser = argparse.ArgumentParser(
         prog="lqverify-check",

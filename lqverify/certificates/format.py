@@ -555,6 +555,8 @@ def parse_certificate(source: Any, *, limits: CheckerLimits | None = None) -> Ce
     CertificateFormatError
         For anything that makes the input not a valid version-1 certificate
         (see the module docstring); the message names the field.
+    TypeError
+        ``limits`` is not a :class:`CheckerLimits`.
     """
     if limits is None:
         limits = DEFAULT_LIMITS
@@ -572,8 +574,9 @@ def load_certificate(source: Any, *, limits: CheckerLimits | None = None) -> dic
     ----------
     source : dict, str, bytes or os.PathLike
         As for :func:`parse_certificate`.
-    limits : CheckerLimits, optional, keyword-only
-        As for :func:`parse_certificate`.
+    limits : CheckerLimits or None, default None
+        As for :func:`parse_certificate` (keyword-only; ``None`` is
+        :data:`DEFAULT_LIMITS`).
 
     Returns
     -------
@@ -585,6 +588,8 @@ def load_certificate(source: Any, *, limits: CheckerLimits | None = None) -> dic
     ------
     CertificateFormatError
         As for :func:`parse_certificate`.
+    TypeError
+        ``limits`` is not a :class:`CheckerLimits`.
     """
     cert = parse_certificate(source, limits=limits)
     return copy.deepcopy(dict(cert.raw))
