@@ -110,7 +110,18 @@ class Certified:
         return self.certificate["claim"]
 
     def dumps(self, *, indent: int | None = 1) -> str:
-        """The certificate as JSON text (what ``lqverify certify`` writes)."""
+        """The certificate as JSON text (what ``lqverify certify`` writes).
+
+        Parameters
+        ----------
+        indent : int or None, default 1
+            Passed to :func:`json.dumps` (``None``: one line).
+
+        Returns
+        -------
+        str
+            The JSON text, ending with a newline.
+        """
         import json
 
         return json.dumps(self.certificate, indent=indent) + "\n"
@@ -261,8 +272,24 @@ def certify_stabilizing(game: ZeroSumLQGame, K: Any, L: Any) -> Certified:
     ``X - A_cl X A_cl^T = I`` in floats, so both checked matrices are
     about as definite as ``I`` and no back-off is needed.
 
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    K : array_like, shape (m1, d)
+        Player 1's gain.
+    L : array_like, shape (m2, d)
+        Player 2's gain.
+
+    Returns
+    -------
+    Certified
+        The ``stabilizing`` certificate and the checker's report on it.
+
     Raises
     ------
+    InvalidPolicyError
+        ``K`` or ``L`` has the wrong shape or a non-finite entry.
     NotCertifiedError
         If ``rho(A - B K - C L) >= 1`` or the margin is too thin.
     """
@@ -342,8 +369,40 @@ def certify_nash(game: ZeroSumLQGame, K: Any = None, L: Any = None, *,
     tr(P_upper Sigma0)``, which the checker verifies: ``eps / value <=
     10^-N``, and ``P_lower <= P* <= P_upper`` that narrow.
 
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    K : array_like, shape (m1, d), or None, default None
+        Player 1's gain; ``None`` uses ``K*`` of ``solution``.
+    L : array_like, shape (m2, d), or None, default None
+        Player 2's gain; ``None`` uses ``L*`` of ``solution``.
+    solution : GameSolution or None, default None
+        The GARE solution, used only when ``K`` or ``L`` is ``None``
+        (computed then if ``None``).
+    sdp_check : bool, default False
+        Also solve the two value-bound SDPs and record their agreement
+        (never blocks a certificate).
+    digits : int or None, default None
+        ``N`` in ``1 .. 10000``: exact rational witnesses with
+        ``eps <= 10^-N`` of the value; ``None``: binary64 witnesses.
+
+    Returns
+    -------
+    Certified
+        The ``nash`` certificate, the checker's report and, with
+        ``sdp_check``, the SDP outcome.
+
     Raises
     ------
+    InvalidOptionError
+        ``digits`` is not an integer from 1 to 10000.
+    InvalidPolicyError
+        ``K`` or ``L`` has the wrong shape or a non-finite entry.
+    NoStabilizingSolutionError
+        ``K`` or ``L`` is ``None``, no ``solution`` is given and the GARE
+        has no stabilizing solution; or (binary64 witnesses) the inner
+        problem at ``L`` has none (:class:`InnerProblemError`).
     NotCertifiedError
         ``Q - L^T Rv L`` is not positive definite (e.g. Case 2, where
         Assumption 1 (ii) fails), player 2's problem against ``K`` is
@@ -524,10 +583,34 @@ def certify_inner_bound(game: ZeroSumLQGame, L: Any, *, solution: GameSolution |
     and ``L*`` as refined rationals, back-offs of ``10^-(digits+4)``
     (``digits`` runs through :data:`INNER_BOUND_DIGITS` in that fallback).
 
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    L : array_like, shape (m2, d)
+        Player 2's gain, in ``Omega_``.
+    solution : GameSolution or None, default None
+        The GARE solution (``P*``, ``L*``); computed if ``None``.
+    digits : int or None, default None
+        ``1 .. 10000``: use exact rational witnesses with that many digits
+        at once; ``None``: binary64 first, refined only if needed.
+
+    Returns
+    -------
+    Certified
+        The ``inner-bound`` certificate and the checker's report on it.
+
     Raises
     ------
+    InvalidOptionError
+        ``digits`` is not an integer from 1 to 10000.
+    InvalidPolicyError
+        ``L`` has the wrong shape or a non-finite entry.
+    NoStabilizingSolutionError
+        ``solution`` is ``None`` and the GARE has no stabilizing solution.
     NotCertifiedError
-        ``L`` is not in ``Omega_``, or too close to ``L*`` for the margin
+        ``L`` is not in ``Omega_``, ``L*`` is not (Assumption 1 (ii)
+        fails), or ``L`` is too close to ``L*`` for the margin
         ``P* - P_L*`` to be resolved even by the refined witnesses ("not
         certified").
     """
@@ -708,6 +791,39 @@ def certify_projection(game: ZeroSumLQGame, L_tilde: Any, *, zeta: float, kind: 
     ``Z = Y Y^T`` of the LMI; ``L_hat`` is scaled towards 0 by ``1 - tau``
     (``Omega`` is convex and contains 0) so that it lies in ``Omega``
     exactly despite rounding.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    L_tilde : array_like, shape (m2, d)
+        The point projected.
+    zeta : float
+        The ``zeta`` of ``equ:def_Omega``, ``0 < zeta <= lambda_min(Q)``
+        (keyword-only, required).
+    kind : {"gd", "ng", "gn"}, default "gd"
+        The projection's metric, as for :func:`lqverify.projections.project`.
+    Sigma : array_like, shape (d, d), or None, default None
+        Required for ``"ng"`` and ``"gn"`` (symmetric positive definite).
+    W : array_like, shape (m2, m2), or None, default None
+        Required for ``"gn"`` (symmetric positive definite).
+
+    Returns
+    -------
+    Certified
+        The ``projection`` certificate and the checker's report on it.
+
+    Raises
+    ------
+    InvalidPolicyError
+        ``L_tilde`` has the wrong shape or a non-finite entry.
+    InvalidOptionError
+        ``zeta``, ``kind``, ``Sigma`` or ``W`` is invalid (see
+        :func:`lqverify.projections.project`).
+    ProjectionError
+        The projection could not be computed reliably.
+    NotCertifiedError
+        The exact checker rejects the witness at every margin tried.
     """
     from ..projections import project
 
@@ -758,7 +874,23 @@ def certify_projection(game: ZeroSumLQGame, L_tilde: Any, *, zeta: float, kind: 
 def canonical_nonconvexity_game(form: str = "K") -> ZeroSumLQGame:
     """The 3-state game of Lemma 2's proof: ``A = I``, ``B = C = I``,
     ``Ru = Rv = Sigma0 = I``; ``Q = I`` for the ``K`` form and ``Q = 200 I``
-    for the ``L`` form (so that ``G_1``, ``G_2`` lie in ``Omega_``)."""
+    for the ``L`` form (so that ``G_1``, ``G_2`` lie in ``Omega_``).
+
+    Parameters
+    ----------
+    form : {"K", "L"}, default "K"
+        Which player's gain set is shown non-convex.
+
+    Returns
+    -------
+    ZeroSumLQGame
+        The game, named ``"lemma2-K"`` or ``"lemma2-L"``.
+
+    Raises
+    ------
+    InvalidOptionError
+        ``form`` is neither ``"K"`` nor ``"L"``.
+    """
     if form not in ("K", "L"):
         raise InvalidOptionError(f"form must be 'K' or 'L'; got {form!r}")
     I = np.eye(3)
@@ -787,6 +919,36 @@ def certify_nonconvexity(game: ZeroSumLQGame | None = None, *, form: str = "K",
     Without arguments: the canonical construction of the paper's proof.
     For a user's game, pass ``G1``, ``G2`` (e.g. from
     :func:`search_nonconvexity`) and the fixed gain.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame or None, default None
+        The game; ``None`` uses :func:`canonical_nonconvexity_game` of
+        ``form`` with :data:`CANONICAL_G1`, :data:`CANONICAL_G2` and a zero
+        fixed gain (``fixed``, ``G1`` and ``G2`` are then ignored).
+    form : {"K", "L"}, default "K"
+        ``"K"``: ``G1``, ``G2`` are player 1's gains for the fixed ``L``;
+        ``"L"``: player 2's for the fixed ``K``.
+    fixed : array_like or None, default None
+        The other player's fixed gain; ``None`` is zero.
+    G1 : array_like or None, default None
+        The first stabilizing gain (required with a ``game``).
+    G2 : array_like or None, default None
+        The second stabilizing gain (required with a ``game``).
+
+    Returns
+    -------
+    Certified
+        The ``nonconvexity`` certificate and the checker's report on it.
+
+    Raises
+    ------
+    InvalidOptionError
+        ``form`` is neither ``"K"`` nor ``"L"``, or a ``game`` is given
+        without ``G1`` and ``G2``.
+    NotCertifiedError
+        ``G1`` or ``G2`` is not stabilizing, the midpoint has spectral
+        radius ``<= 1``, or the exact checker rejects the witness.
     """
     if form not in ("K", "L"):
         raise InvalidOptionError(f"form must be 'K' or 'L'; got {form!r}")
@@ -830,11 +992,40 @@ def search_nonconvexity(game: ZeroSumLQGame, *, form: str = "K", fixed: Any = No
                         seed: int | None = 0, budget: int = 2000) -> dict[str, Any]:
     """Seeded random search for a Lemma 2 witness on a user's game.
 
-    Draws pairs of gains around the best response to the fixed gain (default
-    ``L*`` for the ``K`` form, ``K*`` for the ``L`` form) at several scales,
-    and returns ``{"found": bool, "trials": n, "budget": budget, "G1", "G2",
-    "fixed"}``.  Not finding one within the budget proves nothing (when
-    ``m = d = 1`` the set is an interval and none exists).
+    Draws pairs of Gaussian gains around ``K*`` (``K`` form) or ``L*``
+    (``L`` form) at random scales, against the fixed gain (default ``L*``
+    for the ``K`` form, ``K*`` for the ``L`` form).  Not finding one within
+    the budget proves nothing (when ``m = d = 1`` the set is an interval
+    and none exists).
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    form : {"K", "L"}, default "K"
+        Whose gain set is searched.
+    fixed : array_like or None, default None
+        The other player's fixed gain; ``None`` uses ``L*`` (``K`` form)
+        or ``K*`` (``L`` form).
+    seed : int or None, default 0
+        Seed of the search.
+    budget : int, default 2000
+        The most pairs drawn.
+
+    Returns
+    -------
+    dict
+        ``{"found": bool, "trials": n, "budget": budget, "G1", "G2",
+        "fixed", "form"}``; ``G1`` and ``G2`` are ``None`` when nothing was
+        found (``trials`` is then ``budget``).
+
+    Raises
+    ------
+    InvalidOptionError
+        ``form`` is neither ``"K"`` nor ``"L"``, ``budget`` is not a
+        positive integer, or ``seed`` is not a seed.
+    NoStabilizingSolutionError
+        The game's GARE has no stabilizing solution.
     """
     if form not in ("K", "L"):
         raise InvalidOptionError(f"form must be 'K' or 'L'; got {form!r}")
