@@ -28,7 +28,11 @@ Parameters whose names start with ``_`` are private and not checked.
 
 For a class, the class docstring documents the constructor the same way
 (``Attributes`` counts as well as ``Parameters``, as dataclasses document
-their fields there); a dataclass documents every field; the ``Raises``
+their fields there; a parameter may appear in both, and its default is
+then stated in the ``Parameters`` entry); an ``Attributes`` entry that is
+not a parameter must name an attribute the class has (a field, a
+property, an annotation or a ``self.x`` set in ``__init__``); a dataclass
+documents every public field; the ``Raises``
 rule looks at its own ``__init__``/``__post_init__``; and every public
 method and property defined in the class is checked as above (a property
 needs only a docstring, and its own entry is not required in ``Attributes``).
