@@ -119,8 +119,11 @@ def validate_game(
     Parameters
     ----------
     A : array_like, shape (d, d)
+        State matrix.
     B : array_like, shape (d, m1)
+        Player 1's input matrix (a 1-D array is one column).
     C : array_like, shape (d, m2)
+        Player 2's input matrix (likewise).
     Q : array_like, shape (d, d)
         Symmetric positive semidefinite.  The paper assumes ``Q > 0``
         (Assumption 1 (ii) implies it); a singular ``Q`` (e.g. ``Q = H^T H``)
@@ -200,10 +203,11 @@ class ZeroSumLQGame:
     Rv : array_like, shape (m2, m2)
         Reward of player 2's input (it enters the cost with a minus sign),
         symmetric positive definite.
-    Sigma0 : array_like, shape (d, d), optional
-        Initial-state correlation ``E[x0 x0^T]``; default the identity.
-    name : str, optional
-        A label used in reports.
+    Sigma0 : array_like, shape (d, d), default None
+        Initial-state correlation ``E[x0 x0^T]``, symmetric positive
+        definite; ``None`` is the identity.
+    name : str, default ""
+        A label used in reports (not part of equality).
 
     Examples
     --------
@@ -288,7 +292,13 @@ class ZeroSumLQGame:
         return np.array(sorted(bad, key=abs, reverse=True), dtype=complex)
 
     def matrices(self) -> dict[str, np.ndarray]:
-        """The seven matrices by name."""
+        """The seven matrices by name.
+
+        Returns
+        -------
+        dict of str to ndarray
+            ``A, B, C, Q, Ru, Rv, Sigma0`` (read-only arrays).
+        """
         return {k: getattr(self, k) for k in MATRIX_KEYS}
 
     @classmethod
@@ -307,9 +317,17 @@ class ZeroSumLQGame:
             Discrete time (``sys.dt`` is ``True`` or positive).
         m1 : int, keyword-only
             Number of player 1's inputs, ``1 <= m1 < sys.ninputs``.
-        Q, Ru, Rv, Sigma0 : array_like, keyword-only
-            As for :class:`ZeroSumLQGame`.
-        name : str, keyword-only
+        Q : array_like
+            The state cost, as for :class:`ZeroSumLQGame` (keyword-only, as
+            are the rest).
+        Ru : array_like
+            Player 1's input cost.
+        Rv : array_like
+            Player 2's input weight.
+        Sigma0 : array_like or None, default None
+            ``E[x0 x0^T]``; ``None`` is the identity.
+        name : str, default ""
+            The game's label.
 
         Returns
         -------
@@ -353,6 +371,11 @@ class ZeroSumLQGame:
         The costs are not part of a ``StateSpace``; with
         :meth:`from_statespace` (``m1=self.m1`` and the same ``Q, Ru, Rv,
         Sigma0``) the game round-trips exactly.
+
+        Returns
+        -------
+        control.StateSpace
+            With ``dt=True``, ``m1 + m2`` inputs and ``d`` outputs.
         """
         import control
 
@@ -360,7 +383,22 @@ class ZeroSumLQGame:
                           np.zeros((self.d, self.m1 + self.m2)), dt=True)
 
     def replace(self, **changes: Any) -> "ZeroSumLQGame":
-        """A copy with some matrices (or the name) replaced, validated again."""
+        """A copy with some matrices (or the name) replaced, validated again.
+
+        Parameters
+        ----------
+        **changes
+            New values by field name (``A``, ..., ``Sigma0``, ``name``).
+
+        Returns
+        -------
+        ZeroSumLQGame
+
+        Raises
+        ------
+        InvalidGameError
+            The new data fail :func:`validate_game`.
+        """
         data: dict[str, Any] = {**self.matrices(), "name": self.name}
         data.update(changes)
         return ZeroSumLQGame(**data)
@@ -405,6 +443,16 @@ def paper_case(n: int) -> ZeroSumLQGame:
     Case 2 has ``Q = 0.01 I``, a larger third entry of ``C``, and
     Assumption 1 (ii) fails (``lambda_min(Q - L*^T Rv L*) = -0.0011``).
 
+    Parameters
+    ----------
+    n : int
+        1 or 2.
+
+    Returns
+    -------
+    ZeroSumLQGame
+        Named ``"case1"`` or ``"case2"``.
+
     Raises
     ------
     InvalidGameError
@@ -438,7 +486,22 @@ BUILTIN_GAMES: dict[str, tuple[Callable[[], ZeroSumLQGame], str]] = {
 
 
 def builtin_game(name: str) -> ZeroSumLQGame:
-    """The built-in game called ``name`` (see :data:`BUILTIN_GAMES`)."""
+    """The built-in game called ``name`` (see :data:`BUILTIN_GAMES`).
+
+    Parameters
+    ----------
+    name : str
+        ``"case1"`` or ``"case2"``.
+
+    Returns
+    -------
+    ZeroSumLQGame
+
+    Raises
+    ------
+    GameFileError
+        No built-in game of that name.
+    """
     try:
         factory, _ = BUILTIN_GAMES[name]
     except KeyError:
@@ -501,6 +564,17 @@ def game_from_dict(data: Mapping[str, Any], *, name: str = "") -> ZeroSumLQGame:
     """Build a game from a mapping with keys ``A, B, C, Q, Ru, Rv`` (and
     optionally ``Sigma0``, ``name``, ``description``) holding lists of rows.
 
+    Parameters
+    ----------
+    data : Mapping
+        The parsed JSON object (scalars stand for ``1 x 1`` matrices).
+    name : str, default ""
+        The label when ``data`` has no ``"name"`` (keyword-only).
+
+    Returns
+    -------
+    ZeroSumLQGame
+
     Raises
     ------
     GameFileError
@@ -532,7 +606,18 @@ def game_from_dict(data: Mapping[str, Any], *, name: str = "") -> ZeroSumLQGame:
 
 def game_to_dict(game: ZeroSumLQGame) -> dict[str, Any]:
     """The JSON-ready mapping of ``game``; floats are written by ``repr``,
-    so :func:`game_from_dict` recovers them bit for bit."""
+    so :func:`game_from_dict` recovers them bit for bit.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+
+    Returns
+    -------
+    dict
+        The seven matrices as lists of rows, and ``"name"`` if the game has one.
+    """
     out: dict[str, Any] = {k: v.tolist() for k, v in game.matrices().items()}
     if game.name:
         out["name"] = game.name
@@ -617,6 +702,20 @@ def save_game(
     """Write ``game`` as JSON to ``path``.
 
     Refuses to replace an existing file unless ``overwrite=True``.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    path : str or os.PathLike
+        The file to write; its folder must exist.
+    overwrite : bool, default False
+        Replace an existing file (keyword-only).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
 
     Raises
     ------

@@ -27,13 +27,15 @@ def as_generator(seed: int | np.random.Generator | None, *, name: str = "seed"
     Parameters
     ----------
     seed : int, numpy.random.Generator or None
-        ``None`` draws fresh entropy (not reproducible).
-    name : str, keyword-only
-        The option's name in the message.
+        An integer seed (not a ``bool``), ``None`` for fresh OS entropy (not
+        reproducible), or a generator, returned unchanged.
+    name : str, default "seed"
+        The option's name in the message (keyword-only).
 
     Returns
     -------
     numpy.random.Generator
+        ``seed`` itself or ``numpy.random.default_rng(seed)``.
 
     Raises
     ------
@@ -58,7 +60,10 @@ def spd_from_spectrum(U: np.ndarray, t: np.ndarray, *, cond: float, scale: float
     t : ndarray, shape (n,)
         Exponents in ``[0, 1]``, so the eigenvalues lie in ``[scale / cond,
         scale]``.
-    cond, scale : float, keyword-only
+    cond : float
+        The largest condition number (keyword-only).
+    scale : float
+        The largest eigenvalue (keyword-only).
 
     Returns
     -------
@@ -77,15 +82,19 @@ def random_spd(rng: np.random.Generator, n: int, *, cond: float = 10.0, scale: f
     Parameters
     ----------
     rng : numpy.random.Generator
+        The source of randomness.
     n : int
-    cond : float, keyword-only
-        ``>= 1``.
-    scale : float, keyword-only
-        ``> 0``.
+        The order of the matrix.
+    cond : float, default 10.0
+        The condition number, ``>= 1`` (attained for ``n >= 2``: both ends
+        of the spectrum are pinned).
+    scale : float, default 1.0
+        The largest eigenvalue, ``> 0``.
 
     Returns
     -------
     ndarray, shape (n, n)
+        The matrix, exactly symmetric.
 
     Raises
     ------
@@ -118,12 +127,13 @@ def scale_into_omega(game: ZeroSumLQGame, G: np.ndarray, fill: float, *, zeta: f
     Parameters
     ----------
     game : ZeroSumLQGame
-        With ``zeta < lambda_min(Q)``.
+        The game, with ``zeta < lambda_min(Q)``.
     G : ndarray, shape (m2, d)
         A direction.
     fill : float
         In ``[0, 1]``.
-    zeta : float, keyword-only
+    zeta : float, default 0.0
+        The margin of ``Omega`` (keyword-only); 0 for ``Omega_underline``.
 
     Returns
     -------
@@ -152,15 +162,22 @@ def halve_until_stabilizing(game: ZeroSumLQGame, K0: np.ndarray, L0: np.ndarray,
     Parameters
     ----------
     game : ZeroSumLQGame
-    K0, L0 : ndarray
-        The center, normally stabilizing with ``rho <= max_rho`` (then the
-        loop ends for enough halvings).
-    DK, DL : ndarray
-        The direction.
+        The game.
+    K0 : ndarray, shape (m1, d)
+        The center's ``K``.
+    L0 : ndarray, shape (m2, d)
+        The center's ``L``; the center is normally stabilizing with ``rho
+        <= max_rho`` (then the loop ends for enough halvings).
+    DK : ndarray, shape (m1, d)
+        The direction of ``K``.
+    DL : ndarray, shape (m2, d)
+        The direction of ``L``.
     t : float
         The first step.
-    max_rho : float, keyword-only
-    max_halvings : int, keyword-only
+    max_rho : float
+        The spectral-radius bound (keyword-only).
+    max_halvings : int, default 60
+        Halvings tried (keyword-only).
 
     Returns
     -------
@@ -201,11 +218,44 @@ def random_game(
     so the loop ends (a Gaussian ``(A, B)`` is stabilizable with
     probability one).
 
+    Parameters
+    ----------
+    seed : int, numpy.random.Generator or None, default None
+        Seed of the random draws; a ``Generator`` is used as is (see
+        :func:`as_generator`).
+    d : int, default 3
+        The state dimension.
+    m1 : int, default 1
+        Player 1's input dimension.
+    m2 : int, default 1
+        Player 2's input dimension.
+    open_loop_radius : float, default 1.05
+        ``rho(A)``, ``> 0`` (above 1: the open loop is unstable).
+    margin_i : float, default 0.1
+        Relative margin of Assumption 1 (i), in ``[0, 1)``.
+    margin_ii : float, default 0.1
+        Relative margin of Assumption 1 (ii), in ``[0, 1)``.
+    cond : float, default 10.0
+        Condition number of ``Q``, ``Ru``, ``Rv`` and ``Sigma0``.
+    max_halvings : int, default 60
+        The most halvings of ``C`` (see :func:`shrink_C_until_assumption_1`).
+
     Returns
     -------
     game : ZeroSumLQGame
+        The game, named ``"random"``.
     solution : GameSolution
-        Its exact solution, computed on the way.
+        Its GARE solution (:func:`lqverify.riccati.solve_gare`), computed
+        on the way.
+
+    Raises
+    ------
+    InvalidOptionError
+        ``d``, ``m1`` or ``m2`` is not a positive integer, a margin is
+        outside ``[0, 1)``, ``open_loop_radius <= 0``, ``cond < 1`` or
+        ``seed`` is not a seed.
+    NoStabilizingSolutionError
+        No game with the margins after ``max_halvings`` halvings.
     """
     for key, val in (("d", d), ("m1", m1), ("m2", m2)):
         check_int(key, val)
@@ -238,8 +288,40 @@ def shrink_C_until_assumption_1(
     (``L* -> 0``, ``P*`` positive definite), so for a stabilizable
     ``(A, B)`` the loop ends.
 
+    Parameters
+    ----------
+    A : ndarray, shape (d, d)
+        The state matrix.
+    B : ndarray, shape (d, m1)
+        Player 1's input matrix.
+    C : ndarray, shape (d, m2)
+        Player 2's input matrix, the one halved.
+    Q : ndarray, shape (d, d)
+        State weight, symmetric positive definite.
+    Ru : ndarray, shape (m1, m1)
+        Player 1's input weight, symmetric positive definite.
+    Rv : ndarray, shape (m2, m2)
+        Player 2's input weight, symmetric positive definite.
+    Sigma0 : ndarray, shape (d, d)
+        ``E[x0 x0^T]``, symmetric positive definite.
+    margin_i : float, default 0.1
+        Relative margin of Assumption 1 (i).
+    margin_ii : float, default 0.1
+        Relative margin of Assumption 1 (ii).
+    max_halvings : int, default 60
+        The most games tried (``C``, ``C / 2``, ...).
+
+    Returns
+    -------
+    game : ZeroSumLQGame
+        The first game with the margins, named ``"random"``.
+    solution : GameSolution
+        Its GARE solution.
+
     Raises
     ------
+    InvalidGameError
+        The matrices do not make a valid game.
     NoStabilizingSolutionError
         After ``max_halvings`` halvings (``(A, B)`` not stabilizable).
     """
@@ -278,10 +360,45 @@ def random_stabilizing_pair(
 ) -> tuple[np.ndarray, np.ndarray]:
     """A random stabilizing pair ``(K, L)`` near a stabilizing ``center``.
 
-    ``center`` defaults to ``(K*, L*)`` of the game.  A Gaussian direction is
-    scaled to relative size ``radius`` (Frobenius norm relative to
-    ``max(1, ||center||)``) and halved until ``rho(A - B K - C L) <=
-    max_rho``; since the center is stabilizing, this ends.
+    A Gaussian direction is scaled to relative size ``radius`` (Frobenius
+    norm relative to ``max(1, ||center||)``) and halved until
+    ``rho(A - B K - C L) <= max_rho``; since the center is stabilizing,
+    this ends.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    seed : int, numpy.random.Generator or None, default None
+        Seed of the random draws; a ``Generator`` is used as is (see
+        :func:`as_generator`).
+    center : tuple of ndarray or None, default None
+        ``(K, L)`` with ``rho(A - B K - C L) <= max_rho``; ``None`` uses
+        ``(K*, L*)`` of the game.
+    radius : float, default 0.5
+        Relative size of the first step away from ``center``.
+    max_rho : float, default 0.999
+        The spectral radius the pair must not exceed.
+    max_halvings : int, default 60
+        The most halvings of the step; after them ``center`` itself is
+        returned.
+
+    Returns
+    -------
+    K : ndarray, shape (m1, d)
+        Player 1's gain.
+    L : ndarray, shape (m2, d)
+        Player 2's gain.
+
+    Raises
+    ------
+    InvalidOptionError
+        ``center`` has ``rho > max_rho``, or ``seed`` is not a seed.
+    InvalidPolicyError
+        ``center`` has the wrong shapes or a non-finite entry.
+    NoStabilizingSolutionError
+        ``center`` is ``None`` and the game's GARE has no stabilizing
+        solution.
     """
     from .policy import closed_loop_spectral_radius
 
@@ -324,24 +441,32 @@ def random_initial_pair(
     Parameters
     ----------
     game : ZeroSumLQGame
-    seed : int, numpy.random.Generator or None
-    L_scale : float, keyword-only
-        In ``[0, 1)``.
-    K_radius : float, keyword-only
-        ``>= 0``.
-    max_rho : float, keyword-only
-        In ``(0, 1)``.
+        The game.
+    seed : int, numpy.random.Generator or None, default None
+        Seed of the random draws; a ``Generator`` is used as is (see
+        :func:`as_generator`).
+    L_scale : float, default 0.5
+        ``||Rv^{1/2} L0 Q^{-1/2}||_2``, in ``[0, 1)``.
+    K_radius : float, default 0.3
+        Relative size of the perturbation of ``K(L0)``.
+    max_rho : float, default 0.999
+        The spectral radius ``(K0, L0)`` must not exceed (after 60
+        halvings ``K(L0)`` itself is returned).
 
     Returns
     -------
-    K0, L0 : ndarray
+    K0 : ndarray, shape (m1, d)
+        Player 1's initial gain.
+    L0 : ndarray, shape (m2, d)
+        Player 2's initial gain.
 
     Raises
     ------
+    InvalidOptionError
+        ``L_scale`` is outside ``[0, 1)``, ``K_radius < 0``, ``max_rho``
+        outside ``(0, 1)``, or ``seed`` is not a seed.
     InnerProblemError
         If the inner problem at ``L0`` has no stabilizing solution.
-    InvalidOptionError
-        An option outside its range.
     """
     from .riccati import solve_inner
 

@@ -64,6 +64,7 @@ def validate_gain(game: "ZeroSumLQGame", G: Any, player: str) -> np.ndarray:
     Parameters
     ----------
     game : ZeroSumLQGame
+        The game (its ``d``, ``m1``, ``m2``).
     G : array_like
         ``K`` (player 1, ``u = -K x``, shape ``(m1, d)``) or ``L`` (player 2,
         ``v = -L x``, shape ``(m2, d)``).  A flat length-``d`` vector is
@@ -117,8 +118,9 @@ def is_positive_definite(M: np.ndarray, *, psd: bool = False) -> bool:
     Parameters
     ----------
     M : ndarray, shape (n, n)
-    psd : bool, keyword-only
-        Test ``M >= 0`` instead of ``M > 0``.
+        The matrix (its symmetric part is tested).
+    psd : bool, default False
+        Test ``M >= 0`` instead of ``M > 0`` (keyword-only).
 
     Returns
     -------
@@ -141,12 +143,12 @@ def check_spd(name: str, M: np.ndarray, *, psd: bool = False,
         The matrix's name in the message.
     M : ndarray, shape (n, n)
         A finite square matrix.
-    psd : bool, keyword-only
-        Accept ``M >= 0`` (smallest eigenvalue ``>= -floor``) instead of
+    psd : bool, default False
+        Keyword-only.  Accept ``M >= 0`` (smallest eigenvalue ``>= -floor``) instead of
         requiring ``M > 0`` (``> floor``); ``floor = PD_ULPS * n *
         spacing(||M||_2)``.
-    error : type, keyword-only
-        The exception class to raise (an :class:`~lqverify.errors.LQVerifyError`
+    error : type, default InvalidOptionError
+        Keyword-only.  The exception class to raise (an :class:`~lqverify.errors.LQVerifyError`
         subclass); game data raise :class:`~lqverify.errors.InvalidGameError`.
 
     Returns
@@ -188,8 +190,10 @@ def check_int(name: str, value: Any, *, low: int = 1, high: int | None = None) -
         The option's name in the message.
     value : object
         What the caller gave.
-    low, high : int, keyword-only
-        Inclusive bounds (``high=None``: none).
+    low : int, default 1
+        Inclusive lower bound (keyword-only).
+    high : int or None, default None
+        Inclusive upper bound (keyword-only); ``None``: none.
 
     Returns
     -------
@@ -221,9 +225,15 @@ def check_real(name: str, value: Any, *, gt: float | None = None, ge: float | No
         The option's name in the message.
     value : object
         What the caller gave (``bool`` is refused).
-    gt, ge, lt, le : float, keyword-only
-        ``value > gt``, ``>= ge``, ``< lt``, ``<= le`` (each only if given).
-    allow_none : bool, keyword-only
+    gt : float or None, default None
+        Require ``value > gt`` (keyword-only, as are the next four).
+    ge : float or None, default None
+        Require ``value >= ge``.
+    lt : float or None, default None
+        Require ``value < lt``.
+    le : float or None, default None
+        Require ``value <= le``.
+    allow_none : bool, default False
         Pass ``None`` through (an option whose default is computed).
 
     Returns
@@ -311,6 +321,7 @@ def Q_L(game: "ZeroSumLQGame", L: np.ndarray) -> np.ndarray:
     Parameters
     ----------
     game : ZeroSumLQGame
+        The game (its ``Q`` and ``Rv``).
     L : ndarray, shape (m2, d)
         A validated gain of player 2 (see :func:`validate_gain`).
 
@@ -345,10 +356,12 @@ def omega_margin(game: "ZeroSumLQGame", L: Any, zeta: float = 0.0) -> float:
     Parameters
     ----------
     game : ZeroSumLQGame
+        The game (its ``Q`` and ``Rv``).
     L : array_like, shape (m2, d)
         Player 2's gain.
-    zeta : float
-        The margin of ``Omega``; 0 for ``Omega_underline``.
+    zeta : float, default 0.0
+        The margin of ``Omega``; 0 for ``Omega_underline`` (not
+        range-checked).
 
     Returns
     -------
