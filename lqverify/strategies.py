@@ -288,6 +288,7 @@ def games(*, d: int | st.SearchStrategy[int] = st.integers(1, 4),
     if not 0 < lo <= hi:
         raise InvalidOptionError(f"open_loop_radius must be (low, high) with 0 < low <= high; "
                                  f"got {open_loop_radius!r}")
+    check_real("cond", cond, ge=1.0)
     _check_P_bound(max_P_norm)
     return _games(_dim("d", d), _dim("m1", m1), _dim("m2", m2), margin_i, margin_ii,
                   (float(lo), float(hi)), float(cond), float(max_P_norm))

@@ -98,3 +98,28 @@ def test_Q_L_is_one_grouping_and_L_zero_gives_Q():
     zeta = float(np.linalg.eigvalsh(Q_L(g, L))[0])
     assert omega_margin(g, L, zeta) == 0.0 and in_omega(g, L, zeta)
     assert not in_omega(g, L, np.nextafter(zeta, np.inf))
+
+
+@pytest.mark.parametrize("call, error, message", [
+    (lambda g: __import__("lqverify.strategies", fromlist=["games"]).games(cond=0.5),
+     InvalidOptionError, "cond must be a finite number >= 1"),
+    (lambda g: __import__("lqverify.algorithms.inner", fromlist=["x"]).default_alpha(g, None, "adam"),
+     InvalidOptionError, "update must be one of"),
+    (lambda g: __import__("lqverify.certificates.producer", fromlist=["x"]).certify_nonconvexity(
+        None, G1=np.eye(3)), InvalidOptionError, "without a game the canonical construction"),
+    (lambda g: __import__("lqverify.certificates._lmi_sdp", fromlist=["x"]).value_bound_sdp(
+        g, np.zeros((1, 3)), side="middle"), InvalidOptionError, "side must be one of"),
+])
+def test_options_the_helpers_used_to_let_through(call, error, message):
+    with pytest.raises(error, match=message):
+        call(paper_case(1))
+
+
+def test_a_failed_random_initial_pair_is_an_algorithm_error():
+    from lqverify.algorithms import nested_gradient
+    from lqverify.errors import AlgorithmError
+
+    # (A - C L, B) not stabilizable for any L: B = 0 and C = 0 with an unstable A.
+    g = ZeroSumLQGame(A=[[1.5]], B=[[0.0]], C=[[0.0]], Q=1.0, Ru=1.0, Rv=1.0)
+    with pytest.raises(AlgorithmError, match="no random initial pair: .*pass K0 and L0"):
+        nested_gradient(g, max_iter=1)

@@ -8,7 +8,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ..errors import AlgorithmError, LQVerifyError, NotStabilizingError
+from ..errors import AlgorithmError, LQVerifyError, NoStabilizingSolutionError, NotStabilizingError
 from ..game import ZeroSumLQGame
 from ..generators import random_initial_pair
 from ..policy import PolicyEvaluation, evaluate, validate_policy
@@ -38,7 +38,10 @@ def initial_pair(
     """``(K0, L0)`` as given, or drawn by :func:`random_initial_pair` from
     ``seed`` where missing; it must be stabilizing."""
     if K0 is None or L0 is None:
-        K_r, L_r = random_initial_pair(game, seed)
+        try:
+            K_r, L_r = random_initial_pair(game, seed)
+        except NoStabilizingSolutionError as exc:
+            raise AlgorithmError(f"no random initial pair: {exc}; pass K0 and L0") from None
         K0 = K_r if K0 is None else K0
         L0 = L_r if L0 is None else L0
     K0, L0 = validate_policy(game, K0, L0)

@@ -85,14 +85,19 @@ def default_alpha(game: ZeroSumLQGame, ev: PolicyEvaluation, update: str) -> flo
     ev : PolicyEvaluation
         Policy evaluation at the initial pair ``(K0, L)``.
     update : {"pg", "npg", "gn"}
-        The inner update (not checked: anything but ``"gn"`` and ``"npg"``
-        is treated as ``"pg"``).
+        The inner update.
 
     Returns
     -------
     float
         The step size ``alpha``.
+
+    Raises
+    ------
+    InvalidOptionError
+        ``update`` is not one of ``"pg"``, ``"npg"``, ``"gn"``.
     """
+    check_choice("update", update, UPDATES)
     if update == "gn":
         return 0.5
     M = game.Ru + game.B.T @ ev.P @ game.B

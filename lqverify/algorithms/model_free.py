@@ -1044,11 +1044,9 @@ def model_free_nested(
     InvalidPolicyError
         ``K0`` or ``L0`` has the wrong shape or a non-finite entry.
     AlgorithmError
-        ``(K0, L0)`` is not stabilizing, or with the projection no default
-        ``zeta`` exists or ``L0`` is not in ``Omega``.
-    InnerProblemError
-        ``K0`` or ``L0`` is ``None`` and the inner problem at the drawn
-        ``L0`` has no stabilizing solution.
+        ``(K0, L0)`` is not stabilizing, no random initial pair exists, or
+        with the projection no default ``zeta`` exists or ``L0`` is not in
+        ``Omega``.
 
     Examples
     --------

@@ -66,8 +66,7 @@ def default_eta_nested(update: str, ev0: PolicyEvaluation, W0: np.ndarray) -> fl
     Parameters
     ----------
     update : {"pg", "npg", "gn"}
-        The outer update (not checked: anything but ``"gn"`` and ``"npg"``
-        is treated as ``"pg"``).
+        The outer update.
     ev0 : PolicyEvaluation
         Policy evaluation at ``(K(L_0), L_0)`` (its ``Sigma`` is used).
     W0 : ndarray, shape (m2, m2)
@@ -77,7 +76,13 @@ def default_eta_nested(update: str, ev0: PolicyEvaluation, W0: np.ndarray) -> fl
     -------
     float
         The step size ``eta``.
+
+    Raises
+    ------
+    InvalidOptionError
+        ``update`` is not one of ``"pg"``, ``"npg"``, ``"gn"``.
     """
+    check_choice("update", update, UPDATES)
     if update == "gn":
         return 0.5
     w = float(np.linalg.norm(W0, 2))
@@ -220,13 +225,10 @@ def nested_gradient(
     InvalidPolicyError
         ``K0`` or ``L0`` has the wrong shape or a non-finite entry.
     AlgorithmError
-        The run cannot start: ``(K0, L0)`` is not stabilizing, the inner
-        problem at ``L0`` cannot be solved (or an iterative inner loop
+        The run cannot start: ``(K0, L0)`` is not stabilizing or no random
+        initial pair exists, the inner problem at ``L0`` cannot be solved (or an iterative inner loop
         does not converge there), or with the projection no default
         ``zeta`` exists or ``L0`` is not in ``Omega``.
-    InnerProblemError
-        ``K0`` or ``L0`` is ``None`` and the inner problem at the drawn
-        ``L0`` has no stabilizing solution.
     NotStabilizingError
         ``update="gn"`` and ``W_L`` at an iterate is not positive definite
         (the Gauss-Newton direction is undefined there).

@@ -58,14 +58,19 @@ def default_eta_game(game: ZeroSumLQGame, ev0: PolicyEvaluation, update: str) ->
     ev0 : PolicyEvaluation
         Policy evaluation at the initial pair (``P_0``, ``Sigma_0``).
     update : {"pg", "npg", "gn"}
-        The update (not checked: anything but ``"gn"`` and ``"npg"`` is
-        treated as ``"pg"``).
+        The update.
 
     Returns
     -------
     float
         The step size ``eta``.
+
+    Raises
+    ------
+    InvalidOptionError
+        ``update`` is not one of ``"pg"``, ``"npg"``, ``"gn"``.
     """
+    check_choice("update", update, UPDATES)
     if update == "gn":
         return 0.5
     w = float(np.linalg.norm(game.Rv - game.C.T @ ev0.P @ game.C, 2))
@@ -248,10 +253,9 @@ def alternating_gradient(
     InvalidPolicyError
         ``K0`` or ``L0`` has the wrong shape or a non-finite entry.
     AlgorithmError
-        ``(K0, L0)`` is not stabilizing.
-    InnerProblemError
-        ``K0`` or ``L0`` is ``None`` and the inner problem at the drawn
-        ``L0`` has no stabilizing solution.
+        ``(K0, L0)`` is not stabilizing, or (``K0`` or ``L0`` is ``None``)
+        no random initial pair exists (the inner problem at the drawn ``L0``
+        has no stabilizing solution).
     NotStabilizingError
         ``update="gn"`` and ``Rv - C^T P C`` is not positive definite at
         the final iterate, where the recorded direction is computed
@@ -341,10 +345,9 @@ def gradient_descent_ascent(
     InvalidPolicyError
         ``K0`` or ``L0`` has the wrong shape or a non-finite entry.
     AlgorithmError
-        ``(K0, L0)`` is not stabilizing.
-    InnerProblemError
-        ``K0`` or ``L0`` is ``None`` and the inner problem at the drawn
-        ``L0`` has no stabilizing solution.
+        ``(K0, L0)`` is not stabilizing, or (``K0`` or ``L0`` is ``None``)
+        no random initial pair exists (the inner problem at the drawn ``L0``
+        has no stabilizing solution).
     NotStabilizingError
         ``update="gn"`` and ``Rv - C^T P C`` is not positive definite at
         the final iterate, where the recorded direction is computed

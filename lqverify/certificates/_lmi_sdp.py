@@ -14,7 +14,7 @@ import time
 import numpy as np
 
 from ..errors import NotCertifiedError
-from ..validation import Q_L
+from ..validation import Q_L, check_choice
 from ..game import ZeroSumLQGame
 
 __all__ = ["value_bound_sdp"]
@@ -50,9 +50,12 @@ def value_bound_sdp(game: ZeroSumLQGame, gain: np.ndarray, *, side: str) -> dict
     ------
     NotCertifiedError
         The solver failed or ended with a status other than optimal.
+    InvalidOptionError
+        ``side`` is neither ``"lower"`` nor ``"upper"``.
     """
     import cvxpy as cp
 
+    check_choice("side", side, ("lower", "upper"))
     d = game.d
     P = cp.Variable((d, d), symmetric=True)
     if side == "lower":

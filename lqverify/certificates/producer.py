@@ -343,7 +343,10 @@ def _nash_witness(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray):
     """Riccati bases and their back-off directions for P_lower, P_upper."""
     _require_omega_underline(game, L, "the lower value bound needs it (Assumption 1 (ii) at "
                              "the NE); no nash certificate exists for this L")
-    inner = solve_inner(game, L)
+    try:
+        inner = solve_inner(game, L)
+    except NoStabilizingSolutionError as exc:
+        raise NotCertifiedError(f"{exc}: no lower value bound exists for this L") from None
     X_l = _stein_primal(inner.stein)
     upper = _upper_riccati(game, K)
     X_u = _stein_primal(upper.stein)
@@ -952,6 +955,9 @@ def certify_nonconvexity(game: ZeroSumLQGame | None = None, *, form: str = "K",
     check_choice("form", form, ("K", "L"))
     t0 = time.perf_counter()
     if game is None:
+        if G1 is not None or G2 is not None or fixed is not None:
+            raise InvalidOptionError("G1, G2 and fixed are the witness on a given game; without "
+                                     "a game the canonical construction uses its own")
         game = canonical_nonconvexity_game(form)
         G1, G2 = CANONICAL_G1, CANONICAL_G2
         fixed = np.zeros((3, 3))
