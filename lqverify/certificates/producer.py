@@ -152,7 +152,10 @@ def _finish(game: ZeroSumLQGame, claim: str, statement: str, parameters: dict, w
         "game_sha256": "",
         "parameters": parameters,
         "witness": witness,
-        "producer": {"lqverify": __version__, **producer},
+        # No timing: a certificate is the same bytes wherever and however
+        # fast it is produced (batches compare them across worker counts).
+        "producer": {"lqverify": __version__,
+                     **{k: v for k, v in producer.items() if k != "time"}},
         "content_sha256": "",
     }
     return cert  # sealed by _certified, once, after the margin is recorded
