@@ -26,7 +26,7 @@ import numpy as np
 from . import __version__
 from .errors import LQVerifyError
 from .game import BUILTIN_GAMES, ZeroSumLQGame, builtin_game, load_game, save_game
-from .riccati import GameSolution, solve_gare, solve_inner
+from .riccati import GameSolution, solve_gare
 
 #: ``run`` options by method: the flag's attribute -> the keyword of the
 #: method's function.  A flag given for a method not listed is refused.
@@ -400,46 +400,24 @@ def _matrix_arg(text: str | None, flag: str) -> np.ndarray | None:
 def _certify_one(game: ZeroSumLQGame, claim: str, args: argparse.Namespace):
     from .certificates import producer as prod
 
-    K = _matrix_arg(args.K, "--K")
-    L = _matrix_arg(args.L, "--L")
-    if claim == "stabilizing":
-        if K is None or L is None:
-            sol = solve_gare(game)
-            K = sol.K if K is None else K
-            L = sol.L if L is None else L
-        return prod.certify_stabilizing(game, K, L)
-    if claim == "nash":
-        return prod.certify_nash(game, K, L, sdp_check=args.sdp_check, digits=args.digits)
-    if claim == "inner-bound":
-        if L is None:
-            L = 0.5 * solve_gare(game).L
-        return prod.certify_inner_bound(game, L, digits=args.digits)
-    if claim == "projection":
-        from .projections import default_zeta
-
-        sol = solve_gare(game)
-        L_tilde = _matrix_arg(args.L_tilde, "--L-tilde")
-        L_tilde = 3.0 * sol.L if L_tilde is None else L_tilde
-        zeta = args.zeta if args.zeta is not None else default_zeta(game, solution=sol)
-        Sigma = W = None
-        if args.kind in ("ng", "gn"):
-            inner = solve_inner(game, sol.L if L is None else L)
-            Sigma, W = inner.Sigma, inner.W
-        return prod.certify_projection(game, L_tilde, zeta=zeta, kind=args.kind, Sigma=Sigma,
-                                       W=W if args.kind == "gn" else None)
-    # nonconvexity
-    if args.search:
-        found = prod.search_nonconvexity(game, form=args.form, seed=args.seed, budget=args.budget)
-        print(f"nonconvexity search ({args.form} form, seed {args.seed}): "
-              f"{'found' if found['found'] else 'not found'} after {found['trials']} of "
-              f"{found['budget']} trials")
-        if not found["found"]:
-            raise prod.NotCertifiedError(
-                f"no nonconvexity witness found within the budget of {args.budget} trials "
-                "(this proves nothing about the game)")
-        return prod.certify_nonconvexity(game, form=args.form, fixed=found["fixed"],
-                                         G1=found["G1"], G2=found["G2"])
-    return prod.certify_nonconvexity(None, form=args.form)
+    options = dict(K=_matrix_arg(args.K, "--K"), L=_matrix_arg(args.L, "--L"),
+                   L_tilde=_matrix_arg(args.L_tilde, "--L-tilde"), zeta=args.zeta,
+                   kind=args.kind, digits=args.digits, sdp_check=args.sdp_check, form=args.form,
+                   seed=args.seed, budget=args.budget)
+    if claim != "nonconvexity":
+        return prod.certify_claim(game, claim, **options)
+    if not args.search:
+        return prod.certify_nonconvexity(None, form=args.form)
+    found = prod.search_nonconvexity(game, form=args.form, seed=args.seed, budget=args.budget)
+    print(f"nonconvexity search ({args.form} form, seed {args.seed}): "
+          f"{'found' if found['found'] else 'not found'} after {found['trials']} of "
+          f"{found['budget']} trials")
+    if not found["found"]:
+        raise prod.NotCertifiedError(
+            f"no nonconvexity witness found within the budget of {args.budget} trials "
+            "(this proves nothing about the game)")
+    return prod.certify_nonconvexity(game, form=args.form, fixed=found["fixed"],
+                                     G1=found["G1"], G2=found["G2"])
 
 
 def _cmd_certify(args: argparse.Namespace) -> int:

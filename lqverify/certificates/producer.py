@@ -57,6 +57,7 @@ __all__ = [
     "certify_nonconvexity",
     "canonical_nonconvexity_game",
     "search_nonconvexity",
+    "certify_claim",
     "CANONICAL_G1",
     "CANONICAL_G2",
 ]
@@ -1058,3 +1059,90 @@ def search_nonconvexity(game: ZeroSumLQGame, *, form: str = "K", fixed: Any = No
             "fixed": fixed, "form": form}
 
 
+
+
+def certify_claim(game: ZeroSumLQGame, claim: str, *, K: Any = None, L: Any = None,
+                  L_tilde: Any = None, zeta: float | None = None, kind: str = "gd",
+                  digits: int | None = None, sdp_check: bool = False, form: str = "K",
+                  seed: int = 0, budget: int = 2000) -> Certified:
+    """Certify ``claim`` on ``game`` with the defaults of ``lqverify certify``.
+
+    The one place that fills in a claim's default witnesses' parameters, for
+    the CLI and for batches (:mod:`lqverify.batch`).
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    claim : {"stabilizing", "nash", "inner-bound", "projection", "nonconvexity"}
+        What to certify.  ``nonconvexity`` searches ``game`` for a witness
+        (:func:`search_nonconvexity`); the canonical construction, which
+        ignores the game, is :func:`certify_nonconvexity` ``(None)``.
+    K : array_like or None, default None
+        Player 1's gain (stabilizing, nash); ``None`` is ``K*``.
+    L : array_like or None, default None
+        Player 2's gain; ``None`` is ``L*`` (``L*/2`` for inner-bound; for a
+        projection with ``kind`` ng or gn, the gain whose ``Sigma``, ``W``
+        define the metric).
+    L_tilde : array_like or None, default None
+        The point to project; ``None`` is ``3 L*``.
+    zeta : float or None, default None
+        Omega's margin; ``None`` is :func:`lqverify.projections.default_zeta`.
+    kind : {"gd", "ng", "gn"}, default "gd"
+        The projection's metric.
+    digits : int or None, default None
+        Multiprecision witnesses (nash, inner-bound).
+    sdp_check : bool, default False
+        The nash claim's SDP cross-check.
+    form : {"K", "L"}, default "K"
+        The nonconvexity form.
+    seed : int, default 0
+        The nonconvexity search's seed.
+    budget : int, default 2000
+        The nonconvexity search's trials.
+
+    Returns
+    -------
+    Certified
+
+    Raises
+    ------
+    NotCertifiedError
+        The claim could not be certified (including a nonconvexity search
+        that found no witness within the budget, which proves nothing).
+    NoStabilizingSolutionError
+        A default needs the GARE solution and there is none.
+    InvalidOptionError
+        An unknown claim or option.
+    """
+    check_choice("claim", claim, CLAIMS)
+    if claim == "stabilizing":
+        if K is None or L is None:
+            sol = solve_gare(game)
+            K = sol.K if K is None else K
+            L = sol.L if L is None else L
+        return certify_stabilizing(game, K, L)
+    if claim == "nash":
+        return certify_nash(game, K, L, sdp_check=sdp_check, digits=digits)
+    if claim == "inner-bound":
+        return certify_inner_bound(game, 0.5 * solve_gare(game).L if L is None else L,
+                                   digits=digits)
+    if claim == "projection":
+        from ..projections import default_zeta
+
+        sol = solve_gare(game)
+        L_tilde = 3.0 * sol.L if L_tilde is None else L_tilde
+        zeta = default_zeta(game, solution=sol) if zeta is None else zeta
+        Sigma = W = None
+        if kind in ("ng", "gn"):
+            inner = solve_inner(game, sol.L if L is None else L)
+            Sigma, W = inner.Sigma, inner.W
+        return certify_projection(game, L_tilde, zeta=zeta, kind=kind, Sigma=Sigma,
+                                  W=W if kind == "gn" else None)
+    found = search_nonconvexity(game, form=form, seed=seed, budget=budget)
+    if not found["found"]:
+        raise NotCertifiedError(
+            f"no nonconvexity witness found within the budget of {budget} trials "
+            "(this proves nothing about the game)")
+    return certify_nonconvexity(game, form=form, fixed=found["fixed"], G1=found["G1"],
+                                G2=found["G2"])
