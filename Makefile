@@ -30,8 +30,11 @@ reproduce: $(VENV)/.installed
 	$(BIN)/lqverify solve case2
 	$(BIN)/lqverify reproduce --out $(OUT) --force
 
+# pytest-xdist on every core (PYTEST_N=0 runs serially); the ci hypothesis
+# profile is derandomized, so the examples are the same either way.
+PYTEST_N ?= auto
 test: $(VENV)/.installed-test
-	$(BIN)/python -m pytest -q --doctest-modules lqverify tests property_tests
+	$(BIN)/python -m pytest -q -n $(PYTEST_N) --doctest-modules lqverify tests property_tests
 
 # Times lqverify against scipy / python-control in one process and writes
 # docs/performance.md (benchmarks are not tests; see benchmarks/run.py).

@@ -6,7 +6,7 @@ the certificate, the verification report) one output file.  Inputs come
 from
 
 * a folder: every ``*.json`` file in it (game files, or certificates for
-  ``verify``), in name order;
+  ``verify``), in name order, except ``results.json`` (a batch's table);
 * a JSON-lines file (``.jsonl``/``.ndjson``): one game object per line;
 * a *sweep*: a base game and a grid over one scale factor of one matrix
   (``Rv=0.01:1:40``: 40 factors from 0.01 to 1, log-spaced unless
@@ -138,7 +138,11 @@ class BatchResult:
     outdir : pathlib.Path
         Where the outputs, rows and tables are.
     engine : str
-        ``"serial"``, ``"local-dask (N workers)"`` or ``"dask (ADDRESS)"``.
+        ``"serial"``, ``"local Dask cluster (N workers)"``, ``"dask
+        (ADDRESS)"`` or ``"dask (given client)"``.
+    failed : int, default 0
+        Rows whose outcome is not ``ok`` (the CLI's exit status is 1 when
+        there are any).
     """
 
     rows: list[dict]
@@ -261,8 +265,10 @@ def collect_inputs(command: str, source: str | os.PathLike[str], *, sweep: str |
                                  f"{'certificates' if command == 'verify' else 'game files'}, a "
                                  "JSON-lines file, or a base game with --sweep)")
     if path.is_dir():
+        # (results.json is a batch's own table, not an input: a batch's
+        # output folder can be verified as it is.)
         files = sorted(p for p in path.iterdir() if p.suffix == ".json" and p.is_file()
-                       and not p.name.startswith("."))
+                       and not p.name.startswith(".") and p.name != "results.json")
         if not files:
             raise InvalidOptionError(f"input folder {str(path)!r} holds no .json files")
         return _unique([BatchItem(name=_safe_name(p.stem), source=str(p), path=str(p),
@@ -694,7 +700,7 @@ def _dask_client(workers: int, scheduler: str | None):
                           "distributed.worker.multiprocessing-method": method}):
         cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
                                            processes=True, dashboard_address=None,
-                                           silence_logs=logging.ERROR, env=blas1)
+                                           silence_logs=logging.CRITICAL, env=blas1)
     return distributed.Client(cluster), cluster, f"local Dask cluster ({workers} workers)"
 
 

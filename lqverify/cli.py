@@ -253,6 +253,11 @@ def _int_at_least(lo: int, what: str):
     return parse
 
 
+def _workers_arg(text: str) -> int | str:
+    """An argparse type: ``auto`` or a positive integer."""
+    return "auto" if text == "auto" else _positive_int(text)
+
+
 #: A seed for numpy's generators.
 _seed = _int_at_least(0, "a non-negative integer")
 _positive_int = _int_at_least(1, "a positive integer")
@@ -497,12 +502,53 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_batch(args: argparse.Namespace) -> int:
+    from .batch import parse_sweep, run_batch
+    from .progress import CountProgress
+
+    if args.action == "certify" and args.claim is None:
+        raise UsageError("batch certify needs --claim (stabilizing, nash, inner-bound, projection, "
+                         "nonconvexity or all)")
+    if args.action != "certify" and args.claim is not None:
+        raise UsageError("--claim applies to batch certify only")
+    if args.sweep is not None:
+        parse_sweep(args.sweep, linear=args.linear)  # a malformed sweep: exit 2 before any work
+    elif args.linear:
+        raise UsageError("--linear applies to --sweep only")
+    if args.scheduler is not None and args.workers is not None:
+        raise UsageError("--workers applies to the embedded cluster; with --scheduler the "
+                         "cluster's own workers run the tasks")
+    _check_output(args.output, "-o", force=True, kind="dir")
+    workers = args.workers
+    if args.scheduler is not None or (workers or (os.cpu_count() or 1)) > 1:
+        import importlib.util
+
+        if importlib.util.find_spec("distributed") is None:
+            raise UsageError("batches on more than one worker run on Dask, which is not "
+                             f"installed: {sys.executable} -m pip install 'lqverify[dask]' "
+                             "(or --workers 1 runs serially without it)")
+    label = f"batch {args.action}" + (f" {args.claim}" if args.claim else "")
+    bar = CountProgress(label, enabled=args.progress is not False)
+    result = run_batch(args.action, args.input, args.output, claim=args.claim, sweep=args.sweep,
+                       linear=args.linear, workers=workers, scheduler=args.scheduler,
+                       timeout=args.timeout, seed=args.seed, budget=args.budget, progress=bar)
+    counts = ", ".join(f"{n} {o}" for o, n in result.counts.items() if n)
+    print(f"{label}: {len(result.rows)} rows ({counts}); {result.ran} run on {result.engine}, "
+          f"{result.skipped} already done; tables in {result.outdir}/results.csv, summary.md")
+    if result.failed:
+        print(f"lqverify batch: {result.failed} of {len(result.rows)} not ok (see "
+              f"{result.outdir}/summary.md)", file=sys.stderr)
+        return EXIT_FAILS
+    return EXIT_OK
+
+
 def _cmd_report(args: argparse.Namespace) -> int:
     from .report import DATA_DIR, _as_json, run_report
 
     _check_output(args.out, "--out", force=args.force, kind="dir")
     md, summaries = run_report(args.out, profile=args.profile, overwrite=args.force,
-                               reproduction=not args.no_reproduction, progress=sys.stderr)
+                               reproduction=not args.no_reproduction, progress=sys.stderr,
+                               workers=args.workers)
     (Path(args.out) / DATA_DIR / "theorem-checks.json").write_text(
         json.dumps(_as_json(summaries), indent=1))
     ok = sum(s.ok for s in summaries)
@@ -644,6 +690,40 @@ def build_parser() -> argparse.ArgumentParser:
                         "cross-check; reported beside the certificate, never instead of it")
     p.set_defaults(func=_cmd_certify)
 
+    p = sub.add_parser("batch", help="solve, certify or verify a folder of games (or "
+                                     "certificates), a JSON-lines file or a sweep, on Dask")
+    p.add_argument("action", choices=("solve", "certify", "verify"),
+                   help="what each input gets (verify: INPUT holds certificates)")
+    p.add_argument("input", metavar="INPUT",
+                   help="a folder of .json files, a .jsonl file (one game per line), or with "
+                        "--sweep the base game (a file or a built-in name)")
+    p.add_argument("-o", "--output", required=True, metavar="OUTDIR",
+                   help="outputs, rows/, results.csv, results.json, summary.md (created if "
+                        "missing; a rerun resumes, skipping inputs already done)")
+    p.add_argument("--claim", choices=("stabilizing", "nash", "inner-bound", "projection",
+                                       "nonconvexity", "all"),
+                   help="certify: the claim (all: the first four; nonconvexity searches each "
+                        "game for a witness)")
+    p.add_argument("--sweep", metavar="KEY=LO:HI:N",
+                   help="a grid of N factors of one matrix of the base game, e.g. Rv=0.01:1:40 "
+                        "(log-spaced)")
+    p.add_argument("--linear", action="store_true", help="even spacing of --sweep")
+    p.add_argument("--workers", type=_positive_int,
+                   help="processes of the embedded Dask cluster (default: the core count); 1 "
+                        "runs serially without Dask")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="use an existing Dask cluster (e.g. tcp://host:8786) instead")
+    p.add_argument("--timeout", type=_positive_float, metavar="S",
+                   help="seconds per input; a task over it is stopped and recorded as timeout "
+                        "(default none)")
+    p.add_argument("--seed", type=_seed, default=0,
+                   help="certify --claim nonconvexity: the search's seed (default 0)")
+    p.add_argument("--budget", type=_positive_int, default=2000,
+                   help="certify --claim nonconvexity: the search's trials (default 2000)")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="progress with an ETA on stderr (default on; --no-progress: none)")
+    p.set_defaults(func=_cmd_batch)
+
     p = sub.add_parser("verify", help="check a certificate in exact arithmetic")
     p.add_argument("certificate", metavar="CERT.json", help="the certificate file")
     p.add_argument("--json", action="store_true",
@@ -666,6 +746,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="overwrite an earlier report in DIR")
     p.add_argument("--no-reproduction", dest="no_reproduction", action="store_true",
                    help="skip the paper reproduction")
+    p.add_argument("--workers", type=_workers_arg, default="auto",
+                   help="pytest-xdist processes for the property tests: N, or auto (one per "
+                        "core when pytest-xdist is installed, the default); 1 runs serially")
     p.set_defaults(func=_cmd_report)
 
     p = sub.add_parser("reproduce", help="run the paper's Section 6 / Appendix C experiments")
@@ -733,7 +816,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = parser.parse_args(argv)
         if args.command is None:
-            raise UsageError("lqverify: a command is required (cases, solve, run, certify, verify, report, reproduce); see --help")
+            raise UsageError("lqverify: a command is required (cases, solve, run, certify, verify, batch, report, reproduce); see --help")
         prefix = f"lqverify {args.command}:"
         return _run_capturing_warnings(args, prefix)
     except UsageError as exc:

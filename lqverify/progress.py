@@ -16,7 +16,7 @@ import sys
 import time
 from typing import Any, TextIO
 
-__all__ = ["Progress"]
+__all__ = ["Progress", "CountProgress"]
 
 
 class Progress:
@@ -92,3 +92,95 @@ class Progress:
                               f"({time.monotonic() - self._start:.0f} s)\n")
             self.stream.flush()
             self._logged = False
+
+
+class CountProgress:
+    """Progress of a batch: ``label  done/total  failed  ETA``.
+
+    On a terminal a tqdm bar (which shows the rate and the ETA); otherwise
+    one plain line every ``log_interval`` seconds with the same numbers, and
+    a last line when it is closed.
+
+    Parameters
+    ----------
+    label : str
+        Shown at the start of the line.
+    stream : file or None, default None
+        Where progress is written; ``None`` is ``sys.stderr``.
+    enabled : bool, default True
+        False: nothing.
+    log_interval : float, default 10.0
+        Seconds between log lines when ``stream`` is not a terminal.
+    """
+
+    def __init__(self, label: str, *, stream: TextIO | None = None, enabled: bool = True,
+                 log_interval: float = 10.0):
+        self.label = label
+        self.stream = sys.stderr if stream is None else stream
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.enabled = bool(enabled)
+        self.log_interval = float(log_interval)
+        self.total = 0
+        self.done = 0
+        self.failed = 0
+        self._bar = None
+        self._start = self._last = time.monotonic()
+
+    def start(self, total: int) -> None:
+        """Begin counting ``total`` tasks.
+
+        Parameters
+        ----------
+        total : int
+            The number of tasks that will run.
+        """
+        self.total = int(total)
+        self._start = self._last = time.monotonic()
+        if self.enabled and self.tty and self.total:
+            from tqdm import tqdm
+
+            self._bar = tqdm(desc=self.label, total=self.total, unit="input", file=self.stream,
+                             mininterval=0.2, leave=True)
+        elif self.enabled and self.total:
+            self._write(f"{self.label}: {self.total} inputs to run")
+
+    def _eta(self) -> str:
+        if not self.done or self.done >= self.total:
+            return ""
+        rate = (time.monotonic() - self._start) / self.done
+        return f", ETA {rate * (self.total - self.done):.0f} s"
+
+    def _write(self, text: str) -> None:
+        self.stream.write(text + "\n")
+        self.stream.flush()
+
+    def update(self, row: dict[str, Any]) -> None:
+        """Count one finished task.
+
+        Parameters
+        ----------
+        row : dict
+            Its row (``outcome`` other than ``"ok"`` counts as failed).
+        """
+        self.done += 1
+        self.failed += row.get("outcome") != "ok"
+        if not self.enabled:
+            return
+        if self._bar is not None:
+            self._bar.set_postfix_str(f"failed={self.failed}", refresh=False)
+            self._bar.update(1)
+            return
+        now = time.monotonic()
+        if now - self._last >= self.log_interval:
+            self._write(f"{self.label}: {self.done}/{self.total} done, {self.failed} not ok"
+                        f"{self._eta()} ({now - self._start:.0f} s)")
+            self._last = now
+
+    def close(self) -> None:
+        """End the display with a last line (log mode) or tqdm's final bar."""
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+        elif self.enabled and self.total:
+            self._write(f"{self.label}: {self.done}/{self.total} done, {self.failed} not ok "
+                        f"({time.monotonic() - self._start:.0f} s)")

@@ -257,6 +257,24 @@ def find_property_tests() -> Path:
     )
 
 
+def _xdist_workers(workers: int | str | None) -> str | None:
+    """The ``-n`` argument for pytest-xdist, or None to run serially."""
+    import importlib.util
+
+    if workers is None or workers == 1:
+        return None
+    have = importlib.util.find_spec("xdist") is not None
+    if workers == "auto":
+        return "auto" if have else None
+    if not (isinstance(workers, int) and not isinstance(workers, bool) and workers >= 1):
+        raise InvalidOptionError(f"workers must be a positive integer or 'auto'; got {workers!r}")
+    if not have:
+        raise InvalidOptionError(
+            f"workers = {workers} runs the property tests with pytest-xdist, which is not "
+            f"installed: {sys.executable} -m pip install 'lqverify[test]'")
+    return str(workers)
+
+
 def _require_pytest() -> None:
     """pytest is a test extra: say so (exit 2) instead of reporting every
     result as failed."""
@@ -544,10 +562,24 @@ def _markdown(summaries, profile, elapsed, repro, figs, pytest_tail) -> str:
 
 #: A pytest ``-v`` line that reports one finished test.
 _TEST_LINE = re.compile(r"^(\S+::\S+)\s+(PASSED|FAILED|ERROR|SKIPPED|XFAIL|XPASS)\b.*?(\[\s*\d+%\])?\s*$")
+#: The same line from pytest-xdist: ``[gw0] [ 42%] PASSED path::test``.
+_XDIST_LINE = re.compile(r"^\[gw\d+\]\s+(\[\s*\d+%\])\s+(PASSED|FAILED|ERROR|SKIPPED|XFAIL|XPASS)\s+(\S+::\S+)")
 
 
-def _pytest_invocation(tests_dir: Path, junit: Path,
-                       workdir: Path) -> tuple[list[str], Path, dict[str, str]]:
+def _test_line(line: str) -> tuple[str, str, str] | None:
+    """``(test, outcome, "[ nn%]")`` of a verbose pytest line, with or
+    without pytest-xdist; None for other lines."""
+    m = _TEST_LINE.match(line)
+    if m:
+        return m.group(1), m.group(2), m.group(3) or ""
+    m = _XDIST_LINE.match(line)
+    if m:
+        return m.group(3), m.group(2), m.group(1)
+    return None
+
+
+def _pytest_invocation(tests_dir: Path, junit: Path, workdir: Path,
+                       workers: str | None = None) -> tuple[list[str], Path, dict[str, str]]:
     """The pytest command line for ``tests_dir``, its working directory and
     the environment variables it adds.
 
@@ -570,6 +602,8 @@ def _pytest_invocation(tests_dir: Path, junit: Path,
     and, in both cases, ``-p no:cacheprovider``: no ``.pytest_cache``.
     """
     cmd = [sys.executable, "-m", "pytest", "-v", "-p", "no:cacheprovider"]
+    if workers is not None:
+        cmd += ["-n", workers]  # pytest-xdist
     if (tests_dir.parent / "pyproject.toml").is_file():
         return cmd + [str(tests_dir), f"--junitxml={junit}"], tests_dir.parent, {}
     cmd += ["-c", str(Path(__file__).resolve().parent / PYTEST_INI), f"--rootdir={tests_dir}",
@@ -578,12 +612,12 @@ def _pytest_invocation(tests_dir: Path, junit: Path,
 
 
 def _run_pytest(tests_dir: Path, junit: Path, env: dict[str, str],
-                progress: TextIO | None) -> list[str]:
+                progress: TextIO | None, workers: str | None = None) -> list[str]:
     """Run pytest on ``tests_dir``; echo each finished test to ``progress``.
 
     Returns pytest's output lines (the report quotes its summary).
     """
-    cmd, cwd, extra = _pytest_invocation(tests_dir, junit, junit.parent)
+    cmd, cwd, extra = _pytest_invocation(tests_dir, junit, junit.parent, workers)
     # pytest names each test relative to its working directory: outside a
     # checkout that is "../../venv/lib/.../_property_tests/test_x.py::...";
     # announce it relative to the tests' parent, as in a checkout.
@@ -595,12 +629,11 @@ def _run_pytest(tests_dir: Path, junit: Path, env: dict[str, str],
         assert proc.stdout is not None
         for line in proc.stdout:
             lines.append(line)
-            m = _TEST_LINE.match(line)
+            m = _test_line(line)
             if progress is not None and m:
-                pct = (m.group(3) or "").strip()
-                test = m.group(1)
+                test, outcome, pct = m[0], m[1], m[2].strip()
                 test = short + test[len(long):] if test.startswith(long) else test
-                progress.write(f"lqverify report: {pct} {test} {m.group(2)} "
+                progress.write(f"lqverify report: {pct} {test} {outcome} "
                                f"({time.perf_counter() - start:.0f} s)\n")
                 progress.flush()
     return lines
@@ -621,7 +654,8 @@ def _pytest_outcome(lines: list[str], *, max_lines: int = 40) -> str:
 def run_report(out: str | os.PathLike[str], *, profile: str = "ci", overwrite: bool = False,
                reproduction: bool = True,
                tests_dir: str | os.PathLike[str] | None = None,
-               progress: TextIO | None = None) -> tuple[Path, list[ResultSummary]]:
+               progress: TextIO | None = None,
+               workers: int | str | None = "auto") -> tuple[Path, list[ResultSummary]]:
     """Run the property checks (and the reproduction) and write the report.
 
     Writes ``out/theorem-checks.md``, its figures ``out/figures/theorem-*.png``
@@ -648,6 +682,10 @@ def run_report(out: str | os.PathLike[str], *, profile: str = "ci", overwrite: b
         A text stream (the CLI passes stderr) on which each finished test
         and each reproduction run is announced as one line: the thorough
         profile takes about 20 minutes.  ``None`` announces nothing.
+    workers : int, "auto" or None, default "auto"
+        pytest-xdist processes (``-n``): ``"auto"`` one per core when
+        pytest-xdist is installed (else serial), ``None`` or 1 serial.  The
+        ci profile is derandomized, so the examples are the same either way.
 
     Returns
     -------
@@ -661,10 +699,12 @@ def run_report(out: str | os.PathLike[str], *, profile: str = "ci", overwrite: b
     FileExistsError
         If ``out/theorem-checks.md`` exists and ``overwrite`` is false.
     InvalidOptionError
-        Unknown profile, pytest not installed, or no property tests.
+        Unknown profile, pytest (or, for ``workers > 1``, pytest-xdist) not
+        installed, a bad ``workers``, or no property tests.
     """
     if profile not in PROFILES:
         raise InvalidOptionError(f"profile must be one of {', '.join(PROFILES)}; got {profile!r}")
+    n = _xdist_workers(workers)
     out = Path(out)
     md = out / "theorem-checks.md"
     if md.exists() and not overwrite:
@@ -681,7 +721,7 @@ def run_report(out: str | os.PathLike[str], *, profile: str = "ci", overwrite: b
     env = dict(os.environ, HYPOTHESIS_PROFILE=profile, LQVERIFY_REPORT_DIR=str(obs_dir),
                PYTHONUNBUFFERED="1")
     start = time.perf_counter()
-    lines = _run_pytest(tests_dir, junit, env, progress)
+    lines = _run_pytest(tests_dir, junit, env, progress, n)
     tail = _pytest_outcome(lines)
     repro = None
     if reproduction:
