@@ -28,7 +28,7 @@ sys.path.insert(0, str(HERE))
 
 from threadpoolctl import threadpool_info, threadpool_limits  # noqa: E402
 
-MODULES = ("bench_riccati", "bench_project", "bench_rollouts", "bench_certificates")
+MODULES = ("bench_riccati", "bench_project", "bench_rollouts", "bench_certificates", "bench_batch")
 
 
 def _machine() -> list[str]:
@@ -147,8 +147,8 @@ def main(argv=None) -> int:
         *_table(rows),
         "",
         "How to read the notes: `method` is what produced P (`sda`: doubling, `qz`: scipy's "
-        "fallback, `+newton`: polished); DAREX cases whose Q or R is not positive definite are "
-        "not games (the game needs Q, Ru > 0) and are solved by the DARE layer "
+        "fallback, `+newton`: polished); DAREX cases whose R is not positive definite (or Q not "
+        "semidefinite) are not games (the game needs Q >= 0, Ru > 0) and are solved by the DARE layer "
         "`lqverify.riccati.solve_dare`, which takes any symmetric Q and invertible R (QZ when R "
         "is singular).",
         "",
@@ -164,6 +164,14 @@ def main(argv=None) -> int:
             f"{datetime.date.today().isoformat()}, one process per production and per "
             "verification, one BLAS thread; see `benchmarks/bench_certificates.py` and "
             "[performance.md](performance.md) for the machine):")
+    if "bench_batch" in (args.only or MODULES) and out.parent.name == "docs":
+        import bench_batch
+
+        bench_batch.write_doc(
+            out.parent / "scale.md",
+            f"Measured by `make bench` ({'--quick, ' if args.quick else ''}"
+            f"{datetime.date.today().isoformat()}; `benchmarks/bench_batch.py`; machine in "
+            "[performance.md](performance.md)):")
     (out.with_suffix(".json")).write_text(json.dumps([r.as_dict() for r in rows], indent=1,
                                                      default=str))
     print(f"wrote {out} ({met} of {len(rows)} targets met)", file=sys.stderr)

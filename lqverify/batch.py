@@ -104,7 +104,10 @@ class BatchItem:
     source : str
         Where it came from (a path, ``FILE:line N``, or the sweep point).
     path : str or None
-        The file to read (folder inputs); ``None`` when ``data`` holds it.
+        The file it came from (folder inputs), for messages and suffixes:
+        the task reads ``content``, so no worker needs the file.
+    content : bytes or None
+        The file's bytes (folder inputs).
     data : dict or None
         The game as a JSON-ready mapping (JSON-lines and sweep inputs).
     factor : float or None
@@ -116,6 +119,7 @@ class BatchItem:
     name: str
     source: str
     path: str | None = None
+    content: bytes | None = None
     data: dict | None = None
     factor: float | None = None
     digest: str = ""
@@ -271,8 +275,7 @@ def collect_inputs(command: str, source: str | os.PathLike[str], *, sweep: str |
                        and not p.name.startswith(".") and p.name != "results.json")
         if not files:
             raise InvalidOptionError(f"input folder {str(path)!r} holds no .json files")
-        return _unique([BatchItem(name=_safe_name(p.stem), source=str(p), path=str(p),
-                                  digest=_sha256(p.read_bytes())) for p in files])
+        return _unique([_file_item(p) for p in files])
     if path.suffix in (".jsonl", ".ndjson"):
         if command == "verify":
             raise InvalidOptionError("verify takes certificate files (a folder or one .json "
@@ -295,10 +298,15 @@ def collect_inputs(command: str, source: str | os.PathLike[str], *, sweep: str |
             raise InvalidOptionError(f"{str(path)!r} holds no games")
         return _unique(items)
     if command == "verify" and path.suffix == ".json":
-        return [BatchItem(name=_safe_name(path.stem), source=str(path), path=str(path),
-                          digest=_sha256(path.read_bytes()))]
+        return [_file_item(path)]
     raise InvalidOptionError(f"input {str(path)!r} is neither a folder nor a .jsonl file "
                              "(for one game use lqverify solve/certify, or --sweep)")
+
+
+def _file_item(p: Path) -> BatchItem:
+    data = p.read_bytes()
+    return BatchItem(name=_safe_name(p.stem), source=str(p), path=str(p), content=data,
+                     digest=_sha256(data))
 
 
 def _unique(items: list[BatchItem]) -> list[BatchItem]:
@@ -327,10 +335,11 @@ def _outcome_of(exc: BaseException) -> str:
 
 
 def _load(item: BatchItem):
-    from .game import game_from_dict, load_game
+    from .game import game_from_bytes, game_from_dict
 
-    if item.path is not None:
-        return load_game(item.path)
+    if item.content is not None:
+        return game_from_bytes(item.content, origin=item.path or item.source,
+                               name=Path(item.path or item.name).stem)
     if "_unparsable" in item.data:
         from .errors import GameFileError
 
@@ -401,7 +410,7 @@ def _certify(item: BatchItem, options: dict) -> tuple[dict, str | None]:
 def _verify(item: BatchItem, options: dict) -> tuple[dict, str | None]:
     from .certificates import verify
 
-    report = verify(Path(item.path))
+    report = verify(item.content)
     failed = [c.name for c in report.failed_checks()]
     row = {"claim": report.claim, "valid": report.valid,
            "checks": len(report.checks), "failed_checks": " ".join(failed),

@@ -38,6 +38,7 @@ __all__ = [
     "load_game",
     "save_game",
     "game_from_dict",
+    "game_from_bytes",
     "game_to_dict",
 ]
 
@@ -666,34 +667,66 @@ def load_game(spec: str | os.PathLike[str]) -> ZeroSumLQGame:
     if path.is_dir():
         raise GameFileError(f"{str(path)!r} is a directory, not a game file")
     try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise GameFileError(
-            f"{str(path)!r} is not a JSON game file (it is not UTF-8 text): lqverify reads only "
-            "JSON game files; for .npz, .mat or other formats load the arrays yourself and pass "
-            "them to ZeroSumLQGame(A=..., B=..., ...), then save_game() writes the JSON") from None
+        data = path.read_bytes()
     except OSError as exc:
         raise GameFileError(f"cannot read game file {str(path)!r}: {exc}") from None
-    if not text.strip():
-        raise GameFileError(f"game file {str(path)!r} is empty")
+    return game_from_bytes(data, origin=str(path), name=path.stem)
+
+
+def game_from_bytes(data: bytes, *, origin: str, name: str = "") -> ZeroSumLQGame:
+    """Build a game from the bytes of a game file, with the messages of
+    :func:`load_game` (which reads the file and calls this).  Batches ship
+    the bytes to their workers, so that no worker needs the user's files.
+
+    Parameters
+    ----------
+    data : bytes
+        The file's content (UTF-8 JSON).
+    origin : str
+        The file's path, for messages and for the suffix that names a
+        non-JSON format (keyword-only).
+    name : str, default ""
+        The game's label when the file has no ``"name"`` (keyword-only).
+
+    Returns
+    -------
+    ZeroSumLQGame
+
+    Raises
+    ------
+    GameFileError
+        Not UTF-8, empty, not JSON (a YAML, TOML ... file is named as such),
+        or malformed.
+    InvalidGameError
+        The matrices fail validation.
+    """
+    suffix = Path(origin).suffix.lower()
     try:
-        data = json.loads(text)
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise GameFileError(
+            f"{origin!r} is not a JSON game file (it is not UTF-8 text): lqverify reads only "
+            "JSON game files; for .npz, .mat or other formats load the arrays yourself and pass "
+            "them to ZeroSumLQGame(A=..., B=..., ...), then save_game() writes the JSON") from None
+    if not text.strip():
+        raise GameFileError(f"game file {origin!r} is empty")
+    try:
+        obj = json.loads(text)
     except json.JSONDecodeError as exc:
-        other = _OTHER_FORMATS.get(path.suffix.lower())
-        looks_other = (path.suffix.lower() != ".json"
-                       and not text.lstrip().startswith(("{", "[")))
+        other = _OTHER_FORMATS.get(suffix)
+        looks_other = suffix != ".json" and not text.lstrip().startswith(("{", "["))
         if other is not None or looks_other:
             kind = f"a {other} file" if other else "not JSON"
             raise GameFileError(
-                f"{str(path)!r} is {kind}: lqverify reads only JSON game files (an object "
+                f"{origin!r} is {kind}: lqverify reads only JSON game files (an object "
                 'with keys "A", "B", "C", "Q", "Ru", "Rv"); load the matrices yourself, pass '
                 "them to ZeroSumLQGame(A=..., B=..., ...) and save_game() writes the JSON"
             ) from None
         raise GameFileError(
-            f"game file {str(path)!r} is not valid JSON: {exc.msg} at line "
+            f"game file {origin!r} is not valid JSON: {exc.msg} at line "
             f"{exc.lineno} column {exc.colno}"
         ) from None
-    return game_from_dict(data, name=path.stem)
+    return game_from_dict(obj, name=name)
 
 
 def save_game(

@@ -272,3 +272,18 @@ def test_without_dask_the_message_says_what_to_install(tmp_path, capsys, monkeyp
     err = capsys.readouterr().err
     assert "pip install 'lqverify[dask]'" in err and "--workers 1" in err
     assert not (tmp_path / "o").exists()
+
+
+def test_tasks_carry_their_input_so_workers_need_no_shared_files(tmp_path):
+    """The client reads the inputs; a task runs from the bytes it was given
+    (a worker on another machine has no access to the user's folder)."""
+    import shutil
+
+    folder = _games(tmp_path / "in", 1)
+    bad = folder / "broken.json"
+    bad.write_bytes(b"\xff\xfe not utf-8")
+    items = B.collect_inputs("solve", folder)
+    shutil.rmtree(folder)
+    rows = [B.run_item("solve", it, {"claim": None}) for it in items]
+    assert [(r["name"], r["outcome"]) for r in rows] == [("broken", "invalid"), ("g00", "ok")]
+    assert "not UTF-8" in rows[0]["message"] and str(bad) in rows[0]["message"]
