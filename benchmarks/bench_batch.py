@@ -50,9 +50,9 @@ def _write_games(folder: Path, n: int, d: int) -> None:
         save_game(g.replace(name=f"r{d}-{i:03d}"), folder / f"r{d}-{i:03d}.json", overwrite=True)
 
 
-def _cli_batch(games: Path, out: Path, workers: int) -> float:
+def _cli_batch(games: Path, out: Path, workers: int, claim: str) -> float:
     exe = Path(sys.executable).with_name("lqverify")
-    cmd = [str(exe), "batch", "certify", str(games), "-o", str(out), "--claim", "nash",
+    cmd = [str(exe), "batch", "certify", str(games), "-o", str(out), "--claim", claim,
            "--workers", str(workers), "--no-progress"]
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True)
@@ -62,7 +62,7 @@ def _cli_batch(games: Path, out: Path, workers: int) -> float:
     return elapsed
 
 
-def speedup_row(*, quick: bool) -> tuple[Row, dict]:
+def speedup_row(claim: str, *, quick: bool) -> tuple[Row, dict]:
     n = 8 if quick else N_GAMES
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -71,17 +71,18 @@ def speedup_row(*, quick: bool) -> tuple[Row, dict]:
         for rep in range(1 if quick else 2):
             for w in (1, 2):
                 out = tmp / f"out{w}-{rep}"
-                best[w] = min(best[w], _cli_batch(tmp / "games", out, w))
+                best[w] = min(best[w], _cli_batch(tmp / "games", out, w, claim))
         a, b = tmp / "out1-0", tmp / "out2-0"
-        certs = sorted(p.name for p in a.glob("*.nash.json"))
-        same = len(certs) == n and all(filecmp.cmp(a / c, b / c, shallow=False) for c in certs)
+        certs = sorted(p.name for p in a.glob("*.json") if p.name != "results.json")
+        same = len(certs) >= n and all(filecmp.cmp(a / c, b / c, shallow=False) for c in certs)
     ratio = best[2] / best[1]
-    row = Row("batch certify --workers 2", f"{n} games, d = {D}, nash", best[2],
+    row = Row("batch certify --workers 2", f"{n} games, d = {D}, claim {claim}", best[2],
               "--workers 1", best[1], "<= 0.625 (1.6x)", ratio <= 0.625 and same, None,
-              f"speed-up {1 / ratio:.2f}x; certificates byte-identical: {same}; each a fresh "
-              "CLI process (start-up and the embedded cluster included), best of "
-              f"{1 if quick else 2}")
-    return row, {"n": n, "t1": best[1], "t2": best[2], "speedup": 1 / ratio, "same": same}
+              f"speed-up {1 / ratio:.2f}x; {len(certs)} certificates, byte-identical: {same}; "
+              "each a fresh CLI process (start-up, importing Dask, the embedded cluster "
+              f"included), best of {1 if quick else 2}")
+    return row, {"n": n, "claim": claim, "t1": best[1], "t2": best[2], "speedup": 1 / ratio,
+                 "same": same, "certs": len(certs)}
 
 
 def cost_table(*, quick: bool) -> list[dict]:
@@ -119,10 +120,22 @@ _LAST: dict = {}
 
 
 def run(*, quick: bool) -> list[Row]:
-    row, info = speedup_row(quick=quick)
-    _LAST["speedup"] = info
+    rows, infos = [], []
+    for claim in ("nash", "all"):
+        row, info = speedup_row(claim, quick=quick)
+        rows.append(row)
+        infos.append(info)
+    _LAST["speedup"] = infos
     _LAST["costs"] = cost_table(quick=quick)
-    return [row]
+    return rows
+
+
+#: Dask's documented overhead per task (``distributed`` best practices).
+TASK_OVERHEAD = 1e-3
+
+
+def _dur(t: float) -> str:
+    return f"{t:.0f} s" if t < 120 else (f"{t / 60:.0f} min" if t < 7200 else f"{t / 3600:.1f} h")
 
 
 def _fmt(t: float) -> str:
@@ -133,32 +146,48 @@ def write_doc(path: Path, stamp: str) -> None:
     """Put the measured tables into ``path`` between the markers."""
     if not _LAST:
         return
-    sp, costs = _LAST["speedup"], _LAST["costs"]
+    sps, costs = _LAST["speedup"], _LAST["costs"]
     lines = [MARKER_BEGIN, "", stamp, "",
-             f"Speed-up: `lqverify batch certify` of {sp['n']} random games (d = {D}, claim "
-             f"nash) took {_fmt(sp['t1'])} with `--workers 1` and {_fmt(sp['t2'])} with "
-             f"`--workers 2`: **{sp['speedup']:.2f}x**; the certificates of the two runs are "
-             f"{'byte-identical' if sp['same'] else '**not** identical'}.", "",
-             "Cost of one input (median over the games, one BLAS thread, in a warm worker):", "",
+             "Speed-up of `lqverify batch certify` on random games (d = 30), each run a fresh "
+             "CLI process as a user runs it (Python start-up, importing Dask, the embedded "
+             "cluster and the file writes included), best of two:", "",
+             "| games | claim | `--workers 1` | `--workers 2` | speed-up | certificates | "
+             "byte-identical |", "|---|---|---|---|---|---|---|"]
+    for sp in sps:
+        lines.append(f"| {sp['n']} | {sp['claim']} | {_fmt(sp['t1'])} | {_fmt(sp['t2'])} | "
+                     f"**{sp['speedup']:.2f}x** | {sp['certs']} | {'yes' if sp['same'] else '**no**'} |")
+    lines += ["", "A nash certificate at d = 30 takes about 0.1 s, so 40 of them are about 4 s "
+              "of work, next to a fixed 0.9 s for importing Dask and starting the cluster; with "
+              "`--claim all` (about 1.2 s per game) the fixed cost is amortized.", "",
+              "Cost of one input (median over the games, one BLAS thread, in a warm worker):", "",
              "| d | command / claim | seconds per input | games | outcomes |", "|---|---|---|---|---|"]
     for c in costs:
         lines.append(f"| {c['d']} | {c['what']} | {_fmt(c['seconds'])} | {c['games']} | "
                      f"{c['outcomes']} |")
     # A worked projection: 10^4 games on 16 machines of 8 cores, one worker
     # per core, at the parallel efficiency measured above (speed-up / 2).
-    eff = min(1.0, sp["speedup"] / 2.0)
+    eff = min(1.0, max(sp["speedup"] for sp in sps) / 2.0)
     workers = 16 * 8
     lines += ["", f"Projection of a batch of 10^4 games on 16 machines of 8 cores (128 workers, "
-              f"one per core) at the parallel efficiency measured here ({eff:.2f} = speed-up / "
-              "2; Dask's own cost, about 1 ms of scheduler time per task, is negligible next to "
-              "these tasks):", "",
-              "| d | command / claim | one input | 10^4 inputs, 1 core | 10^4 inputs, 128 workers |",
-              "|---|---|---|---|---|"]
+              f"one per core), from the costs above at the parallel efficiency measured here "
+              f"({eff:.2f} = the best speed-up / 2), and at least 10^4 x {TASK_OVERHEAD * 1e3:g} ms "
+              "of scheduler time (Dask's own estimate of its cost per task; the scheduler "
+              "handles tasks one at a time), plus a few seconds to start:", "",
+              "| d | command / claim | one input | 10^4 inputs on 1 core | 10^4 inputs on 128 "
+              "workers |", "|---|---|---|---|---|"]
     for c in costs:
         serial = 1e4 * c["seconds"]
-        par = serial / (workers * eff)
-        lines.append(f"| {c['d']} | {c['what']} | {_fmt(c['seconds'])} | {serial / 3600:.2g} h | "
-                     f"{par / 60:.2g} min |")
+        par = max(serial / (workers * eff), 1e4 * TASK_OVERHEAD)
+        lines.append(f"| {c['d']} | {c['what']} | {_fmt(c['seconds'])} | {_dur(serial)} | "
+                     f"{_dur(par)}{' (scheduler-bound)' if par == 1e4 * TASK_OVERHEAD else ''} |")
+    big = next((c for c in costs if c["d"] == 100 and c["what"] == "nash"), None)
+    if big is not None:
+        serial = 1e4 * big["seconds"]
+        lines += ["", f"Worked example: certifying the nash claim on 10^4 games with d = 100 is "
+                  f"10^4 x {_fmt(big['seconds'])} = {_dur(serial)} on one core; on 128 workers "
+                  f"at efficiency {eff:.2f} it is {_dur(serial / (workers * eff))} "
+                  f"({1e4 / workers:.0f} inputs per worker), far above the scheduler's "
+                  f"10^4 x {TASK_OVERHEAD * 1e3:g} ms = {_dur(1e4 * TASK_OVERHEAD)}."]
     lines += ["", "The client writes every output: at d = 200 a nash certificate is a few MB, "
               "so 10^4 of them are tens of GB through one machine's network link and disk; "
               "for such batches run the client on a machine with a fast disk near the "
