@@ -161,3 +161,33 @@ def test_cli_report_json_lists_every_result(tmp_path, fake_tests, monkeypatch, c
     assert lemma3["checks"]["step factor"] == dict(instances=1, instances_passed=1,
                                                    worst_margin=0.2, max_ratio=1e6, rates=[])
     assert "lqverify report: [" in err  # progress goes to stderr, the summary to stdout
+
+
+def test_xdist_progress_lines_are_parsed_and_workers_are_checked(monkeypatch):
+    """`lqverify report --workers N` runs pytest-xdist: its verbose lines
+    ("[gw0] [ 42%] PASSED path::test") are announced like serial ones, and
+    N > 1 without pytest-xdist is refused with what to install."""
+    import importlib.util
+
+    from pathlib import Path
+
+    from lqverify import report as R
+    from lqverify.errors import InvalidOptionError
+
+    assert R._test_line("[gw1] [ 42%] PASSED property_tests/test_a.py::test_b ") == (
+        "property_tests/test_a.py::test_b", "PASSED", "[ 42%]")
+    assert R._test_line("property_tests/test_a.py::test_b PASSED   [ 7%]") == (
+        "property_tests/test_a.py::test_b", "PASSED", "[ 7%]")
+    assert R._test_line("collected 78 items") is None
+    assert R._xdist_workers(None) is None and R._xdist_workers(1) is None
+    assert R._xdist_workers(3) == "3"
+    cmd, _, _ = R._pytest_invocation(R.find_property_tests(), Path("j.xml"), Path("."), "3")
+    assert cmd[cmd.index("-n") + 1] == "3"
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "xdist" else real(name, *a))
+    assert R._xdist_workers("auto") is None  # serial when xdist is missing
+    with pytest.raises(InvalidOptionError, match="pytest-xdist, which is not installed"):
+        R._xdist_workers(2)
+    with pytest.raises(InvalidOptionError, match="workers must be"):
+        R._xdist_workers(0)
