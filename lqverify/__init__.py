@@ -66,6 +66,7 @@ _LAZY = {
     "project": ("lqverify.projections", "project"),
     "run": ("lqverify.algorithms", "run"),
     "verify": ("lqverify.certificates", "verify"),
+    "attenuation": ("lqverify.robust", "attenuation"),
 }
 __all__ += list(_LAZY)
 

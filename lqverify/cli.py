@@ -542,6 +542,41 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_gamma(args: argparse.Namespace) -> int:
+    from .robust import attenuation, sweep_plot, write_certificates
+
+    if args.output is not None:
+        _check_output(args.output, "-o", force=args.force, kind="dir")
+        if Path(args.output).is_dir():
+            for name in ("attenuation.json", "no-attenuation.json", "gamma.png"):
+                _check_output(str(Path(args.output) / name), "-o", force=args.force)
+    if not 0 < args.rtol < 1:
+        raise UsageError(f"--rtol must lie in (0, 1); got {args.rtol!r}")
+    game = load_game(args.game)
+    result = attenuation(game, rtol=args.rtol, certify=args.output is not None or args.certify)
+    upper_path = lower_path = None
+    if args.output is not None:
+        Path(args.output).mkdir(exist_ok=True)
+        upper_path, lower_path = write_certificates(result, args.output, overwrite=args.force)
+        sweep_plot(game, result, Path(args.output) / "gamma.png")
+    if args.json:
+        print(_compact_json(result.as_dict(upper_path=upper_path, lower_path=lower_path)))
+    else:
+        print(f"{game.name or args.game}: optimal attenuation gamma* in [{result.gamma_lo:.10g}, "
+              f"{result.gamma_hi:.10g}] (relative width {result.residual:.2g}; Rv = gamma^2 Rv0, "
+              f"gamma = 1 is the game as given)")
+        print(f"upper end (K achieves gamma_hi): {result.upper_status}"
+              + (f"; wrote {upper_path}" if upper_path else ""))
+        print(f"lower end (no static feedback achieves gamma_lo): {result.lower_status}"
+              + (f"; wrote {lower_path}" if lower_path else ""))
+        print("K =")
+        print(_fmt_matrix(result.K))
+    if result.upper is None and result.upper_status != "not requested":
+        print(f"lqverify gamma: {_one_line(result.upper_status)}", file=sys.stderr)
+        return EXIT_FAILS
+    return EXIT_OK
+
+
 def _cmd_report(args: argparse.Namespace) -> int:
     from .report import DATA_DIR, _as_json, run_report
 
@@ -724,6 +759,20 @@ def build_parser() -> argparse.ArgumentParser:
                    help="progress with an ETA on stderr (default on; --no-progress: none)")
     p.set_defaults(func=_cmd_batch)
 
+    p = sub.add_parser("gamma", help="the optimal H-infinity attenuation gamma* of the game's Rv "
+                                     "direction, bracketed by certificates")
+    p.add_argument("game", metavar="GAME", help="a game JSON file or a built-in name")
+    p.add_argument("--rtol", type=_positive_float, default=1e-6,
+                   help="relative width of the bracket [gamma_lo, gamma_hi] (default 1e-6)")
+    p.add_argument("-o", "--output", metavar="DIR",
+                   help="write attenuation.json, no-attenuation.json and gamma.png here "
+                        "(created if missing)")
+    p.add_argument("--certify", action=argparse.BooleanOptionalAction, default=True,
+                   help="produce the two certificates (default on; always with -o)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--force", action="store_true", help="overwrite files in DIR")
+    p.set_defaults(func=_cmd_gamma)
+
     p = sub.add_parser("verify", help="check a certificate in exact arithmetic")
     p.add_argument("certificate", metavar="CERT.json", help="the certificate file")
     p.add_argument("--json", action="store_true",
@@ -816,7 +865,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = parser.parse_args(argv)
         if args.command is None:
-            raise UsageError("lqverify: a command is required (cases, solve, run, certify, verify, batch, report, reproduce); see --help")
+            raise UsageError("lqverify: a command is required (cases, solve, run, certify, verify, batch, gamma, report, reproduce); see --help")
         prefix = f"lqverify {args.command}:"
         return _run_capturing_warnings(args, prefix)
     except UsageError as exc:

@@ -25,7 +25,8 @@ __all__ = [
 
 FORMAT_NAME = "lqverify-certificate"
 FORMAT_VERSION = 1
-CLAIMS = ("stabilizing", "nash", "inner-bound", "projection", "nonconvexity")
+CLAIMS = ("stabilizing", "nash", "inner-bound", "projection", "nonconvexity", "attenuation",
+          "no-attenuation")
 GAME_KEYS = ("A", "B", "C", "Q", "Ru", "Rv", "Sigma0")
 TOP_LEVEL_KEYS = (
     "format",
@@ -122,6 +123,11 @@ def _field_specs(claim: str, params: Mapping[str, Any], d: int, m1: int, m2: int
             {"G1": varying, "G2": varying, "X1": sq, "X2": sq, "Y": sq, "z": ("vector", d, "d")},
             f"{context} with form {form!r}",
         )
+    if claim == "attenuation":
+        return {"K": gain_K, "gamma": scalar}, {}, {"P": sq}, context
+    if claim == "no-attenuation":
+        n = 3 * d + m2 + m1
+        return {"gamma": scalar}, {}, {"Z": ("matrix", n, n, "(3 d + m2 + m1) square")}, context
     raise AssertionError(claim)  # pragma: no cover - claim validated before
 
 

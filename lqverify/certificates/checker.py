@@ -650,12 +650,98 @@ def _verify_nonconvexity(cert: Certificate, out: _Checks, derived: dict) -> str:
     )
 
 
+def _scaled_game(game: Mapping[str, fmpq_mat], gamma: fmpq) -> dict:
+    """The game with ``Rv = gamma^2 Rv0`` (``Rv0``: the certificate's ``Rv``)."""
+    return {**game, "Rv": game["Rv"] * (gamma * gamma)}
+
+
+def _verify_attenuation(cert: Certificate, out: _Checks, derived: dict) -> str:
+    """Dissipation with storage ``V = x'Px``: see the module docstring."""
+    g, p, w = cert.game, cert.parameters, cert.witness
+    K, gamma, P = p["K"], p["gamma"], w["P"]
+    out.add("gamma_positive", "gamma > 0", gamma > 0, gamma)
+    out.definite("game_Q_pd", "Q > 0 (P is then a Lyapunov matrix of A - B K)", g["Q"], "pd")
+    out.definite("game_Ru_psd", "Ru >= 0", g["Ru"], "psd")
+    out.symmetric("P", P)
+    out.definite("P_psd", "P >= 0", P, "psd")
+    out.definite(
+        "bounded_real_lmi",
+        "[[A_K^T P A_K - P + Q + K^T Ru K, A_K^T P C], [C^T P A_K, C^T P C - gamma^2 Rv0]] <= 0 "
+        "(A_K = A - B K, Rv0 the certificate's Rv)",
+        _m_upper(_scaled_game(g, gamma), P, K), "nsd",
+    )
+    _derive(derived, "gamma", gamma)
+    return (
+        "u = -K x makes A - B K stable and, for every disturbance sequence v and initial state x0, "
+        "sum_t (x_t'Q x_t + u_t'Ru u_t) <= gamma^2 sum_t v_t'Rv0 v_t + x0'P x0 (attenuation gamma; "
+        "Rv0 is the certificate's Rv).  So the game with Rv = gamma^2 Rv0 has upper value at most "
+        "tr(P Sigma0) against u = -K x."
+    )
+
+
+def _no_attenuation_blocks(Z: fmpq_mat, d: int, m1: int, m2: int) -> dict:
+    """The blocks of ``Z`` in the order of the synthesis LMI's rows
+    ``(x, v, x+, Q, Ru)`` = sizes ``(d, m2, d, d, m1)``."""
+    sizes = (d, m2, d, d, m1)
+    starts = [sum(sizes[:k]) for k in range(5)]
+    rows = Z.tolist()
+
+    def blk(a: int, b: int) -> fmpq_mat:
+        ra, rb = sizes[a], sizes[b]
+        vals = [rows[starts[a] + i][starts[b] + j] for i in range(ra) for j in range(rb)]
+        return fmpq_mat(ra, rb, vals)
+
+    return {(a, b): blk(a, b) for a in range(5) for b in range(5)}
+
+
+def _verify_no_attenuation(cert: Certificate, out: _Checks, derived: dict) -> str:
+    """A Farkas certificate of the synthesis LMI's infeasibility."""
+    g, p, w = cert.game, cert.parameters, cert.witness
+    gamma, Z = p["gamma"], w["Z"]
+    A, B, C, Q, Ru, Rv0 = (g[k] for k in ("A", "B", "C", "Q", "Ru", "Rv"))
+    d, m1, m2 = A.nrows(), B.ncols(), C.ncols()
+    out.add("gamma_positive", "gamma > 0", gamma > 0, gamma)
+    out.definite("game_Q_pd", "Q > 0 (the LMI uses Q^-1)", Q, "pd")
+    out.definite("game_Ru_pd", "Ru > 0 (the LMI uses Ru^-1)", Ru, "pd")
+    out.symmetric("Z", Z)
+    out.definite("Z_psd", "Z >= 0", Z, "psd")
+    trace_Z = trace(Z)
+    out.add("Z_nonzero", "tr Z > 0 (Z != 0)", trace_Z > 0, trace_Z)
+    b = _no_attenuation_blocks(Z, d, m1, m2)
+    # tr(Z F(X, Y)) is affine in (X, Y); its linear part vanishes exactly:
+    M_X = -b[0, 0] - b[2, 2] + b[0, 2] * A * 2 + b[0, 3] * 2
+    sym_X = M_X + _T(M_X)
+    out.add("adjoint_X_zero", "sym(-Z11 - Z33 + 2 Z13 A + 2 Z14) = 0 (no dependence on X)",
+            all(x == 0 for x in sym_X.entries()))
+    N_Y = b[0, 4] - b[0, 2] * B
+    out.add("adjoint_Y_zero", "Z15 - Z13 B = 0 (no dependence on Y)",
+            all(x == 0 for x in N_Y.entries()))
+    Qinv, Ruinv = Q.inv(), Ru.inv()
+    value = (-(gamma * gamma) * trace_product(b[1, 1], Rv0) + 2 * trace_product(b[1, 2], C)
+             - trace_product(b[3, 3], Qinv) - trace_product(b[4, 4], Ruinv))
+    out.add("sign", "tr(Z F0) = -gamma^2 tr(Z22 Rv0) + 2 tr(Z23 C) - tr(Z44 Q^-1) - tr(Z55 Ru^-1) "
+            ">= 0", value >= 0, value)
+    _derive(derived, "gamma", gamma)
+    _derive(derived, "dual_value", value)
+    return (
+        "No X > 0 and Y satisfy the synthesis LMI F_gamma(X, Y) < 0 (rows x, v, x+, Q, Ru: "
+        "[[-X, 0, (AX - BY)', X, Y'], [0, -gamma^2 Rv0, C', 0, 0], [AX - BY, C, -X, 0, 0], "
+        "[X, 0, 0, -Q^-1, 0], [Y, 0, 0, 0, -Ru^-1]]): Z >= 0, Z != 0 annihilates its linear part "
+        "and tr(Z F_gamma) = tr(Z F0) >= 0, while tr(Z F) < 0 for every F < 0.  By the strict "
+        "bounded-real lemma (P = X^-1, K = Y X^-1) no static state feedback u = -K x makes "
+        "A - B K stable with sum (x'Qx + u'Ru u) <= (gamma^2 - e) sum v'Rv0 v for some e > 0 "
+        "(Rv0 the certificate's Rv): gamma is at most the optimal attenuation."
+    )
+
+
 _CLAIM_CHECKERS = {
     "stabilizing": _verify_stabilizing,
     "nash": _verify_nash,
     "inner-bound": _verify_inner_bound,
     "projection": _verify_projection,
     "nonconvexity": _verify_nonconvexity,
+    "attenuation": _verify_attenuation,
+    "no-attenuation": _verify_no_attenuation,
 }
 
 

@@ -1,0 +1,409 @@
+r"""Robust control: the optimal H∞ attenuation ``gamma*`` of a game,
+bracketed by certificates on both sides.
+
+With ``Rv = gamma^2 Rv0`` (``Rv0`` the game's own ``Rv``, so ``gamma = 1``
+is the game as given), the zero-sum LQ game is the state-feedback H∞
+problem: player 1's saddle gain ``K*`` guarantees
+
+.. math:: \sum_t (x_t^T Q x_t + u_t^T R^u u_t) \le \gamma^2 \sum_t v_t^T R^{v}_0 v_t
+          + x_0^T \bar P x_0
+
+for every disturbance ``v``, and the game has a value (Assumption 1 (i))
+exactly when ``gamma`` exceeds the optimal attenuation ``gamma*``.
+:func:`attenuation` finds ``gamma*`` by bisection (in ``log gamma``) on the
+Assumption 1 (i) test of :func:`lqverify.solve_gare`, to a relative
+tolerance, and certifies both ends:
+
+* ``gamma_hi`` (has a value): the **attenuation** claim, "``u = -K x``
+  stabilizes ``A - B K`` and achieves attenuation ``gamma_hi``" with ``K =
+  K*(gamma_hi)``, checked exactly (storage ``P >= 0``, ``Q > 0`` and the
+  bounded-real LMI ``<= 0``; docs/certificates.md gives the dissipation
+  argument);
+* ``gamma_lo`` (no value): the **no-attenuation** claim, "no static state
+  feedback achieves attenuation ``gamma_lo``", a Farkas multiplier of the
+  synthesis LMI's infeasibility, rounded and projected exactly.  When that
+  multiplier cannot be made exactly feasible, the lower end is reported as
+  numerical with the reason (``lower_status``), never as certified.
+
+By the full-information H∞ theory (static state feedback is optimal among
+all causal controllers that measure the state; Başar & Bernhard, H∞-Optimal
+Control, ch. 3), the lower certificate rules out every such controller, not
+only static gains; that step is the theory's, not the checker's.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import AssumptionError, LQVerifyError, NotCertifiedError
+from .game import ZeroSumLQGame
+from .validation import check_bool, check_real
+
+__all__ = ["AttenuationResult", "attenuation", "has_value", "stabilizable_modes", "sweep_plot",
+           "write_certificates"]
+
+
+#: Outward steps (in units of rtol) at which a certificate is tried when the
+#: bracket's own end does not certify: at most 3/8 on each side, so the
+#: certified bracket stays within rtol of the bisection's (rtol/8).
+RETRY_STEPS = (0.0, 0.125, 0.25, 0.375)
+
+
+def stabilizable_modes(game: ZeroSumLQGame) -> np.ndarray:
+    """The eigenvalues ``lambda`` of ``A`` with ``|lambda| >= 1`` that ``B``
+    cannot move (PBH: ``[A - lambda I, B]`` rank deficient); ``(A, B)`` is
+    stabilizable exactly when there are none.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+
+    Returns
+    -------
+    ndarray of complex
+        Possibly empty.
+    """
+    from .game import DETECT_RTOL
+
+    A, B, d = game.A, game.B, game.d
+    scale = max(1.0, float(np.linalg.norm(A, 2)), float(np.linalg.norm(B, 2)))
+    bad = [complex(lam) for lam in np.linalg.eigvals(A) if abs(lam) >= 1.0 - DETECT_RTOL
+           and np.linalg.svd(np.hstack([A - lam * np.eye(d), B.astype(complex)]),
+                             compute_uv=False)[-1] <= DETECT_RTOL * scale]
+    return np.array(bad, dtype=complex)
+
+
+def has_value(game: ZeroSumLQGame, gamma: float) -> bool:
+    """Whether the game with ``Rv = gamma^2 Rv0`` satisfies Assumption 1 (i)
+    (a stabilizing GARE solution with ``P* > 0``, ``Rv - C'P*C > 0``).
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game (its ``Rv`` is ``Rv0``).
+    gamma : float
+        The attenuation level, ``> 0``.
+
+    Returns
+    -------
+    bool
+    """
+    from .riccati import solve_gare
+
+    try:
+        return solve_gare(game.replace(Rv=(gamma * gamma) * game.Rv)).status == "solved"
+    except LQVerifyError:
+        return False
+
+
+@dataclass(frozen=True)
+class AttenuationResult:
+    """The bracket ``[gamma_lo, gamma_hi]`` of the optimal attenuation.
+
+    Attributes
+    ----------
+    gamma_lo, gamma_hi : float
+        No value at ``gamma_lo``, a value at ``gamma_hi``; ``gamma_hi /
+        gamma_lo - 1 <= rtol`` when ``converged``.  ``gamma_lo = 0`` when the
+        game has a value at every ``gamma`` tried (no lower end).
+    K : ndarray, shape (m1, d)
+        ``K*(gamma_hi)``: a controller that achieves attenuation ``gamma_hi``.
+    P : ndarray, shape (d, d)
+        ``P*(gamma_hi)``.
+    upper : Certified or None
+        The attenuation certificate at ``gamma_hi`` (None if not asked for
+        or not obtained).
+    lower : Certified or None
+        The no-attenuation certificate at ``gamma_lo``.
+    upper_status, lower_status : str
+        ``"certified"``, ``"not requested"``, or why not (for the lower end:
+        ``"numerical: ..."``).
+    iterations : int
+        GARE solves of the bracketing and the bisection.
+    rtol : float
+        The requested relative tolerance.
+    converged : bool
+        The bracket is within ``rtol``.
+    status : str
+        ``"bracketed"`` or ``"no_lower_end"``.
+    message : str
+        One sentence.
+    """
+
+    gamma_lo: float
+    gamma_hi: float
+    K: np.ndarray
+    P: np.ndarray
+    upper: Any
+    lower: Any
+    upper_status: str
+    lower_status: str
+    iterations: int
+    rtol: float
+    converged: bool
+    status: str
+    message: str
+
+    @property
+    def residual(self) -> float:
+        """``gamma_hi / gamma_lo - 1`` (``inf`` without a lower end)."""
+        return self.gamma_hi / self.gamma_lo - 1.0 if self.gamma_lo > 0 else math.inf
+
+    def as_dict(self, *, upper_path: str | None = None, lower_path: str | None = None) -> dict:
+        """JSON-ready form (what ``lqverify gamma --json`` prints).
+
+        Parameters
+        ----------
+        upper_path, lower_path : str or None, default None
+            Where the certificates were written (keyword-only).
+
+        Returns
+        -------
+        dict
+        """
+        return {"gamma_lo": self.gamma_lo, "gamma_hi": self.gamma_hi,
+                "relative_gap": self.residual, "rtol": self.rtol, "converged": self.converged,
+                "status": self.status, "message": self.message, "K": self.K.tolist(),
+                "upper_certificate": upper_path if self.upper is not None else None,
+                "upper_status": self.upper_status,
+                "lower_certificate": lower_path if self.lower is not None else None,
+                "lower_status": self.lower_status, "iterations": self.iterations}
+
+
+def attenuation(game: ZeroSumLQGame, *, rtol: float = 1e-6, certify: bool = True,
+                gamma_max: float = 1e12) -> AttenuationResult:
+    r"""The optimal attenuation ``gamma*`` of ``game``'s ``Rv`` direction,
+    bracketed, with certificates at both ends (see the module docstring).
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game; ``Rv = gamma^2 Rv0`` with ``Rv0`` its ``Rv``.  Needs ``Q >
+        0`` and ``(A, B)`` stabilizable.
+    rtol : float, default 1e-6
+        Stop when ``gamma_hi / gamma_lo - 1 <= rtol`` (keyword-only), in
+        ``(0, 1)``.
+    certify : bool, default True
+        Produce the two certificates (keyword-only).
+    gamma_max : float, default 1e12
+        Give up above this ``gamma`` (keyword-only).
+
+    Returns
+    -------
+    AttenuationResult
+
+    Raises
+    ------
+    AssumptionError
+        ``(A, B)`` is not stabilizable (no controller achieves any
+        attenuation), ``Q`` is singular, or there is no value below
+        ``gamma_max``.
+    InvalidOptionError
+        A bad option.
+
+    Examples
+    --------
+    >>> from lqverify import paper_case
+    >>> r = attenuation(paper_case(1), rtol=1e-4, certify=False)
+    >>> round(r.gamma_hi, 3), r.gamma_hi / r.gamma_lo - 1 <= 1e-4
+    (0.216, True)
+    """
+    from .riccati import solve_gare
+
+    check_real("rtol", rtol, gt=0.0, lt=1.0)
+    check_bool("certify", certify)
+    check_real("gamma_max", gamma_max, gt=1.0)
+    modes = stabilizable_modes(game)
+    if modes.size:
+        raise AssumptionError(
+            f"(A, B) is not stabilizable: the mode {complex(modes[0]):.6g} of A (|lambda| = "
+            f"{abs(modes[0]):.6g} >= 1) cannot be moved by u, so no controller achieves any "
+            "attenuation")
+    if not game.Q_positive_definite:
+        raise AssumptionError("the attenuation certificates need Q > 0 (Q is a Lyapunov "
+                              "weight and Q^-1 enters the synthesis LMI); Q is singular")
+    count = 0
+
+    def test(g: float) -> bool:
+        nonlocal count
+        count += 1
+        return has_value(game, g)
+
+    lo, hi = None, None
+    g = 1.0
+    if test(g):
+        hi = g
+        for _ in range(200):
+            g /= 2.0
+            if not test(g):
+                lo = g
+                break
+            hi = g
+    else:
+        lo = g
+        while hi is None:
+            g *= 2.0
+            if g > gamma_max:
+                raise AssumptionError(f"the game has no value (Assumption 1 (i)) for any "
+                                      f"gamma <= gamma_max = {gamma_max:g}")
+            if test(g):
+                hi = g
+            else:
+                lo = g
+    if lo is None:
+        sol = solve_gare(game.replace(Rv=hi * hi * game.Rv))
+        return AttenuationResult(0.0, hi, sol.K, sol.P, None, None, "not requested",
+                                 "no lower end", count, float(rtol), False, "no_lower_end",
+                                 f"the game has a value at every gamma tried, down to {hi:.3g}")
+    # Bisect to rtol/8: the certificates may need to step outwards by up to
+    # 3 rtol/8 on each side (RETRY_STEPS), and the certified bracket must
+    # still be within rtol.
+    while hi / lo - 1.0 > rtol / 8:
+        mid = math.sqrt(lo * hi)
+        if not lo < mid < hi:
+            break  # the float grid: lo and hi are adjacent
+        if test(mid):
+            hi = mid
+        else:
+            lo = mid
+    sol = solve_gare(game.replace(Rv=hi * hi * game.Rv))
+    upper = lower = None
+    upper_status = lower_status = "not requested"
+    if certify:
+        from .certificates._robust import certify_attenuation, certify_no_attenuation
+
+        # At gamma_hi itself K*(gamma_hi) achieves the attenuation with no
+        # slack to spare; a step outwards (still within rtol) gives it some.
+        for step in RETRY_STEPS:
+            g_up = hi * (1.0 + step * rtol)
+            try:
+                upper = certify_attenuation(game, sol.K, g_up)
+                hi, upper_status = g_up, "certified"
+                break
+            except NotCertifiedError as exc:
+                upper_status = f"not certified: {exc}"
+        for step in RETRY_STEPS:
+            g_lo = lo / (1.0 + step * rtol)
+            try:
+                lower = certify_no_attenuation(game, g_lo)
+                lo, lower_status = g_lo, "certified"
+                break
+            except NotCertifiedError as exc:
+                lower_status = f"numerical: {exc}"
+            except ImportError as exc:  # cvxpy/Clarabel are dependencies; say so if broken
+                lower_status = f"numerical: the dual SDP needs cvxpy with Clarabel ({exc})"
+                break
+    return AttenuationResult(
+        lo, hi, sol.K, sol.P, upper, lower, upper_status, lower_status, count, float(rtol),
+        hi / lo - 1.0 <= rtol, "bracketed",
+        f"gamma* in [{lo:.9g}, {hi:.9g}] (relative width {hi / lo - 1:.2g}) after {count} GARE "
+        "solves")
+
+
+def sweep_plot(game: ZeroSumLQGame, result: AttenuationResult, path: str | os.PathLike[str],
+               *, n: int = 60) -> Path:
+    """The Assumption 1 margins and the value against ``gamma`` around the
+    bracket, with ``gamma_lo`` and ``gamma_hi`` marked.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+    result : AttenuationResult
+        From :func:`attenuation`.
+    path : str or os.PathLike
+        The figure (PNG, PDF, SVG ...).
+    n : int, default 60
+        Points of the sweep (keyword-only).
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .riccati import solve_gare
+
+    g0 = result.gamma_hi
+    gammas = g0 * np.logspace(-0.6, 0.6, n)
+    rows = []
+    for g in gammas:
+        try:
+            s = solve_gare(game.replace(Rv=g * g * game.Rv))
+            a = s.assumption
+            rows.append((g, a.Rv_minus_CtPC_min_eig, a.P_min_eig, 1 - a.spectral_radius,
+                         s.value if s.status == "solved" else np.nan))
+        except LQVerifyError:
+            rows.append((g, np.nan, np.nan, np.nan, np.nan))
+    r = np.array(rows)
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, constrained_layout=True)
+    for k, lab in ((1, r"$\lambda_{\min}(R^v - C^T P^* C)$"), (2, r"$\lambda_{\min}(P^*)$"),
+                   (3, r"$1 - \rho(A - BK^* - CL^*)$")):
+        ax1.plot(r[:, 0], r[:, k], marker=".", label=lab)
+    ax1.axhline(0.0, color="k", lw=0.8)
+    ax1.set_yscale("symlog", linthresh=1e-3)
+    ax1.set_ylabel("Assumption 1 (i) margins")
+    ax1.legend(fontsize=8)
+    ax2.plot(r[:, 0], r[:, 4], marker=".", color="tab:green")
+    ax2.set_ylabel(r"value tr$(P^*\Sigma_0)$")
+    ax2.set_xscale("log")
+    ax2.set_xlabel(r"$\gamma$  ($R^v = \gamma^2 R^v_0$)")
+    for ax in (ax1, ax2):
+        if result.gamma_lo > 0:
+            ax.axvline(result.gamma_lo, color="tab:red", ls="--", lw=1,
+                       label=r"$\gamma_{lo}$" if ax is ax2 else None)
+        ax.axvline(result.gamma_hi, color="tab:blue", ls=":", lw=1,
+                   label=r"$\gamma_{hi}$" if ax is ax2 else None)
+    ax2.legend(fontsize=8)
+    ax1.set_title(f"{game.name or 'game'}: gamma* in [{result.gamma_lo:.6g}, {result.gamma_hi:.6g}]")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def write_certificates(result: AttenuationResult, outdir: str | os.PathLike[str], *,
+                       overwrite: bool = False) -> tuple[str | None, str | None]:
+    """Write ``attenuation.json`` and ``no-attenuation.json`` (those that
+    exist) into ``outdir``.
+
+    Parameters
+    ----------
+    result : AttenuationResult
+        From :func:`attenuation`.
+    outdir : str or os.PathLike
+        An existing folder.
+    overwrite : bool, default False
+        Replace existing files (keyword-only).
+
+    Returns
+    -------
+    upper_path, lower_path : str or None
+
+    Raises
+    ------
+    FileExistsError
+        A file exists and ``overwrite`` is false.
+    """
+    out = Path(outdir)
+    paths: list[str | None] = []
+    for cert, name in ((result.upper, "attenuation.json"), (result.lower, "no-attenuation.json")):
+        if cert is None:
+            paths.append(None)
+            continue
+        path = out / name
+        if path.exists() and not overwrite:
+            raise FileExistsError(f"refusing to overwrite {str(path)!r} (use --force)")
+        path.write_text(cert.dumps() if hasattr(cert, "dumps") else json.dumps(cert))
+        paths.append(str(path))
+    return paths[0], paths[1]
