@@ -87,6 +87,25 @@ midpoint: the set of stabilizing gains (within ``Omega_underline`` for form
 L, where the checks also put ``G1, G2`` and their midpoint) is not convex,
 and the cost, finite on it and infinite off it when ``Q_KL > 0``, is neither
 convex in ``K`` nor concave in ``L`` (``lemma:nonconvex_nonconcave``).
+
+**attenuation** (``K``, ``gamma``; ``P``).  With ``Rv = gamma^2 Rv0`` (``Rv0``
+the certificate's ``Rv``) the checks are ``P >= 0``, ``Q > 0`` and the
+nash claim's upper LMI ``M_upper(P, K) <= 0``.  For ``V = x'Px`` and ``u =
+-Kx``: ``[x;v]'M_upper[x;v] = V(x+) - V(x) + x'Q_K x - gamma^2 v'Rv0 v <= 0``;
+summing, ``sum x'Q_K x <= gamma^2 sum v'Rv0 v + V(x0)`` (``V >= 0``); with
+``v = 0``, ``P - A_K'P A_K >= Q_K > 0`` makes ``P`` a Lyapunov matrix of
+``A_K``: if ``A_K w = lambda w`` then ``(1 - |lambda|^2) w*Pw >= w*Q_K w >
+0``, so ``|lambda| < 1``.
+
+**no-attenuation** (``gamma``; ``Z``).  ``F(X, Y) = [[-X, 0, (AX-BY)', X, Y'],
+[0, -gamma^2 Rv0, C', 0, 0], [AX-BY, C, -X, 0, 0], [X, 0, 0, -Q^-1, 0], [Y, 0,
+0, 0, -Ru^-1]]`` is affine in ``(X, Y)``; ``F(X, Y) < 0`` is the strict
+bounded-real lemma for ``u = -Kx`` (congruence by ``diag(X, I, I, I, I)``,
+``X = P^-1``, ``Y = K X``, Schur complements of the last two rows).  The
+checked equalities say ``tr(Z F(X, Y)) = tr(Z F0)`` for all ``(X, Y)``, and
+``tr(Z F0) >= 0``; but ``tr(Z F) < 0`` for ``F < 0``, ``Z >= 0``, ``Z != 0``:
+so ``F(X, Y) < 0`` has no solution, and no static state feedback achieves
+attenuation ``gamma`` with a strict bounded-real storage.
 """
 
 # Run as a plain script (``python path/to/checker.py``): load this directory

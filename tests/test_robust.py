@@ -1,0 +1,171 @@
+"""The optimal attenuation gamma* bracketed by certificates (issue 13)."""
+
+import copy
+import json
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+from lqverify import AssumptionError, ZeroSumLQGame, attenuation, paper_case, solve_gare
+from lqverify import cli
+from lqverify.certificates import CertificateFormatError, seal, verify
+from lqverify.generators import random_game
+from lqverify.robust import has_value
+
+GAMES = [("case1", paper_case(1)), ("case2", paper_case(2))] + [
+    (f"random{i}", random_game(i, d=2 + i % 3, m1=1 + i % 2, m2=1 + (i // 2) % 2)[0])
+    for i in range(10)]
+
+
+@pytest.fixture(scope="module")
+def results():
+    return {name: (game, attenuation(game)) for name, game in GAMES}
+
+
+def test_bracket_width_and_both_ends_on_twelve_games(results):
+    certified_lower = 0
+    for name, (game, r) in results.items():
+        assert r.converged and r.gamma_hi / r.gamma_lo - 1 <= 1e-6, name
+        # The ends mean what they say, by the GARE test itself:
+        assert has_value(game, r.gamma_hi) and not has_value(game, r.gamma_lo), name
+        # The upper certificate verifies in the independent checker ...
+        assert r.upper_status == "certified" and verify(r.upper.certificate).valid, name
+        up = r.upper.certificate
+        assert Fraction(float.fromhex(up["parameters"]["gamma"])) == Fraction(r.gamma_hi)
+        # ... and the lower one too, or it is reported as numerical with a reason.
+        if r.lower is not None:
+            assert r.lower_status == "certified" and verify(r.lower.certificate).valid, name
+            certified_lower += 1
+        else:
+            assert r.lower_status.startswith("numerical: ") and "Z_psd" in r.lower_status, name
+    # As measured when this was written (docs/robust.md): every lower end but case 2's.
+    assert certified_lower >= 10
+
+
+def _hinf_norm(game, K, *, n=4000):
+    """||T_{v -> z}||_inf of the closed loop x+ = (A - BK) x + C v,
+    z = (Q^1/2 x, Ru^1/2 u), v weighted by Rv0^1/2: a frequency sweep with
+    a local refinement (independent of the Riccati equations)."""
+    from scipy.linalg import sqrtm
+    from scipy.optimize import minimize_scalar
+
+    A_K = game.A - game.B @ K
+    Cz = np.vstack([np.real(sqrtm(game.Q)), np.real(sqrtm(game.Ru)) @ K])
+    Bw = game.C @ np.linalg.inv(np.real(sqrtm(game.Rv)))
+    d = game.d
+
+    def gain(w):
+        T = Cz @ np.linalg.solve(np.exp(1j * w) * np.eye(d) - A_K, Bw)
+        return np.linalg.svd(T, compute_uv=False)[0]
+
+    ws = np.linspace(0.0, np.pi, n)
+    g = np.array([gain(w) for w in ws])
+    k = int(np.argmax(g))
+    lo, hi = ws[max(k - 1, 0)], ws[min(k + 1, n - 1)]
+    res = minimize_scalar(lambda w: -gain(w), bounds=(lo, hi), method="bounded",
+                          options={"xatol": 1e-12})
+    return max(g[k], -res.fun)
+
+
+@pytest.mark.parametrize("name", ["case1", "random3", "random7"])
+def test_gamma_star_agrees_with_the_hinf_norm_of_the_closed_loop(name, results):
+    """An independent route: K(gamma_hi) achieves ||T||_inf <= gamma_hi, and
+    no controller does better than gamma*, so gamma_lo <= ||T||_inf <=
+    gamma_hi: the norm approaches gamma* as the tolerance shrinks."""
+    game, r = results[name]
+    prev = None
+    for rtol in (1e-2, 1e-4, 1e-6):
+        rr = attenuation(game, rtol=rtol, certify=False)
+        norm = _hinf_norm(game, rr.K)
+        assert rr.gamma_lo * (1 - 1e-9) <= norm <= rr.gamma_hi * (1 + 1e-9), (rtol, norm)
+        if prev is not None:
+            assert abs(norm - r.gamma_hi) <= abs(prev - r.gamma_hi) + 1e-12
+        prev = norm
+    assert abs(prev / r.gamma_hi - 1) <= 1e-6
+
+
+def _forge(cert, edit):
+    c = copy.deepcopy(cert)
+    edit(c)
+    return seal(c)
+
+
+@pytest.mark.parametrize("side, edit, failing", [
+    ("upper", lambda c: c["parameters"].update(gamma=(0.999 * float.fromhex(
+        c["parameters"]["gamma"])).hex()), "bounded_real_lmi"),
+    ("upper", lambda c: c["witness"]["P"][0].__setitem__(0, "0"), "bounded_real_lmi"),
+    ("upper", lambda c: c["parameters"].update(gamma="0"), "gamma_positive"),
+    ("upper", lambda c: c["game"].update(Q=[[0.0] * len(c["game"]["Q"])] * len(c["game"]["Q"])),
+     "game_Q_pd"),
+    ("lower", lambda c: c["parameters"].update(gamma=(1.001 * float.fromhex(
+        c["parameters"]["gamma"])).hex()), "sign"),
+    ("lower", lambda c: c["witness"]["Z"][0].__setitem__(1, "1/3"), "Z"),
+    ("lower", lambda c: c["witness"].update(Z=[["-" + x if not x.startswith("-") else x[1:]
+                                               for x in row] for row in c["witness"]["Z"]]),
+     "Z_psd"),
+    ("lower", lambda c: c["witness"].update(Z=[["0"] * len(c["witness"]["Z"])] *
+                                            len(c["witness"]["Z"])), "Z_nonzero"),
+])
+def test_forged_certificates_are_rejected(results, side, edit, failing):
+    _, r = results["case1"]
+    cert = (r.upper if side == "upper" else r.lower).certificate
+    assert verify(cert).valid
+    report = verify(_forge(cert, edit))
+    assert not report.valid
+    assert any(c.name.startswith(failing) for c in report.failed_checks()), \
+        [c.name for c in report.failed_checks()]
+
+
+def test_an_edited_dual_that_breaks_an_equality_is_named(results):
+    _, r = results["case1"]
+    cert = r.lower.certificate
+    # Change Z15 (x-row, Ru-column) but keep Z symmetric: the Y-equality fails.
+    d, m2 = 3, 1
+    i, j = 0, 3 * d + m2
+    forged = copy.deepcopy(cert)
+    Z = forged["witness"]["Z"]
+    new = str(Fraction(Z[i][j]) + Fraction(1, 10**16))
+    Z[i][j] = Z[j][i] = new.replace(" ", "")
+    report = verify(seal(forged))
+    failed = [c.name for c in report.failed_checks()]
+    assert "adjoint_Y_zero" in failed and "adjoint_X_zero" not in failed and "sign" not in failed
+
+
+def test_unsealed_edits_are_format_errors(results):
+    _, r = results["case1"]
+    forged = copy.deepcopy(r.upper.certificate)
+    forged["parameters"]["gamma"] = "1/10"
+    with pytest.raises(CertificateFormatError, match="content_sha256"):
+        verify(forged)
+
+
+def test_not_stabilizable_exits_1_naming_it(tmp_path, capsys):
+    game = {"A": [[1.5, 0], [0, 0.5]], "B": [[0], [1]], "C": [[1], [1]], "Q": [[1, 0], [0, 1]],
+            "Ru": 1, "Rv": 1}
+    (tmp_path / "g.json").write_text(json.dumps(game))
+    assert cli.main(["gamma", str(tmp_path / "g.json"), "-o", str(tmp_path / "out")]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "(A, B) is not stabilizable" in err[0] and "1.5" in err[0]
+    assert not (tmp_path / "out").exists()
+    with pytest.raises(AssumptionError, match="not stabilizable"):
+        attenuation(ZeroSumLQGame(**game))
+
+
+def test_cli_gamma_json_and_files(tmp_path, capsys):
+    assert cli.main(["gamma", "case1", "--json", "-o", str(tmp_path / "g")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["gamma_hi"] / out["gamma_lo"] - 1 <= 1e-6 and len(out["K"]) == 1
+    assert out["upper_certificate"].endswith("attenuation.json")
+    assert out["lower_certificate"].endswith("no-attenuation.json")
+    for key in ("upper_certificate", "lower_certificate"):
+        assert cli.main(["verify", out[key]]) == 0
+    assert (tmp_path / "g" / "gamma.png").stat().st_size > 10_000
+    capsys.readouterr()
+    # Nothing is overwritten unasked, and options are checked before work:
+    assert cli.main(["gamma", "case1", "-o", str(tmp_path / "g")]) == 2
+    assert cli.main(["gamma", "case1", "--rtol", "2"]) == 2
+    # K(gamma_hi) is the GARE's saddle gain at gamma_hi.
+    g = paper_case(1)
+    sol = solve_gare(g.replace(Rv=out["gamma_hi"] ** 2 * g.Rv))
+    np.testing.assert_allclose(out["K"], sol.K, rtol=1e-9)
