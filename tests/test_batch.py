@@ -287,3 +287,23 @@ def test_tasks_carry_their_input_so_workers_need_no_shared_files(tmp_path):
     rows = [B.run_item("solve", it, {"claim": None}) for it in items]
     assert [(r["name"], r["outcome"]) for r in rows] == [("broken", "invalid"), ("g00", "ok")]
     assert "not UTF-8" in rows[0]["message"] and str(bad) in rows[0]["message"]
+
+
+def test_an_existing_cluster_by_its_scheduler_address(tmp_path):
+    """--scheduler ADDRESS: the batch connects to a running cluster (here a
+    LocalCluster started by the test, as `dask scheduler` + `dask worker`
+    would be) and does not shut it down."""
+    distributed = pytest.importorskip("distributed")
+    import logging
+
+    cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                       dashboard_address=None, silence_logs=logging.CRITICAL)
+    try:
+        folder = _games(tmp_path / "in", 3)
+        res = B.run_batch("solve", folder, tmp_path / "out", scheduler=cluster.scheduler_address)
+        assert res.engine == f"dask ({cluster.scheduler_address})"
+        assert [r["outcome"] for r in res.rows] == ["ok"] * 3
+        with distributed.Client(cluster.scheduler_address) as client:
+            assert len(client.scheduler_info()["workers"]) == 1  # still running
+    finally:
+        cluster.close()
