@@ -75,3 +75,52 @@ def test_broken_variant_is_rejected(args):
     record(RESULT, LABEL, "broken: sign of grad_L flipped", passed=bad.passed, broken=True,
            ratio=bad.relative_error)
     assert not bad.passed
+
+
+# --- The domain of the lemma: stabilizing pairs, decided at the boundary ----
+#
+# The gradients (and the cost) exist exactly for rho(A - B K - C L) < 1.  A
+# closed loop that is triangular has its eigenvalues on its diagonal, and
+# LAPACK returns them exactly, so a pair can be put *on* the boundary:
+# rho = 1 exactly must be refused (evaluate raises, cost is +inf, the gate
+# says "not stabilizing"), and the float just inside must be accepted.  A
+# gate that accepted rho <= 1 (a one-character change) fails here.
+
+@st.composite
+def _boundary_loops(draw):
+    d = draw(st.integers(1, 4))
+    k = draw(st.integers(0, d - 1))
+    sign = draw(st.sampled_from([1.0, -1.0]))
+    diag = np.array(draw(st.lists(st.floats(-0.9, 0.9), min_size=d, max_size=d)))
+    upper = np.triu(np.array(draw(st.lists(st.lists(st.floats(-2, 2), min_size=d, max_size=d),
+                                           min_size=d, max_size=d))), 1)
+    return d, k, sign, diag, upper
+
+
+@given(_boundary_loops())
+def test_the_stabilizing_gate_refuses_rho_exactly_one(args):
+    from lqverify import NotStabilizingError, ZeroSumLQGame, is_stabilizing
+
+    d, k, sign, diag, upper = args
+
+    def game_with(entry):
+        dg = diag.copy()
+        dg[k] = entry
+        A = np.diag(dg) + upper  # K = L = 0: the closed loop is A itself
+        return ZeroSumLQGame(A=A, B=np.ones((d, 1)), C=np.ones((d, 1)), Q=np.eye(d),
+                             Ru=1.0, Rv=1.0)
+
+    zero = (np.zeros((1, d)), np.zeros((1, d)))
+    on = game_with(sign)
+    inside = game_with(sign * np.nextafter(1.0, 0.0))
+    assert not is_stabilizing(on, *zero)
+    assert cost(on, *zero, unstable="inf") == np.inf
+    try:
+        evaluate(on, *zero)
+        raise AssertionError("evaluate accepted rho = 1")
+    except NotStabilizingError:
+        pass
+    assert is_stabilizing(inside, *zero)
+    assert np.isfinite(cost(inside, *zero, unstable="inf"))
+    record(RESULT, LABEL, "the stabilizing gate at rho = 1 exactly", passed=True,
+           instance=f"d={d}, eigenvalue {sign:+g} at position {k}")
