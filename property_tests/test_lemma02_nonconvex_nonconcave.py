@@ -35,6 +35,7 @@ not claim separately.
 """
 
 import copy
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -153,3 +154,63 @@ def test_broken_scalar_game_has_convex_stabilizing_set(ka, kb):
     record(RESULT, LABEL, "broken: nonconvexity claimed on a scalar game", passed=ok, broken=True,
            margin=rm - 1, instance=f"K1={ka:.3g} K2={kb:.3g}")
     assert not ok
+
+
+# --- The checker's exact PSD test, at a zero pivot ---------------------------
+#
+# Every Lemma 2 certificate (and every other) rests on the exact
+# definiteness test.  Its elimination decides M >= 0 by "no negative pivot,
+# and every zero pivot has an all-zero remaining column".  M = L diag(D, S) L^T
+# with L = [[L11, 0], [L21, I]] unit lower triangular meets the pivots of D
+# (positive), then S itself: with S = [[0, c], [c, e]] and c != 0 the zero
+# pivot has a nonzero column and M is indefinite (congruent to S, whose
+# determinant is -c^2 < 0); with c = 0 and e >= 0 it is semidefinite.  An
+# elimination that skipped every zero pivot would call both PSD.
+
+@st.composite
+def _zero_pivot_matrices(draw):
+    k = draw(st.integers(0, 3))
+    n = k + 2
+    small = st.integers(-4, 4)
+    rows = []
+    for i in range(n):
+        row = []
+        for j in range(n):
+            if j == i:
+                row.append(Fraction(1))
+            elif j < i and not (i >= k and j >= k):
+                row.append(Fraction(draw(small), draw(st.integers(1, 3))))
+            else:
+                row.append(Fraction(0))
+        rows.append(row)
+    D = [Fraction(draw(st.integers(1, 5)), draw(st.integers(1, 3))) for _ in range(k)]
+    c = Fraction(draw(st.integers(1, 5)), draw(st.integers(1, 3))) * draw(st.sampled_from([1, -1]))
+    e = Fraction(draw(st.integers(0, 5)), draw(st.integers(1, 3)))
+    return rows, D, c, e
+
+
+@given(_zero_pivot_matrices())
+def test_exact_psd_rejects_a_zero_pivot_with_a_nonzero_column(args):
+    from lqverify.certificates.exact import definiteness, matrix
+
+    rows, D, c, e = args
+    n = len(rows)
+    k = n - 2
+    Lm = matrix(rows)
+
+    def congruent(S):
+        mid = [[Fraction(0)] * n for _ in range(n)]
+        for i, di in enumerate(D):
+            mid[i][i] = di
+        for i in range(2):
+            for j in range(2):
+                mid[k + i][k + j] = S[i][j]
+        return Lm * matrix(mid) * Lm.transpose()
+
+    indefinite = congruent([[Fraction(0), c], [c, e]])
+    semidefinite = congruent([[Fraction(0), Fraction(0)], [Fraction(0), e]])
+    for method in ("ldl", "auto"):
+        assert not definiteness(indefinite, "psd", method=method).holds, method
+        assert definiteness(semidefinite, "psd", method=method).holds, method
+        assert not definiteness(semidefinite, "pd", method=method).holds, method
+    record(RESULT, LABEL, "exact PSD test at a zero pivot", passed=True, instance=f"n={n}")
