@@ -116,3 +116,37 @@ def test_broken_perturbed_nash_K_is_rejected(pair, data):
     record(RESULT, LABEL, "broken: (K* + Delta, L*) claimed as saddle point", passed=passed,
            broken=True, margin=min(lower, upper), instance=f"d={game.d} m1={game.m1} m2={game.m2}")
     assert not passed, (lower, upper)
+
+
+# --- The saddle point, certified: the nash claim's checker on drawn games ---
+#
+# For drawn games satisfying Assumption 1 the nash certificate of (K*, L*)
+# must verify exactly, and its eps must be tiny next to the value; a broken
+# twin of each (P_upper shrunk towards P_lower, P_lower raised towards
+# P_upper: witnesses of a gap that does not exist), re-sealed so that only
+# the mathematics can reject it, must fail the LMI it breaks.  A checker that
+# tested either LMI with the wrong sign fails the first half.
+
+@given(games(d=st.integers(1, 4), m1=st.integers(1, 2), m2=st.integers(1, 2)))
+def test_nash_certificates_of_drawn_games_verify_and_broken_twins_fail(drawn):
+    import copy
+
+    from lqverify.certificates import seal, verify
+    from lqverify.certificates.producer import certify_nash
+
+    game, sol = drawn
+    res = certify_nash(game, solution=sol)
+    report = verify(res.certificate)
+    assert report.valid, [c.name for c in report.failed_checks()]
+    eps = float(report.derived["eps_float"])
+    assert 0 <= eps <= 1e-8 * max(1.0, sol.value)
+    Pl = np.array([[float.fromhex(x) for x in r] for r in res.certificate["witness"]["P_lower"]])
+    Pu = np.array([[float.fromhex(x) for x in r] for r in res.certificate["witness"]["P_upper"]])
+    for field, M, check in (("P_upper", Pl + 0.5 * (Pu - Pl) - 1e-3 * np.eye(game.d), "upper_lmi"),
+                            ("P_lower", Pu + 1e-3 * np.eye(game.d), "lower_lmi")):
+        broken = copy.deepcopy(res.certificate)
+        broken["witness"][field] = [[float(x).hex() for x in row] for row in M]
+        failed = [c.name for c in verify(seal(broken)).failed_checks()]
+        assert check in failed, (field, failed)
+    record(RESULT, LABEL, "nash certificate of the saddle point", passed=True,
+           margin=float(sol.value) - eps, instance=f"d={game.d}")
