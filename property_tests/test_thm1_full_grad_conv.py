@@ -269,3 +269,62 @@ def test_broken_unprojected_destabilizing_step_is_rejected(inst):
            instance=f"{_where(game, update)} eta={eta:.3g} "
                     f"status={None if run is None else run.status}")
     assert not stabilizing, (run.status if run else None, worst)
+
+
+# --- Each step of the theorem's iterations, against its definition ---------
+#
+# Convergence checks cannot see a step that is wrong but still an ascent
+# direction (the natural step for L with Sigma instead of Sigma^-1, or
+# Gauss-Newton without its preconditioner still converge).  So one step of
+# each update is compared with its formula, computed here from scipy's
+# Lyapunov and Riccati solvers, independently of lqverify's policy module:
+#   pg:  L+ = L + eta 2 F Sigma,  npg: L+ = L + eta 2 F,
+#   gn:  L+ = L + eta 2 W_L^-1 F, and at eta = 1/2 that is player 2's policy
+#        iteration  L+ = -W_L^-1 C'P (A - B (Ru + B'PB)^-1 B'P A),
+# with K = K(L), P = P_L* (the inner Riccati solution), Sigma = Sigma_{K(L),L},
+# F = (-Rv + C'PC) L - C'P (A - B K), W_L = Rv - C'(P - PB(Ru + B'PB)^-1 B'P) C.
+
+def _definitions(game, L):
+    import scipy.linalg as sla
+
+    A, B, C, Q, Ru, Rv = game.A, game.B, game.C, game.Q, game.Ru, game.Rv
+    A_L = A - C @ L
+    P = sla.solve_discrete_are(A_L, B, Q - L.T @ Rv @ L, Ru)
+    K = np.linalg.solve(Ru + B.T @ P @ B, B.T @ P @ A_L)
+    A_cl = A_L - B @ K
+    Sigma = sla.solve_discrete_lyapunov(A_cl, game.Sigma0)
+    F = (-Rv + C.T @ P @ C) @ L - C.T @ P @ (A - B @ K)
+    PB = P @ B
+    W = Rv - C.T @ (P - PB @ np.linalg.solve(Ru + B.T @ PB, PB.T)) @ C
+    return K, P, Sigma, F, W
+
+
+@given(games(d=st.integers(1, 4), m1=st.integers(1, 2), m2=st.integers(1, 2)), st.data())
+def test_each_nested_step_is_its_formula(drawn, data):
+    from lqverify.strategies import omega_underline_members
+
+    game, sol = drawn
+    L = data.draw(omega_underline_members(game, max_fill=0.5))
+    K, P, Sigma, F, W = _definitions(game, L)
+    eta = 1e-3
+    expected = {"pg": L + eta * 2 * F @ Sigma, "npg": L + eta * 2 * F,
+                "gn": L + eta * 2 * np.linalg.solve(W, F)}
+    for update, L_next in expected.items():
+        run = nested_gradient(game, update=update, eta=eta, L0=L, K0=K, solution=sol,
+                              max_iter=1, tol=1e-300)
+        # (a run at an exactly stationary L, e.g. C = 0, takes no step)
+        assert run.iterations == 1 or np.abs(F).max() == 0.0, run.message
+        np.testing.assert_allclose(run.L, L_next, rtol=1e-7, atol=1e-9 * max(1, np.abs(L).max()))
+    # Gauss-Newton at eta = 1/2 is player 2's policy-iteration step.
+    run = nested_gradient(game, update="gn", eta=0.5, L0=L, K0=K, solution=sol, max_iter=1,
+                          tol=1e-300)
+    pi = -np.linalg.solve(W, C_T_P_A_K(game, P))
+    np.testing.assert_allclose(run.L, pi, rtol=1e-7, atol=1e-9 * max(1, np.abs(pi).max()))
+    record(RESULT, LABEL, "one step of each update equals its formula", passed=True,
+           instance=f"d={game.d}")
+
+
+def C_T_P_A_K(game, P):
+    """``C'P (A - B (Ru + B'PB)^-1 B'P A)``."""
+    A, B, C = game.A, game.B, game.C
+    return C.T @ P @ (A - B @ np.linalg.solve(game.Ru + B.T @ P @ B, B.T @ P @ A))
