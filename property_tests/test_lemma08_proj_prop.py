@@ -159,3 +159,49 @@ def test_broken_scaling_map_is_rejected(inst):
            margin=slack / scale, instance=f"d={game.d} m2={game.m2} kind={kind}")
     assert not passed
     assert slack < 0  # the inequality itself fails, not only membership
+
+
+# --- Each projection against an independent solve in its own metric -------
+#
+# Firm non-expansiveness and membership hold in *any* metric, and the
+# projection's own optimality check uses the metric the code chose: neither
+# sees a projection computed in the wrong metric.  So the projection is
+# compared with an independent cvxpy solve of its definition,
+#   min tr(M (L - L~) S (L - L~)^T)  s.t.  [[Q - zeta I, L^T], [L, Rv^-1]] >= 0,
+# (equ:def_proj_GD, _NG, _GN): lqverify's point must be feasible and its
+# objective, in the metric of its kind, must not exceed the SDP's.
+
+def _sdp_projection(game, L_tilde, zeta, M, S):
+    import cvxpy as cp
+
+    d, m2 = game.d, game.m2
+    L = cp.Variable((m2, d))
+    Mh = np.linalg.cholesky(M).T
+    Sh = np.linalg.cholesky(S)
+    schur = cp.bmat([[game.Q - zeta * np.eye(d), L.T], [L, np.linalg.inv(game.Rv)]])
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(Mh @ (L - L_tilde) @ Sh)),
+                      [(schur + schur.T) / 2 >> 0])
+    prob.solve(solver="CLARABEL")
+    return prob.value
+
+
+@given(games(d=st.integers(1, 3), m1=st.just(1), m2=st.integers(1, 2)), st.data())
+def test_each_projection_matches_an_independent_solve_in_its_metric(drawn, data):
+    game, sol = drawn
+    zeta = 0.5 * float(np.linalg.eigvalsh(game.Q)[0])
+    G = data.draw(grid_arrays((game.m2, game.d)))
+    L_tilde = 3.0 * (G + sol.L)
+    S = data.draw(spd_matrices(game.d, cond=10.0))
+    W = data.draw(spd_matrices(game.m2, cond=10.0))
+    for kind, M, Sm in (("gd", np.eye(game.m2), np.eye(game.d)), ("ng", np.eye(game.m2), S),
+                        ("gn", W, S)):
+        res = project(game, L_tilde, zeta=zeta, kind=kind,
+                      Sigma=None if kind == "gd" else S, W=W if kind == "gn" else None)
+        assert omega_margin(game, res.L, zeta) >= 0.0
+        D = res.L - L_tilde
+        f_ours = float(np.trace(M @ D @ Sm @ D.T))
+        f_sdp = _sdp_projection(game, L_tilde, zeta, M, Sm)
+        scale = float(np.trace(M @ L_tilde @ Sm @ L_tilde.T)) + 1.0
+        assert f_ours <= f_sdp + 1e-6 * scale, (kind, f_ours, f_sdp)
+        record(RESULT, LABEL, f"{kind} projection vs an independent SDP", passed=True,
+               margin=(f_sdp - f_ours) / scale, instance=f"d={game.d}")
