@@ -295,3 +295,27 @@ def test_found_badly_scaled_draw_is_solved_by_doubling_and_refused_by_qz():
     assert sol.cross_check.converged and sol.cross_check.relative_difference <= 1e-13
     with np.errstate(all="ignore"), pytest.raises(NoStabilizingSolutionError):
         solve_gare(game, method="qz")
+
+
+# --- What games() promises, where the promise binds ---------------------------
+#
+# At the default margins (0.1) most raw draws already meet them, so a
+# generator that ignored one margin would pass the test above on its 15
+# derandomized draws.  With one margin 0.9 and the other 0 the raw draws
+# rarely meet it, and the halving of C is driven by that one margin alone
+# (with both at 0.9, the (i) margin forces C so small that (ii) holds by
+# itself, and a disabled (ii) test went unseen): a disabled margin shows.
+
+@pytest.mark.parametrize("margin_i, margin_ii", [(0.9, 0.0), (0.0, 0.9)])
+@settings(max_examples=max(40, settings().max_examples))
+@given(data=st.data())
+def test_games_keep_their_margins_where_the_margins_bind(margin_i, margin_ii, data):
+    game, _ = data.draw(games(margin_i=margin_i, margin_ii=margin_ii), label="game")
+    out, _ = check_assumption_1(game)
+    m = out["margins"]
+    rel_i = m["Rv_minus_CtPC_min_eig"] / np.linalg.eigvalsh(game.Rv)[0]
+    rel_ii = m["Q_minus_LtRvL_min_eig"] / np.linalg.eigvalsh(game.Q)[0]
+    record(RESULT, LABEL, f"games(margin_i={margin_i}, margin_ii={margin_ii}) keep both margins",
+           passed=bool(rel_i >= margin_i and rel_ii >= margin_ii),
+           margin=min(rel_i - margin_i, rel_ii - margin_ii), instance=_desc(game))
+    assert rel_i >= margin_i * (1 - 1e-12) and rel_ii >= margin_ii * (1 - 1e-12), (rel_i, rel_ii)
