@@ -560,7 +560,11 @@ def _cmd_gamma(args: argparse.Namespace) -> int:
         upper_path, lower_path = write_certificates(result, args.output, overwrite=args.force)
         sweep_plot(game, result, Path(args.output) / "gamma.png")
     if args.json:
-        print(_compact_json(result.as_dict(upper_path=upper_path, lower_path=lower_path)))
+        out = result.as_dict(upper_path=upper_path, lower_path=lower_path)
+        for side in ("upper", "lower"):
+            if args.output is None and getattr(result, side) is not None:
+                out[f"{side}_status"] += " (not written: pass -o DIR to write the certificate)"
+        print(_compact_json(out))
     else:
         print(f"{game.name or args.game}: optimal attenuation gamma* in [{result.gamma_lo:.10g}, "
               f"{result.gamma_hi:.10g}] (relative width {result.residual:.2g}; Rv = gamma^2 Rv0, "
