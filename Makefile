@@ -6,7 +6,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= reproduce-out
 
-.PHONY: reproduce test bench install install-test clean
+.PHONY: reproduce test bench mutation install install-test clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -41,5 +41,15 @@ test: $(VENV)/.installed-test
 bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/run.py
 
+# Mutation testing of the mathematical core ([tool.mutmut] in pyproject.toml);
+# resumable (mutmut keeps its state in mutants/); `mutmut results` lists the
+# survivors.  Not part of `make test`.
+$(VENV)/.installed-mutation: pyproject.toml | $(VENV)/.installed-test
+	$(BIN)/python -m pip install --quiet -e '.[mutation]'
+	touch $@
+mutation: $(VENV)/.installed-mutation
+	$(BIN)/mutmut run --max-children 2
+	$(BIN)/mutmut results
+
 clean:
-	rm -rf $(VENV) $(OUT) .pytest_cache .hypothesis
+	rm -rf $(VENV) $(OUT) .pytest_cache .hypothesis mutants
