@@ -328,3 +328,44 @@ def C_T_P_A_K(game, P):
     """``C'P (A - B (Ru + B'PB)^-1 B'P A)``."""
     A, B, C = game.A, game.B, game.C
     return C.T @ P @ (A - B @ np.linalg.solve(game.Ru + B.T @ P @ B, B.T @ P @ A))
+
+
+@given(games(d=st.integers(1, 4), m1=st.integers(1, 2), m2=st.integers(1, 2)), st.data())
+def test_each_inner_step_is_its_formula(drawn, data):
+    """The inner loop's steps (player 1, ``equ:inner_gd``,
+    ``equ:inner_natural_gd``, ``equ:inner_gauss_newton``) against their
+    formulas from scipy's Lyapunov solver: K+ = K - alpha 2 E Sigma (pg),
+    K - alpha 2 E (npg), K - alpha 2 (Ru + B'PB)^-1 E (gn), with P = P_{K,L},
+    Sigma = Sigma_{K,L}, E = (Ru + B'PB) K - B'P (A - C L); and gn at
+    alpha = 1/2 is player 1's policy iteration K+ = (Ru + B'PB)^-1 B'P (A - C L)."""
+    import scipy.linalg as sla
+
+    from lqverify.algorithms import run_inner
+    from lqverify.strategies import omega_underline_members
+
+    game, sol = drawn
+    L = data.draw(omega_underline_members(game, max_fill=0.5))
+    A, B, C, Q, Ru, Rv = game.A, game.B, game.C, game.Q, game.Ru, game.Rv
+    K = _definitions(game, L)[0] + 1e-3  # near K(L): stabilizing, not stationary
+    A_cl = A - B @ K - C @ L
+    if not np.max(np.abs(np.linalg.eigvals(A_cl))) < 0.999:
+        K = _definitions(game, L)[0]
+        A_cl = A - B @ K - C @ L
+    P = sla.solve_discrete_lyapunov(A_cl.T, Q + K.T @ Ru @ K - L.T @ Rv @ L)
+    Sigma = sla.solve_discrete_lyapunov(A_cl, game.Sigma0)
+    H = Ru + B.T @ P @ B
+    E = H @ K - B.T @ P @ (A - C @ L)
+    alpha = 1e-5
+    expected = {"pg": K - alpha * 2 * E @ Sigma, "npg": K - alpha * 2 * E,
+                "gn": K - alpha * 2 * np.linalg.solve(H, E)}
+    for update, K_next in expected.items():
+        run = run_inner(game, L, K0=K, update=update, alpha=alpha, max_iter=1, tol=1e-300)
+        if run.iterations == 0:  # E = 0 exactly, or the step left the stabilizing set
+            event(f"no inner step ({update})")
+            continue
+        np.testing.assert_allclose(run.K, K_next, rtol=1e-7, atol=1e-9 * max(1, np.abs(K).max()))
+    run = run_inner(game, L, K0=K, update="gn", alpha=0.5, max_iter=1, tol=1e-300)
+    pi = np.linalg.solve(H, B.T @ P @ (A - C @ L))
+    np.testing.assert_allclose(run.K, pi, rtol=1e-7, atol=1e-9 * max(1, np.abs(pi).max()))
+    record(RESULT, LABEL, "one inner step of each update equals its formula", passed=True,
+           instance=f"d={game.d}")
