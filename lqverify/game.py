@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 import os
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
@@ -248,7 +249,7 @@ class ZeroSumLQGame:
         """Input dimension of player 2 (the maximizer)."""
         return int(self.C.shape[1])
 
-    @property
+    @cached_property
     def Q_positive_definite(self) -> bool:
         """Whether ``Q > 0`` (by :func:`lqverify.validation.is_positive_definite`).
 
