@@ -26,8 +26,8 @@ Bookkeeping, so that nothing is lost or repeated:
   the same input bytes and options and whose output file still has the
   recorded SHA-256 (resume); timeouts and internal errors are retried;
 * a task's error or timeout (``timeout`` seconds, enforced by running it in
-  a forked child process that is killed) is its row's outcome; a killed
-  worker's tasks are rescheduled by Dask;
+  a child process that is killed) is its row's outcome; a killed worker's
+  tasks are rescheduled by Dask;
 * a certificate is the same bytes whatever the worker count and order
   (certificates carry no timings; BLAS runs single-threaded in every task).
 
@@ -419,8 +419,6 @@ def _verify(item: BatchItem, options: dict) -> tuple[dict, str | None]:
     return row, json.dumps(report.to_dict(), sort_keys=True, indent=1) + "\n"
 
 
-_TASK_MODULES = {"solve": "lqverify.riccati", "certify": "lqverify.certificates.producer",
-                 "verify": "lqverify.certificates.checker"}
 _TASKS: dict[str, Callable[[BatchItem, dict], tuple[dict, str | None]]] = {
     "solve": _solve, "certify": _certify, "verify": _verify}
 
@@ -450,43 +448,86 @@ def _child(conn: Any, command: str, item: BatchItem, options: dict) -> None:
         conn.close()
 
 
+#: What a task imports, loaded once by the fork server (see `_mp_context`):
+#: lqverify imports scipy.linalg inside its functions (a fast CLI start), so
+#: without it here every child would spend 0.4 s importing scipy.
+_PRELOAD = ["scipy.linalg", "lqverify.batch", "lqverify.riccati",
+            "lqverify.certificates.producer", "lqverify.certificates.checker"]
+
+
+def _mp_context(*extra_preload: str) -> Any:
+    """The multiprocessing context of task children and local Dask workers.
+
+    ``forkserver`` where the platform has it: children are forked from a
+    single-threaded server process that imported ``_PRELOAD`` once, so they
+    start in milliseconds with lqverify loaded, and never inherit the locks
+    of other threads (a plain ``fork`` of this process, which runs Dask's
+    event loop, tqdm's monitor or a test runner's threads, can deadlock in
+    the child; Python 3.14 makes ``forkserver`` the default for this
+    reason).  ``spawn`` elsewhere.  ``LQVERIFY_START_METHOD`` overrides it.
+
+    Parameters
+    ----------
+    *extra_preload : str
+        More modules for the fork server to import (e.g. ``distributed``).
+
+    Returns
+    -------
+    multiprocessing.context.BaseContext
+        The context.
+    """
+    methods = multiprocessing.get_all_start_methods()
+    method = os.environ.get("LQVERIFY_START_METHOD",
+                            "forkserver" if "forkserver" in methods else "spawn")
+    ctx = multiprocessing.get_context(method)
+    if method == "forkserver":  # effective until the server starts (once per process)
+        ctx.set_forkserver_preload([*extra_preload, *_PRELOAD])
+    return ctx
+
+
+#: After a child has sent its row, how long it may take to exit.
+_EXIT_GRACE = 5.0
+
+
 def _with_timeout(command: str, item: BatchItem, options: dict, timeout: float
                   ) -> tuple[dict, str | None]:
-    """Run the task in a forked child and kill it after ``timeout`` s."""
-    ctx = multiprocessing.get_context("fork")
+    """Run the task in a child process and kill it after ``timeout`` s."""
+    ctx = _mp_context()
     recv, send = ctx.Pipe(duplex=False)
     try:
         proc = ctx.Process(target=_child, args=(send, command, item, options))
         proc.start()
-    except AssertionError:  # a daemonic Dask worker may not fork: no hard timeout there
+    except AssertionError:  # a daemonic Dask worker may not have children: no hard timeout
         recv.close()
         send.close()
         t0 = time.perf_counter()
         row, text = _work(command, item, options)
         if time.perf_counter() - t0 > timeout:
             row = {"outcome": "timeout", "message": f"took longer than --timeout {timeout:g} s "
-                   "(this worker cannot fork, so it was not stopped early; start workers "
-                   "with DASK_DISTRIBUTED__WORKER__DAEMON=False)"}
+                   "(this worker cannot start processes, so it was not stopped early; start "
+                   "workers with DASK_DISTRIBUTED__WORKER__DAEMON=False)"}
             text = None
         return row, text
     send.close()
     try:
-        if recv.poll(timeout):
-            try:
-                kind, value = recv.recv()
-            except EOFError:
-                proc.join()
-                return {"outcome": "error", "message": f"the task's process died "
-                        f"(exit code {proc.exitcode})"}, None
-            proc.join()
-            if kind == "error":
-                return {"outcome": "error", "message": value}, None
-            return value
-        proc.kill()
-        proc.join()
-        return {"outcome": "timeout", "message": f"stopped after --timeout {timeout:g} s"}, None
+        if not recv.poll(timeout):
+            proc.kill()
+            return {"outcome": "timeout", "message": f"stopped after --timeout {timeout:g} s"}, None
+        try:
+            kind, value = recv.recv()
+        except EOFError:
+            proc.join(_EXIT_GRACE)
+            return {"outcome": "error", "message": f"the task's process died "
+                    f"(exit code {proc.exitcode})"}, None
+        if kind == "error":
+            return {"outcome": "error", "message": value}, None
+        return value
     finally:
         recv.close()
+        proc.join(_EXIT_GRACE)  # every wait is bounded: a child stuck on exit is killed
+        if proc.is_alive():
+            proc.kill()
+            proc.join()
 
 
 def run_item(command: str, item: BatchItem, options: dict) -> dict:
@@ -692,14 +733,13 @@ def _dask_client(workers: int, scheduler: str | None):
         return distributed.Client(scheduler, timeout="20s"), None, f"dask ({scheduler})"
     import logging
 
-    # Workers are forked from this process where the platform allows it: they
-    # start in 0.2 s with lqverify already imported, instead of 1.5 s for a
-    # fresh interpreter each (on a 2-core machine that start-up is a third of
-    # a 40-game batch).  distributed supports this start method; the at-fork
-    # handlers of CPython, logging and glibc make it safe for our workers,
-    # which run only the task functions.  LQVERIFY_DASK_START=spawn changes it.
-    method = os.environ.get("LQVERIFY_DASK_START",
-                            "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
+    from distributed.utils import get_mp_context
+
+    # Workers start from the fork server of `_mp_context` (distributed and
+    # the task modules imported once): 0.2 s each instead of 1.5 s for a fresh
+    # interpreter (on a 2-core machine that start-up is a third of a 40-game
+    # batch), and without inheriting this process's threads' locks.
+    method = _mp_context().get_start_method()
     blas1 = {v: "1" for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
     # The workers' statistical profiler samples every task's stack every
     # 10 ms; for these CPU-bound tasks it cost a quarter of the throughput.
@@ -707,8 +747,12 @@ def _dask_client(workers: int, scheduler: str | None):
                           "distributed.scheduler.allowed-failures": 3,
                           "distributed.worker.profile.enabled": False,
                           "distributed.worker.multiprocessing-method": method}):
+        get_mp_context()  # distributed sets its fork-server preload here, once ...
+        _mp_context("distributed")  # ... and ours replaces it (until the server starts)
+        # The scheduler's HTTP routes on a free loopback port (the default 8787
+        # warns when another cluster holds it); no dashboard.
         cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
-                                           processes=True, dashboard_address=None,
+                                           processes=True, dashboard_address="127.0.0.1:0",
                                            silence_logs=logging.CRITICAL, env=blas1)
     return distributed.Client(cluster), cluster, f"local Dask cluster ({workers} workers)"
 
@@ -834,10 +878,6 @@ def run_batch(command: str, source: str | os.PathLike[str], outdir: str | os.Pat
     if tasks and (client is not None or scheduler is not None or n_workers > 1):
         own = client is None
         cluster = None
-        # What the tasks import, imported once here: forked workers inherit it.
-        import importlib
-
-        importlib.import_module(_TASK_MODULES[command])
         if own:
             client, cluster, engine = _dask_client(n_workers, scheduler)
         else:

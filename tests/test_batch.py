@@ -4,7 +4,6 @@ and the CLI's checks before any work."""
 import json
 import os
 import signal
-import threading
 import time
 
 import numpy as np
@@ -133,26 +132,26 @@ def test_writes_are_atomic(tmp_path, monkeypatch):
 
 # --- timeouts --------------------------------------------------------------------
 
-def test_a_timeout_is_a_row_and_the_batch_goes_on(tmp_path, monkeypatch):
-    real = B._TASKS["solve"]
-
-    def slow_for_one(item, options):
-        if item.name == "g01":
-            time.sleep(30)
-        return real(item, options)
-
-    monkeypatch.setitem(B._TASKS, "solve", slow_for_one)
+def test_a_timeout_is_a_row_and_the_batch_goes_on(tmp_path):
+    """A task over --timeout is stopped (its process killed), is its row's
+    outcome, and the batch goes on; a rerun retries it.  The slow input is
+    real work (a nash certificate at d = 60, seconds; the others d = 3,
+    milliseconds), run in the child process a user's batch would use."""
     folder = _games(tmp_path / "in", 3)
-    t0 = time.perf_counter()
-    res = B.run_batch("solve", folder, tmp_path / "out", workers=1, timeout=2.0)
-    assert time.perf_counter() - t0 < 20  # stopped, not waited for
+    big, _ = random_game(1, d=60)
+    save_game(big.replace(name="g01"), folder / "g01.json", overwrite=True)
+    res = B.run_batch("certify", folder, tmp_path / "out", claim="nash", workers=1, timeout=0.5)
     by = {r["name"]: r for r in res.rows}
-    assert by["g01"]["outcome"] == "timeout" and "2 s" in by["g01"]["message"]
+    assert by["g01"]["outcome"] == "timeout" and "0.5 s" in by["g01"]["message"]
+    assert by["g01"]["exit"] == 124 and by["g01"]["output"] is None
     assert by["g00"]["outcome"] == by["g02"]["outcome"] == "ok"
-    # A timeout is retried by a rerun (it is not final).
-    monkeypatch.setitem(B._TASKS, "solve", real)
-    again = B.run_batch("solve", folder, tmp_path / "out", workers=1, timeout=10.0)
-    assert again.ran == 1 and {r["name"]: r["outcome"] for r in again.rows}["g01"] == "ok"
+    # A timeout is retried by a rerun (it is not final) ...
+    again = B.run_batch("certify", folder, tmp_path / "out", claim="nash", workers=1, timeout=120)
+    rerun = {r["name"]: r for r in again.rows}["g01"]
+    assert again.ran == 1 and rerun["outcome"] == "ok"
+    # ... and the task really needed longer than the timeout, which stopped it
+    # (the first task's seconds include the fork server's start).
+    assert rerun["seconds"] > 0.5 and by["g01"]["seconds"] < 0.5 + 3.0
 
 
 def test_an_internal_error_is_a_row(tmp_path, monkeypatch):
@@ -191,37 +190,38 @@ def test_certificates_are_the_same_bytes_serially_and_on_two_workers(tmp_path):
     assert _certs(tmp_path / "w1") == _certs(tmp_path / "w2") and len(_certs(tmp_path / "w1")) == 6
 
 
-def test_a_killed_worker_loses_nothing(tmp_path, monkeypatch):
+def test_a_killed_worker_loses_nothing(tmp_path):
     """A worker process killed mid-batch: its tasks are retried elsewhere,
     every input gets exactly one row and one output, and a rerun does no
     work."""
     distributed = pytest.importorskip("distributed")
-    import dask
     import logging
 
-    real = B._TASKS["solve"]
+    def slow_tasks():  # run on each worker: its solve task sleeps first
+        real = B._TASKS["solve"]
 
-    def slow(item, options):
-        time.sleep(0.4)
-        return real(item, options)
+        def slow(item, options):
+            time.sleep(0.4)
+            return real(item, options)
 
-    monkeypatch.setitem(B._TASKS, "solve", slow)  # forked workers inherit it
-    with dask.config.set({"distributed.worker.multiprocessing-method": "fork",
-                          "distributed.worker.daemon": False}):
-        cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                           dashboard_address=None, silence_logs=logging.CRITICAL)
+        B._TASKS["solve"] = slow
+
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                       dashboard_address="127.0.0.1:0",
+                                       silence_logs=logging.CRITICAL)
     client = distributed.Client(cluster)
+    client.run(slow_tasks)
+    pids = sorted(client.run(os.getpid).values())
     killed = []
 
-    def kill_one(row):
+    def kill_one(row):  # after the first row, with ten tasks still to run
         if not killed:
-            pids = sorted(client.run(os.getpid).values())
             os.kill(pids[0], signal.SIGKILL)
             killed.append(pids[0])
 
     try:
         res = B.run_batch("solve", "case1", tmp_path / "out", sweep="Rv=0.1:1:12", client=client,
-                          on_row=lambda row: threading.Thread(target=kill_one, args=(row,)).start())
+                          on_row=kill_one)
     finally:
         client.close()
         cluster.close()
@@ -232,7 +232,6 @@ def test_a_killed_worker_loses_nothing(tmp_path, monkeypatch):
     outputs = sorted(p.name for p in (tmp_path / "out").glob("*.solution.json"))
     assert outputs == sorted(r["output"] for r in res.rows)
     assert len(list((tmp_path / "out" / "rows").glob("*.json"))) == 12
-    monkeypatch.setitem(B._TASKS, "solve", real)
     again = B.run_batch("solve", "case1", tmp_path / "out", sweep="Rv=0.1:1:12", workers=1)
     assert again.ran == 0 and again.skipped == 12
 
@@ -297,7 +296,8 @@ def test_an_existing_cluster_by_its_scheduler_address(tmp_path):
     import logging
 
     cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
-                                       dashboard_address=None, silence_logs=logging.CRITICAL)
+                                       dashboard_address="127.0.0.1:0",
+                                       silence_logs=logging.CRITICAL)
     try:
         folder = _games(tmp_path / "in", 3)
         res = B.run_batch("solve", folder, tmp_path / "out", scheduler=cluster.scheduler_address)
