@@ -219,3 +219,31 @@ def test_broken_non_stationary_pair_is_rejected(pair, data):
            passed=passed or out["is_nash"], broken=True, ratio=out["stat"], instance=_desc(game))
     assert not out["stationary"], out["stat"]
     assert not out["is_nash"]
+
+
+@given(games(d=st.integers(1, 4), m1=st.integers(1, 2), m2=st.integers(1, 2)), st.data())
+def test_the_runs_stationarity_measures_are_their_definitions(pair, data):
+    """What every run reports as its residual and stops on (the inner loop
+    on player 1's, the nested outer loop on player 2's, AG/GDA on the larger)
+    is the scale-free stationarity of Lemma 4's gradients, computed here from
+    its definition with scipy's Lyapunov solver: ``||E|| / (||(Ru + B'PB) K||
+    + ||B'P (A - C L)||)`` and ``||F|| / (||(-Rv + C'PC) L|| + ||C'P (A -
+    B K)||)`` at a drawn stabilizing pair (not stationary, so a measure with
+    a wrong term, sign or norm differs), and 0 (to rounding) at the NE."""
+    from lqverify.algorithms._steps import stationarity_K, stationarity_L
+
+    game, sol = pair
+    K, L = data.draw(stabilizing_pairs(game, radius=0.5), label="(K, L)")
+    A_cl = game.A - game.B @ K - game.C @ L
+    P = scipy.linalg.solve_discrete_lyapunov(A_cl.T, game.Q + K.T @ game.Ru @ K
+                                             - L.T @ game.Rv @ L)
+    _, _, sK, sL = _E_F(game, K, L, P)
+    ev = evaluate(game, K, L)
+    tol = max(1e-9, rounding_level(game, K, L, P))
+    assert abs(stationarity_K(game, ev) - sK) <= tol * max(1.0, sK), (stationarity_K(game, ev), sK)
+    assert abs(stationarity_L(game, ev) - sL) <= tol * max(1.0, sL), (stationarity_L(game, ev), sL)
+    ev_star = evaluate(game, sol.K, sol.L)
+    level = rounding_level(game, sol.K, sol.L, ev_star.P)
+    assert stationarity_K(game, ev_star) <= level and stationarity_L(game, ev_star) <= level
+    record(RESULT, LABEL, "the runs' stationarity measures are their definitions", passed=True,
+           ratio=max(sK, sL), instance=_desc(game))
