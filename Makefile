@@ -48,7 +48,7 @@ $(VENV)/.installed-mutation: pyproject.toml | $(VENV)/.installed-test
 	$(BIN)/python -m pip install --quiet -e '.[mutation]'
 	touch $@
 mutation: $(VENV)/.installed-mutation
-	$(BIN)/mutmut run --max-children 2
+	HYPOTHESIS_PROFILE=mutation $(BIN)/mutmut run --max-children 2
 	$(BIN)/mutmut results
 
 clean:

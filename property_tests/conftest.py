@@ -4,6 +4,7 @@ Profiles:
 
 * ``ci`` (default): few examples and a generous deadline, so ``make test``
   stays within its budget on a 2-core machine;
+* ``mutation``: ``ci`` without shrinking, for ``make mutation``;
 * ``thorough``: many more examples, for runs on demand:
   ``HYPOTHESIS_PROFILE=thorough .venv/bin/python -m pytest property_tests``.
 
@@ -19,7 +20,7 @@ import os
 # As in tests/conftest.py: every definiteness decision is made both ways.
 os.environ.setdefault("LQVERIFY_DEFINITENESS_CROSS_CHECK", "1")
 
-from hypothesis import HealthCheck, settings
+from hypothesis import HealthCheck, Phase, settings
 
 settings.register_profile(
     "ci",
@@ -35,5 +36,13 @@ settings.register_profile(
     deadline=None,
     print_blob=True,
     suppress_health_check=[HealthCheck.too_slow],
+)
+# ``make mutation``: the ci profile's examples (derandomized, so a mutant is
+# killed exactly when ci would fail on it) without shrinking, which only
+# makes the failure report smaller and took minutes per killed mutant.
+settings.register_profile(
+    "mutation",
+    parent=settings.get_profile("ci"),
+    phases=[Phase.explicit, Phase.reuse, Phase.generate],
 )
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))

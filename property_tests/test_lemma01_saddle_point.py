@@ -30,14 +30,20 @@ by Lemma 6 the difference is the quadratic form above -- (ii) is what makes
 non-stabilizing ``K`` cost ``+inf`` rather than ``-inf``.)
 """
 
+import copy
+
 import numpy as np
+from hypothesis import event, reject
 from hypothesis import given
 from hypothesis import strategies as st
 
+from lqverify.certificates import seal, verify
+from lqverify.errors import NotCertifiedError
 from lqverify import cost
 from lqverify.policy import closed_loop_spectral_radius
 from lqverify.strategies import games, stabilizing_pairs, grid_arrays
 
+from ._certs import failed_checks, to_float, to_hex
 from ._record import record
 
 RESULT, LABEL = "Lemma 1", "lemma:saddle_point_formal"
@@ -150,3 +156,66 @@ def test_nash_certificates_of_drawn_games_verify_and_broken_twins_fail(drawn):
         assert check in failed, (field, failed)
     record(RESULT, LABEL, "nash certificate of the saddle point", passed=True,
            margin=float(sol.value) - eps, instance=f"d={game.d}")
+
+
+# --- the attenuation claims (issue 14): the upper LMI at Rv = gamma^2 Rv0 -------
+# K* attains gamma = 1 (the game has a value), so its attenuation certificate
+# at gamma = 1.05 verifies; P = 0 (Q > 0 breaks the LMI) and gamma lowered
+# until C^T P C - gamma^2 Rv0 is not <= 0 must fail bounded_real_lmi.  The
+# no-attenuation (Farkas) certificate below lqverify.attenuation's bracket
+# verifies, or the producer says it is numerical (then the draw is not
+# counted); at gamma = 1, where the game has a value, the same Z cannot be a
+# Farkas certificate, and a Z with one entry changed no longer annihilates
+# the LMI's linear part.
+
+@given(games(d=st.integers(1, 3), m1=st.integers(1, 2), m2=st.integers(1, 2)))
+def test_attenuation_certificates_verify_and_broken_twins_fail(drawn):
+    from lqverify.certificates._robust import certify_attenuation
+
+    game, sol = drawn
+    res = certify_attenuation(game, sol.K, 1.05)
+    assert verify(res.certificate).valid
+    d = game.d
+    broken = copy.deepcopy(res.certificate)
+    broken["witness"]["P"] = to_hex(np.zeros((d, d)))
+    assert "bounded_real_lmi" in failed_checks(broken)
+    P = to_float(res.certificate["witness"]["P"])
+    CPC = game.C.T @ P @ game.C
+    Rv_ih = np.linalg.inv(np.linalg.cholesky(game.Rv))
+    top = float(np.linalg.eigvalsh(Rv_ih @ CPC @ Rv_ih.T)[-1])
+    if top > 1e-12:  # C^T P C != 0: a small enough gamma breaks the (2, 2) block
+        broken = copy.deepcopy(res.certificate)
+        broken["parameters"]["gamma"] = float(0.5 * np.sqrt(top)).hex()
+        assert "bounded_real_lmi" in failed_checks(broken)
+    else:
+        event("C^T P C = 0: every gamma > 0 is attained")
+    record(RESULT, LABEL, "attenuation: valid, broken twins fail", passed=True,
+           instance=f"d={game.d}")
+
+
+@given(games(d=st.integers(1, 2), m1=st.just(1), m2=st.just(1)))
+def test_no_attenuation_certificates_verify_and_broken_twins_fail(drawn):
+    from lqverify.certificates._robust import certify_no_attenuation
+    from lqverify.robust import attenuation
+
+    game, _ = drawn
+    br = attenuation(game, rtol=1e-3, certify=False)
+    if not br.gamma_lo > 0:
+        event("no lower end")
+        reject()
+    try:
+        res = certify_no_attenuation(game, 0.9 * br.gamma_lo)
+    except NotCertifiedError as exc:  # reported as numerical, never as certified
+        event(f"lower end numerical: {str(exc)[:40]}")
+        reject()
+    assert verify(res.certificate).valid
+    broken = copy.deepcopy(res.certificate)
+    broken["parameters"]["gamma"] = (1.0).hex()  # the game has a value at gamma = 1
+    assert not verify(seal(broken)).valid
+    broken = copy.deepcopy(res.certificate)
+    Z = to_float(broken["witness"]["Z"])
+    Z[0, 0] = 2.0 * Z[0, 0] + 1.0
+    broken["witness"]["Z"] = to_hex(Z)
+    assert "adjoint_X_zero" in failed_checks(broken)
+    record(RESULT, LABEL, "no-attenuation: valid, broken twins fail", passed=True,
+           instance=f"d={game.d}")

@@ -22,14 +22,21 @@ variant (the sign of ``nabla_L`` flipped, as a descent-for-both bug would
 have it) must fail the same check.
 """
 
+import copy
+
 import numpy as np
+from hypothesis import event, reject
 from hypothesis import assume, example, given
 from hypothesis import strategies as st
 
+from lqverify.certificates import verify
+from lqverify.policy import closed_loop_spectral_radius
+from lqverify.strategies import games, grid_arrays, stabilizing_pairs
 from lqverify import cost, evaluate
 from lqverify.generators import random_game, random_stabilizing_pair
 from lqverify.gradcheck import check_gradient
 
+from ._certs import failed_checks, to_hex
 from ._record import record
 
 RESULT, LABEL = "Lemma 3", "lemma:policy_grad"
@@ -124,3 +131,34 @@ def test_the_stabilizing_gate_refuses_rho_exactly_one(args):
     assert np.isfinite(cost(inside, *zero, unstable="inf"))
     record(RESULT, LABEL, "the stabilizing gate at rho = 1 exactly", passed=True,
            instance=f"d={d}, eigenvalue {sign:+g} at position {k}")
+
+
+# --- the checker's stabilizing claim (issue 14) ----------------------------------
+# A certificate of X > 0, X - Acl X Acl^T > 0 at drawn stabilizing pairs
+# verifies; the same witness for the pair moved along a drawn direction until
+# rho(Acl) >= 1 must fail stein_X (no X can certify an unstable loop).
+
+@given(games(d=st.integers(1, 3), m1=st.integers(1, 2), m2=st.integers(1, 2)), st.data())
+def test_stabilizing_certificates_verify_and_an_unstable_twin_fails(drawn, data):
+    from lqverify.certificates.producer import certify_stabilizing
+
+    game, _ = drawn
+    K, L = data.draw(stabilizing_pairs(game, radius=0.5), label="(K, L)")
+    res = certify_stabilizing(game, K, L)
+    assert verify(res.certificate).valid
+    # the pair moved along a drawn direction until it is not stabilizing
+    D = data.draw(grid_arrays(K.shape), label="D")
+    if not np.linalg.norm(D) > 1e-6:
+        D = np.ones_like(K)
+    t = 1.0
+    while closed_loop_spectral_radius(game, K + t * D, L) < 1.0:
+        t *= 2.0
+        if t > 1e12:  # the direction does not destabilize (e.g. B = 0 on it)
+            event("no destabilizing direction")
+            reject()
+    broken = copy.deepcopy(res.certificate)
+    broken["parameters"]["K"] = to_hex(K + t * D)
+    failed = failed_checks(broken)
+    assert "stein_X" in failed, failed
+    record(RESULT, LABEL, "stabilizing: valid, and the unstable twin fails", passed=True,
+           instance=f"d={game.d}")

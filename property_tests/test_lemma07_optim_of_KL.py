@@ -33,16 +33,20 @@ are not a deterministic broken input.
 Nothing of the "there exists a constant" kind here.
 """
 
+import copy
+
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import event, given, reject
 from hypothesis import strategies as st
 
+from lqverify.certificates import verify
 from lqverify import cost, paper_case, solve_gare
 from lqverify.errors import InnerProblemError
 from lqverify.riccati import solve_inner
 from lqverify.strategies import games, omega_underline_members, stabilizing_pairs
 
+from ._certs import failed_checks, to_float, to_hex
 from ._record import record
 
 RESULT, LABEL = "Lemma 7", "lemma:optim_of_KL"
@@ -151,3 +155,43 @@ def test_broken_L_outside_omega_underline_is_rejected(which):
            instance=f"case1 L={which}")
     assert not passed, m
 
+
+# --- the checker's inner-bound claim (issue 14) -----------------------------------
+# Q_L <= P_L_lower <= P_L* <= P_hat <= P_star_lower <= P* certified at drawn L
+# in Omega_underline verifies; P_L_lower above P_L* (P_hat + I) must fail its
+# LMI (M_lower(P) >= 0 implies P <= P_L*) and P_hat above P_star_lower the
+# ordering.  Twins are re-sealed, so only the mathematics rejects them.
+
+@given(games(d=st.integers(1, 3), m1=st.integers(1, 2), m2=st.integers(1, 2)), st.data())
+def test_inner_bound_certificates_verify_and_broken_orderings_fail(drawn, data):
+    from lqverify.certificates.producer import certify_inner_bound
+
+    game, sol = drawn
+    L = data.draw(omega_underline_members(game, max_fill=0.8), label="L")
+    gap = float(np.linalg.eigvalsh(sol.P - solve_inner(game, L).P)[0])
+    if not gap > 1e-9 * float(np.abs(sol.P).max()):
+        # P_L* = P* in a direction (e.g. L = L* = 0 with C = 0): the order
+        # P_hat <= P_star_lower then leaves no slack for an irrational P*, and
+        # the producer says so (NotCertifiedError) rather than certifying.
+        event("P_L* = P* in some direction: no certificate with a margin")
+        reject()
+    res = certify_inner_bound(game, L, solution=sol)
+    assert verify(res.certificate).valid
+    w = res.certificate["witness"]
+    P_hat, P_star_lower = to_float(w["P_hat"]), to_float(w["P_star_lower"])
+    I = np.eye(game.d)
+    for field, M, check in (("P_L_lower", P_hat + I, "P_L_lower_lmi"),
+                            ("P_hat", P_star_lower + I, "P_star_lower_above_P_hat")):
+        broken = copy.deepcopy(res.certificate)
+        broken["witness"][field] = to_hex(M)
+        failed = failed_checks(broken)
+        assert check in failed, (field, failed)
+    record(RESULT, LABEL, "inner-bound: valid, broken orderings fail", passed=True,
+           instance=f"d={game.d}")
+
+
+def _true_distance(game, L_tilde, zeta, M, S):
+    """``min ||L - L_tilde||_{M,S}^2`` over ``Omega(zeta)``, solved by cvxpy."""
+    from .test_lemma08_proj_prop import _sdp_projection
+
+    return _sdp_projection(game, L_tilde, zeta, M, S)

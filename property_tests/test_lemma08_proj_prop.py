@@ -33,13 +33,17 @@ its result lies on its boundary, where the ``Omega`` margin is
 Nothing of the "there exists a constant" kind here.
 """
 
+import copy
+
 import numpy as np
 from hypothesis import event, given, reject
 from hypothesis import strategies as st
 
+from lqverify.certificates import seal, verify
 from lqverify.projections import omega_margin, project
 from lqverify.strategies import games, spd_matrices, grid_arrays
 
+from ._certs import failed_checks, to_float, to_hex
 from ._record import record
 
 RESULT, LABEL = "Lemma 8", "lemma:proj_prop"
@@ -205,3 +209,55 @@ def test_each_projection_matches_an_independent_solve_in_its_metric(drawn, data)
         assert f_ours <= f_sdp + 1e-6 * scale, (kind, f_ours, f_sdp)
         record(RESULT, LABEL, f"{kind} projection vs an independent SDP", passed=True,
                margin=(f_sdp - f_ours) / scale, instance=f"d={game.d}")
+
+
+# --- the checker's projection claim (issue 14) ------------------------------------
+# Certificates of each projection verify, their gap f(L_hat) - g(Z) is small
+# and f(L_hat) - gap is at most the true squared distance from the
+# independent cvxpy solve.  Weak duality makes every dual factor a valid
+# bound, so a drawn (not optimal) Z_factor must still give gap >= f(L_hat) -
+# dist^2 (a wrong dual formula in the checker would not); L_hat outside Omega
+# must fail L_hat_in_Omega.
+
+@given(games(d=st.integers(1, 3), m1=st.just(1), m2=st.integers(1, 2)), st.data())
+def test_projection_certificates_bound_the_true_distance_for_any_dual(drawn, data):
+    from lqverify.certificates.producer import certify_projection
+    from lqverify.strategies import spd_matrices
+
+    game, sol = drawn
+    zeta = 0.5 * float(np.linalg.eigvalsh(game.Q)[0])
+    L_tilde = 3.0 * (data.draw(grid_arrays((game.m2, game.d)), label="G") + sol.L)
+    S = data.draw(spd_matrices(game.d, cond=10.0), label="Sigma")
+    W = data.draw(spd_matrices(game.m2, cond=10.0), label="W")
+    for kind, M, Sm in (("gd", np.eye(game.m2), np.eye(game.d)), ("ng", np.eye(game.m2), S),
+                        ("gn", W, S)):
+        res = certify_projection(game, L_tilde, zeta=zeta, kind=kind,
+                                 Sigma=None if kind == "gd" else S, W=W if kind == "gn" else None)
+        report = verify(res.certificate)
+        assert report.valid, (kind, [c.name for c in report.failed_checks()])
+        L_hat = to_float(res.certificate["witness"]["L_hat"])
+        D = L_hat - L_tilde
+        scale = float(np.trace(M @ L_tilde @ Sm @ L_tilde.T)) + 1.0
+        # the gap bounds ||L_hat - P||^2 <= f(L_hat) - dist^2 ... so
+        # f(L_hat) - gap <= dist^2 = f(P), with f(P) from the independent solve
+        f_hat = float(np.trace(M @ D @ Sm @ D.T))
+        dist2 = _sdp_projection(game, L_tilde, zeta, M, Sm)
+        gap = float(report.derived["gap_float"])
+        assert gap <= 1e-6 * scale and f_hat - gap <= dist2 + 1e-6 * scale, (kind, gap, f_hat, dist2)
+        # any other dual factor still bounds (weak duality), never below f_hat - dist^2
+        broken = copy.deepcopy(res.certificate)
+        Y = to_float(broken["witness"]["Z_factor"]) if broken["witness"]["Z_factor"] else None
+        if Y is not None and Y.size:
+            Y2 = Y * data.draw(st.floats(0.25, 4.0), label="scale") + 0.1 * data.draw(
+                grid_arrays(Y.shape), label="dY")
+            broken["witness"]["Z_factor"] = to_hex(Y2)
+            rep2 = verify(seal(broken))
+            gap2 = float(rep2.derived["gap_float"])
+            assert gap2 >= f_hat - dist2 - 1e-6 * scale, (kind, gap2, f_hat - dist2)
+        # L_hat outside Omega: the claim's hypothesis fails
+        broken = copy.deepcopy(res.certificate)
+        far = L_hat + 10.0 * (1.0 + np.abs(L_hat).max()) * np.ones_like(L_hat)
+        broken["witness"]["L_hat"] = to_hex(far)
+        assert "L_hat_in_Omega" in failed_checks(broken)
+    record(RESULT, LABEL, "projection: valid, gap bounds the true distance for any dual",
+           passed=True, instance=f"d={game.d}")
