@@ -26,3 +26,15 @@ def to_float(rows):
 def failed_checks(cert):
     """The names of the checks that ``cert``, re-sealed, fails."""
     return [c.name for c in verify(seal(cert)).failed_checks()]
+
+
+def assert_checks_named(report):
+    """Every check of ``report`` says what it checked: a unique identifier
+    (the name other tools and the docs refer to) and the condition in words.
+    A check without either cannot be audited, whatever its outcome."""
+    names = [c.name for c in report.checks]
+    assert all(isinstance(n, str) and n.isidentifier() for n in names), names
+    assert len(set(names)) == len(names), names
+    for c in report.checks:
+        assert isinstance(c.description, str) and c.description.strip(), c.name
+    return names

@@ -43,7 +43,7 @@ from lqverify import cost
 from lqverify.policy import closed_loop_spectral_radius
 from lqverify.strategies import games, stabilizing_pairs, grid_arrays
 
-from ._certs import failed_checks, to_float, to_hex
+from ._certs import assert_checks_named, failed_checks, to_float, to_hex
 from ._record import record
 
 RESULT, LABEL = "Lemma 1", "lemma:saddle_point_formal"
@@ -144,6 +144,7 @@ def test_nash_certificates_of_drawn_games_verify_and_broken_twins_fail(drawn):
     res = certify_nash(game, solution=sol)
     report = verify(res.certificate)
     assert report.valid, [c.name for c in report.failed_checks()]
+    assert_checks_named(report)
     eps = float(report.derived["eps_float"])
     assert 0 <= eps <= 1e-8 * max(1.0, sol.value)
     Pl = np.array([[float.fromhex(x) for x in r] for r in res.certificate["witness"]["P_lower"]])
@@ -174,7 +175,9 @@ def test_attenuation_certificates_verify_and_broken_twins_fail(drawn):
 
     game, sol = drawn
     res = certify_attenuation(game, sol.K, 1.05)
-    assert verify(res.certificate).valid
+    report = verify(res.certificate)
+    assert report.valid
+    assert_checks_named(report)
     d = game.d
     broken = copy.deepcopy(res.certificate)
     broken["witness"]["P"] = to_hex(np.zeros((d, d)))
@@ -208,7 +211,9 @@ def test_no_attenuation_certificates_verify_and_broken_twins_fail(drawn):
     except NotCertifiedError as exc:  # reported as numerical, never as certified
         event(f"lower end numerical: {str(exc)[:40]}")
         reject()
-    assert verify(res.certificate).valid
+    report = verify(res.certificate)
+    assert report.valid
+    assert_checks_named(report)
     broken = copy.deepcopy(res.certificate)
     broken["parameters"]["gamma"] = (1.0).hex()  # the game has a value at gamma = 1
     assert not verify(seal(broken)).valid

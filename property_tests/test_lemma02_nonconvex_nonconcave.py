@@ -52,6 +52,7 @@ from lqverify.certificates.producer import (
 )
 from lqverify.strategies import spd_matrices
 
+from ._certs import assert_checks_named
 from ._record import record
 
 RESULT, LABEL = "Lemma 2", "lemma:nonconvex_nonconcave"
@@ -90,6 +91,7 @@ def test_canonical_certificates_verify_exactly(form):
     record(RESULT, LABEL, f"canonical certificate (form {form}) verifies exactly",
            passed=report.valid and ok, margin=rm - 1, instance=f"canonical form {form}")
     assert report.valid, [c.name for c in report.failed_checks()]
+    assert_checks_named(report)
     assert ok and rm == pytest.approx(np.sqrt(5), rel=1e-12)
 
 

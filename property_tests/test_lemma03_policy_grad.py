@@ -36,7 +36,7 @@ from lqverify import cost, evaluate
 from lqverify.generators import random_game, random_stabilizing_pair
 from lqverify.gradcheck import check_gradient
 
-from ._certs import failed_checks, to_hex
+from ._certs import assert_checks_named, failed_checks, to_hex
 from ._record import record
 
 RESULT, LABEL = "Lemma 3", "lemma:policy_grad"
@@ -145,7 +145,9 @@ def test_stabilizing_certificates_verify_and_an_unstable_twin_fails(drawn, data)
     game, _ = drawn
     K, L = data.draw(stabilizing_pairs(game, radius=0.5), label="(K, L)")
     res = certify_stabilizing(game, K, L)
-    assert verify(res.certificate).valid
+    report = verify(res.certificate)
+    assert report.valid
+    assert_checks_named(report)
     # the pair moved along a drawn direction until it is not stabilizing
     D = data.draw(grid_arrays(K.shape), label="D")
     if not np.linalg.norm(D) > 1e-6:

@@ -46,7 +46,7 @@ from lqverify.errors import InnerProblemError
 from lqverify.riccati import solve_inner
 from lqverify.strategies import games, omega_underline_members, stabilizing_pairs
 
-from ._certs import failed_checks, to_float, to_hex
+from ._certs import assert_checks_named, failed_checks, to_float, to_hex
 from ._record import record
 
 RESULT, LABEL = "Lemma 7", "lemma:optim_of_KL"
@@ -176,7 +176,9 @@ def test_inner_bound_certificates_verify_and_broken_orderings_fail(drawn, data):
         event("P_L* = P* in some direction: no certificate with a margin")
         reject()
     res = certify_inner_bound(game, L, solution=sol)
-    assert verify(res.certificate).valid
+    report = verify(res.certificate)
+    assert report.valid
+    assert_checks_named(report)
     w = res.certificate["witness"]
     P_hat, P_star_lower = to_float(w["P_hat"]), to_float(w["P_star_lower"])
     I = np.eye(game.d)

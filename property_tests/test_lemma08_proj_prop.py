@@ -43,7 +43,7 @@ from lqverify.certificates import seal, verify
 from lqverify.projections import omega_margin, project
 from lqverify.strategies import games, spd_matrices, grid_arrays
 
-from ._certs import failed_checks, to_float, to_hex
+from ._certs import assert_checks_named, failed_checks, to_float, to_hex
 from ._record import record
 
 RESULT, LABEL = "Lemma 8", "lemma:proj_prop"
@@ -235,6 +235,7 @@ def test_projection_certificates_bound_the_true_distance_for_any_dual(drawn, dat
                                  Sigma=None if kind == "gd" else S, W=W if kind == "gn" else None)
         report = verify(res.certificate)
         assert report.valid, (kind, [c.name for c in report.failed_checks()])
+        assert_checks_named(report)
         L_hat = to_float(res.certificate["witness"]["L_hat"])
         D = L_hat - L_tilde
         scale = float(np.trace(M @ L_tilde @ Sm @ L_tilde.T)) + 1.0
