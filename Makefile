@@ -41,15 +41,18 @@ test: $(VENV)/.installed-test
 bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/run.py
 
-# Mutation testing of the mathematical core ([tool.mutmut] in pyproject.toml);
-# resumable (mutmut keeps its state in mutants/); `mutmut results` lists the
-# survivors.  Not part of `make test`.
+# Mutation testing of the mathematical core ([tool.mutmut] in pyproject.toml),
+# scored per suite: property_tests/ alone, then tests/ on what it left; each
+# in a clean clone under mutants-work/ (resumable: a rerun re-tests only what
+# changed).  Writes docs/mutation.md and the section of docs/theorem-checks.md.
+# Not part of `make test` (about an hour on 2 cores).
 $(VENV)/.installed-mutation: pyproject.toml | $(VENV)/.installed-test
 	$(BIN)/python -m pip install --quiet -e '.[mutation]'
 	touch $@
 mutation: $(VENV)/.installed-mutation
-	HYPOTHESIS_PROFILE=mutation $(BIN)/mutmut run --max-children 2
-	$(BIN)/mutmut results
+	$(BIN)/python tools/mutation.py run property
+	$(BIN)/python tools/mutation.py run tests
+	$(BIN)/python tools/mutation.py table
 
 clean:
-	rm -rf $(VENV) $(OUT) .pytest_cache .hypothesis mutants
+	rm -rf $(VENV) $(OUT) .pytest_cache .hypothesis mutants mutants-work

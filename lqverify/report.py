@@ -737,8 +737,26 @@ def run_report(out: str | os.PathLike[str], *, profile: str = "ci", overwrite: b
     elapsed = time.perf_counter() - start
     summaries = _summaries(tests_dir, obs_dir, junit)
     figs = _figures(summaries, out / "figures")
-    md.write_text(_markdown(summaries, profile, elapsed, repro, figs, tail), encoding="utf-8")
+    text = _markdown(summaries, profile, elapsed, repro, figs, tail)
+    md.write_text(text + _kept_sections(md), encoding="utf-8")
     return md, summaries
+
+
+#: Sections of ``theorem-checks.md`` written by other tools (the mutation
+#: scores of ``tools/mutation.py``), kept when the report is regenerated.
+KEPT_SECTIONS = (("<!-- mutation:begin -->", "<!-- mutation:end -->"),)
+
+
+def _kept_sections(md: Path) -> str:
+    if not md.exists():
+        return ""
+    old = md.read_text(encoding="utf-8")
+    kept = ""
+    for begin, end in KEPT_SECTIONS:
+        i, j = old.find(begin), old.find(end)
+        if 0 <= i < j:
+            kept += "\n" + old[i:j + len(end)] + "\n"
+    return kept
 
 
 def _as_json(summaries: list[ResultSummary]) -> list[dict[str, Any]]:

@@ -123,7 +123,12 @@ def test_report_refuses_to_overwrite(tmp_path, fake_tests):
     run_report(tmp_path, tests_dir=fake_tests, reproduction=False)
     with pytest.raises(FileExistsError, match="--force"):
         run_report(tmp_path, tests_dir=fake_tests, reproduction=False)
+    # the mutation section (tools/mutation.py) survives a regenerated report, once
+    md = tmp_path / "theorem-checks.md"
+    block = "<!-- mutation:begin -->\n## Mutation testing\n| a | b |\n<!-- mutation:end -->"
+    md.write_text(md.read_text() + "\n" + block + "\n")
     run_report(tmp_path, tests_dir=fake_tests, reproduction=False, overwrite=True)
+    assert md.read_text().count(block) == 1 and md.read_text().startswith("# ")
 
 
 def test_cli_report_refuses_existing_report_and_unknown_profile(tmp_path, capsys):

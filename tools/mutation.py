@@ -1,0 +1,217 @@
+"""Mutation testing of the mathematical core, per suite (``make mutation``).
+
+mutmut (configured in ``[tool.mutmut]`` of ``pyproject.toml``) mutates the
+core one change at a time and runs, per mutant, only the tests that reach
+the mutated function.  To score each suite, this script runs it twice, each
+in its own clean clone of the committed project under ``WORKDIR``:
+
+``run property``
+    the mutants against ``property_tests/`` alone;
+``run tests``
+    the mutants that ``property_tests/`` did not kill, against ``tests/``
+    (so "both suites" = killed by either);
+``table``
+    reads both runs' verdicts and writes ``docs/mutation.md`` (the score
+    per module and suite, and every surviving mutant with its change and
+    its reason) and the summary between the ``<!-- mutation:begin -->`` and
+    ``<!-- mutation:end -->`` markers of ``docs/theorem-checks.md``.
+
+Runs are resumable (mutmut keeps its verdicts in the clone's ``mutants/``):
+rerunning after new commits re-tests only what the changes affect.  The
+hypothesis profile is ``mutation`` (the ci profile's derandomized examples,
+without shrinking).  Verdicts: ``killed`` (a test failed), ``timeout``
+(the tests took more than ``timeout_multiplier`` times their usual time;
+counted as caught, shown apart), ``survived``, ``no tests`` (no test of the
+suite reaches the function).
+
+A surviving mutant is *equivalent* when no input can tell it from the
+original; ``EQUIVALENT`` below lists those with the reason, and the score is
+killed / (mutants - equivalent).  Every other survivor is listed as such.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import difflib
+import json
+import os
+import subprocess
+import sys
+from collections import Counter, defaultdict
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SUITES = {"property": "property_tests/", "tests": "tests/"}
+BEGIN, END = "<!-- mutation:begin -->", "<!-- mutation:end -->"
+
+#: Surviving mutants no input can distinguish from the original, with why.
+#: Keys are mutmut's mutant names; see docs/mutation.md for each change.
+EQUIVALENT: dict[str, str] = {}
+
+
+def _status_by_exit_code():
+    from mutmut.stats import status_by_exit_code
+
+    return status_by_exit_code
+
+
+def _clone(suite: str, workdir: Path) -> Path:
+    proj = workdir / suite / "proj"
+    if not proj.exists():
+        proj.parent.mkdir(parents=True, exist_ok=True)
+        subprocess.run(["git", "clone", "-q", str(ROOT), str(proj)], check=True)
+    else:  # the committed project, keeping mutmut's verdicts (mutants/ is ignored)
+        subprocess.run(["git", "-C", str(proj), "fetch", "-q", str(ROOT), "HEAD"], check=True)
+        subprocess.run(["git", "-C", str(proj), "reset", "-q", "--hard", "FETCH_HEAD"], check=True)
+    cfg = proj / "pyproject.toml"
+    text = cfg.read_text()
+    old = 'pytest_add_cli_args_test_selection = ["tests/", "property_tests/"]'
+    if old not in text:
+        raise SystemExit(f"{cfg}: [tool.mutmut] has no line {old!r} to narrow to one suite")
+    cfg.write_text(text.replace(old, f'pytest_add_cli_args_test_selection = ["{SUITES[suite]}"]'))
+    return proj
+
+
+def verdicts(proj: Path) -> dict[str, str]:
+    """mutant name -> status, from the ``.meta`` files of a run."""
+    status = _status_by_exit_code()
+    out: dict[str, str] = {}
+    for meta in sorted((proj / "mutants").rglob("*.py.meta")):
+        data = json.loads(meta.read_text())
+        for key, code in data.get("exit_code_by_key", {}).items():
+            out[key] = status[code]
+    return out
+
+
+def run(suite: str, workdir: Path, children: int) -> int:
+    proj = _clone(suite, workdir)
+    names: list[str] = []
+    if suite == "tests":
+        prop = workdir / "property" / "proj"
+        if not (prop / "mutants").exists():
+            raise SystemExit("run the property suite first: tools/mutation.py run property")
+        names = sorted(k for k, s in verdicts(prop).items() if s not in ("killed", "timeout"))
+        if not names:
+            print("property_tests/ killed every mutant: nothing for tests/ to do")
+            return 0
+    env = dict(os.environ, HYPOTHESIS_PROFILE="mutation")
+    mutmut = Path(sys.executable).with_name("mutmut")
+    return subprocess.run([str(mutmut), "run", "--max-children", str(children), *names],
+                          cwd=proj, env=env).returncode
+
+
+def _module(key: str) -> str:
+    mod = key.split(".x_")[0].split(".xǁ")[0]
+    return mod.replace(".", "/") + ".py"
+
+
+def _functions(path: Path) -> dict[str, str]:
+    src = path.read_text()
+    lines = src.splitlines()
+    return {n.name: "\n".join(lines[n.lineno - 1:n.end_lineno]) for n in ast.walk(ast.parse(src))
+            if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))}
+
+
+def change(proj: Path, key: str, cache: dict) -> str:
+    """The changed lines of a mutant (``-`` original, ``+`` mutant)."""
+    module, _, name = key.rpartition(".")
+    path = proj / "mutants" / (module.replace(".", "/") + ".py")
+    if path not in cache:
+        cache[path] = _functions(path)
+    funcs = cache[path]
+    base = name.rsplit("__mutmut_", 1)[0]
+    orig, mut = funcs.get(base + "__mutmut_orig", ""), funcs.get(name, "")
+    mut = mut.replace(name, base + "__mutmut_orig", 1)
+    lines = [ln for ln in difflib.unified_diff(orig.splitlines(), mut.splitlines(), lineterm="", n=0)
+             if ln[:1] in "+-" and not ln.startswith(("+++", "---"))]
+    return " / ".join(" ".join(ln.split()) for ln in lines)[:300]
+
+
+def table(workdir: Path, docs: Path) -> None:
+    prop_dir, tests_dir = workdir / "property" / "proj", workdir / "tests" / "proj"
+    prop = verdicts(prop_dir)
+    tests = verdicts(tests_dir) if (tests_dir / "mutants").exists() else {}
+    caught = ("killed", "timeout")
+    rows = defaultdict(Counter)
+    survivors = []
+    for key, s in sorted(prop.items()):
+        m = _module(key)
+        r = rows[m]
+        r["mutants"] += 1
+        r[f"p_{s}"] += 1
+        t = tests.get(key, "not checked") if s not in caught else s
+        both = s if s in caught else t
+        r[f"b_{both}"] += 1
+        r["unknown"] += both == "not checked"
+        if key in EQUIVALENT:
+            r["equivalent"] += 1
+        if both not in caught:
+            survivors.append((m, key, s, t))
+    cols = ("mutants", "equivalent", "property killed", "property timeout", "property survived",
+            "property no tests", "property score", "both killed", "both survived", "both score",
+            "not run")
+
+    def score(r: Counter, prefix: str) -> str:
+        n = r["mutants"] - r["equivalent"] - r[f"{prefix}_not checked"] - (
+            r["unknown"] - r["b_not checked"] if prefix == "b" else 0)
+        k = r[f"{prefix}_killed"] + r[f"{prefix}_timeout"]
+        return f"{100 * k / n:.1f}%" if n else "-"
+
+    total = Counter()
+    for r in rows.values():
+        total.update(r)
+    lines = ["| module | " + " | ".join(cols) + " |", "|---" * (len(cols) + 1) + "|"]
+    for m, r in sorted(rows.items()) + [("**all**", total)]:
+        b_surv = r["mutants"] - r["b_killed"] - r["b_timeout"] - r["unknown"]
+        vals = (r["mutants"], r["equivalent"], r["p_killed"], r["p_timeout"], r["p_survived"],
+                r["p_no tests"], score(r, "p"), r["b_killed"] + r["b_timeout"], b_surv,
+                score(r, "b"), r["unknown"])
+        lines.append(f"| {m} | " + " | ".join(str(v) for v in vals) + " |")
+    summary = "\n".join(lines)
+    cache: dict = {}
+    surv_lines = ["| module | mutant | property | tests | change | reason |", "|---|---|---|---|---|---|"]
+    for m, key, s, t in survivors:
+        reason = EQUIVALENT.get(key, "not killed (a gap, or not yet classified)")
+        diff = change(prop_dir, key, cache).replace("|", "\\|")
+        surv_lines.append(f"| {m} | `{key.rsplit('.', 1)[1]}` | {s} | {t} | `{diff}` | {reason} |")
+    cmd = "python tools/mutation.py run property && python tools/mutation.py run tests && " \
+          "python tools/mutation.py table"
+    head = (f"Made by `{cmd}` (`make mutation`).  Score = (killed + timeout) / (mutants - "
+            "equivalent - not run); *both* = killed by `property_tests/` or by `tests/`.\n")
+    (docs / "mutation.md").write_text(
+        "# Mutation testing of the mathematical core\n\n" + (__doc__ or "") + "\n## Scores\n\n"
+        + head + "\n" + summary + "\n\n## Every mutant not killed by either suite\n\n"
+        + "\n".join(surv_lines) + "\n", encoding="utf-8")
+    tc = docs / "theorem-checks.md"
+    text = tc.read_text(encoding="utf-8")
+    block = (f"{BEGIN}\n## Mutation testing\n\n{head}\nEvery mutant not killed, with its change "
+             f"and reason: [mutation.md](mutation.md).\n\n{summary}\n{END}")
+    if BEGIN in text:
+        text = text[:text.index(BEGIN)] + block + text[text.index(END) + len(END):]
+    else:
+        text = text.rstrip() + "\n\n" + block + "\n"
+    tc.write_text(text, encoding="utf-8")
+    print(summary)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--workdir", type=Path, default=ROOT / "mutants-work",
+                    help="where the clones and their verdicts live (default: mutants-work/)")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run", help="run one suite's mutants (resumable)")
+    r.add_argument("suite", choices=sorted(SUITES))
+    r.add_argument("--children", type=int, default=os.cpu_count() or 1,
+                   help="parallel mutants (default: the core count)")
+    t = sub.add_parser("table", help="write docs/mutation.md and the theorem-checks section")
+    t.add_argument("--docs", type=Path, default=ROOT / "docs")
+    a = ap.parse_args(argv)
+    if a.cmd == "run":
+        return run(a.suite, a.workdir, a.children)
+    table(a.workdir, a.docs)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
