@@ -91,7 +91,9 @@ def run(suite: str, workdir: Path, children: int) -> int:
         prop = workdir / "property" / "proj"
         if not (prop / "mutants").exists():
             raise SystemExit("run the property suite first: tools/mutation.py run property")
-        names = sorted(k for k, s in verdicts(prop).items() if s not in ("killed", "timeout"))
+        # (mutants the property run has not reached yet wait for it)
+        names = sorted(k for k, s in verdicts(prop).items()
+                       if s not in ("killed", "timeout", "not checked"))
         if not names:
             print("property_tests/ killed every mutant: nothing for tests/ to do")
             return 0
