@@ -540,11 +540,13 @@ def test_barrier_phase_of_the_dual_newton_converges(kind, monkeypatch):
 
 
 def test_the_dual_newton_is_a_newton_method():
-    """The dual Newton's contract (issue 14: a Jacobian or step mutated so
-    that it still converges, only slowly, survived every check of the
-    result): on 40 random games x 3 metrics, every active projection is
-    certified by the dual Newton alone (``method == "newton"``, no SDP) in at
-    most 15 iterations (mean 5.9 when written), with KKT residual <= 1e-10."""
+    """The dual Newton's contract (issue 14: a Jacobian mutated so that the
+    iteration still converges, only linearly, leaves every check of the
+    result passing; the semismooth Jacobian's PSD part halved is caught here,
+    checked by hand): on 24 random games x 3 metrics, every active
+    projection is certified by the dual Newton alone (``method ==
+    "newton"``, no SDP) in at most 15 iterations (mean 5.9 when written),
+    with KKT residual <= 1e-10."""
     from lqverify.generators import random_game
 
     its = []
