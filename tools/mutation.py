@@ -171,6 +171,8 @@ def table(workdir: Path, docs: Path) -> None:
                 score(r, "b"), r["unknown"])
         lines.append(f"| {m} | " + " | ".join(str(v) for v in vals) + " |")
     summary = "\n".join(lines)
+    kinds_file = workdir / "kinds.md"
+    kinds_md = "\n" + kinds_file.read_text(encoding="utf-8") if kinds_file.exists() else ""
     cache: dict = {}
     surv_lines = ["| module | mutant | property | tests | change | reason |", "|---|---|---|---|---|---|"]
     for m, key, s, t in survivors:
@@ -184,7 +186,7 @@ def table(workdir: Path, docs: Path) -> None:
     (docs / "mutation.md").write_text(
         "# Mutation testing of the mathematical core\n\n" + (__doc__ or "") + "\n## Scores\n\n"
         + head + "\n" + summary + "\n\n## Every mutant not killed by either suite\n\n"
-        + "\n".join(surv_lines) + "\n", encoding="utf-8")
+        + "\n".join(surv_lines) + "\n" + kinds_md, encoding="utf-8")
     tc = docs / "theorem-checks.md"
     text = tc.read_text(encoding="utf-8")
     block = (f"{BEGIN}\n## Mutation testing\n\n{head}\nEvery mutant not killed, with its change "
@@ -195,6 +197,89 @@ def table(workdir: Path, docs: Path) -> None:
         text = text.rstrip() + "\n\n" + block + "\n"
     tc.write_text(text, encoding="utf-8")
     print(summary)
+
+
+#: The kinds of change of issue 14 that convergence-only checks let through,
+#: each as one edit of the source and the property test named for catching
+#: it: (kind, file, original text, mutant text, test).
+KINDS = (
+    ("the stabilizing gate accepts rho = 1 exactly", "lqverify/policy.py",
+     "    if not rho < 1.0:", "    if not rho <= 1.0:",
+     "property_tests/test_lemma03_policy_grad.py::test_the_stabilizing_gate_refuses_rho_exactly_one"),
+    ("the natural-gradient projection in the identity metric", "lqverify/projections.py",
+     "    if kind in (\"ng\", \"gn\"):\n        S = _check_spd_option(\"Sigma\", Sigma, game.d, kind)",
+     "    if kind in (\"ng\", \"gn\"):\n        _check_spd_option(\"Sigma\", Sigma, game.d, kind)",
+     "property_tests/test_lemma08_proj_prop.py::"
+     "test_each_projection_matches_an_independent_solve_in_its_metric"),
+    ("the natural-gradient step for L with Sigma instead of Sigma^-1", "lqverify/algorithms/_steps.py",
+     "    if update == \"npg\":\n        return 2.0 * ev.F\n    pre =",
+     "    if update == \"npg\":\n        return ev.grad_L @ ev.Sigma\n    pre =",
+     "property_tests/test_thm1_full_grad_conv.py::test_each_nested_step_is_its_formula"),
+    ("the Gauss-Newton step for L without its preconditioner", "lqverify/algorithms/_steps.py",
+     "    return 2.0 * np.linalg.solve(pre, ev.F)", "    return 2.0 * ev.F",
+     "property_tests/test_thm1_full_grad_conv.py::test_each_nested_step_is_its_formula"),
+    ("the Gauss-Newton step for K without its preconditioner", "lqverify/algorithms/_steps.py",
+     "    return 2.0 * np.linalg.solve(game.Ru + game.B.T @ ev.P @ game.B, ev.E)",
+     "    return 2.0 * ev.E",
+     "property_tests/test_thm1_full_grad_conv.py::test_each_inner_step_is_its_formula"),
+    ("the exact PSD test accepts a zero pivot with a non-zero column",
+     "lqverify/certificates/exact.py",
+     "            for j in range(k + 1, n):\n                if rk[j] != 0:",
+     "            for j in range(k + 1, n):\n                if rk[j] != 0 and False:",
+     "property_tests/test_lemma02_nonconvex_nonconcave.py::"
+     "test_exact_psd_rejects_a_zero_pivot_with_a_nonzero_column"),
+    ("the nash upper LMI checked with the wrong sign", "lqverify/certificates/checker.py",
+     "        _m_upper(g, Pu, K), \"nsd\",", "        _m_upper(g, Pu, K), \"psd\",",
+     "property_tests/test_lemma01_saddle_point.py::"
+     "test_nash_certificates_of_drawn_games_verify_and_broken_twins_fail"),
+    ("games() with the (ii) margin disabled", "lqverify/generators.py",
+     "            and rep.Q_minus_LtRvL_min_eig >= margin_ii * lam_Q",
+     "            and rep.Q_minus_LtRvL_min_eig >= 0.0 * margin_ii * lam_Q",
+     "property_tests/test_assumption1_invertibility.py::"
+     "test_games_keep_their_margins_where_the_margins_bind"),
+    ("a halved policy gradient", "lqverify/policy.py",
+     "        grad_K=2.0 * E @ Sigma,\n        grad_L=2.0 * F @ Sigma,\n        residual=max(",
+     "        grad_K=1.0 * E @ Sigma,\n        grad_L=2.0 * F @ Sigma,\n        residual=max(",
+     "property_tests/test_thm1_full_grad_conv.py::test_each_inner_step_is_its_formula"),
+)
+
+
+def kinds(workdir: Path, docs: Path) -> int:
+    """Apply each of ``KINDS`` in a scratch copy and run its test, which must
+    fail; the table goes to ``docs/mutation.md`` (section *Kinds*)."""
+    import shutil
+
+    scratch = workdir / "kinds"
+    if scratch.exists():
+        shutil.rmtree(scratch)
+    shutil.copytree(ROOT, scratch, ignore=shutil.ignore_patterns(
+        ".venv", ".git", "mutants", "mutants-work", "__pycache__", "*.pyc"))
+    env = dict(os.environ, HYPOTHESIS_PROFILE="mutation", PYTHONPATH=str(scratch))
+    rows, bad = [], 0
+    for kind, file, old, new, test in KINDS:
+        path = scratch / file
+        text = (ROOT / file).read_text()
+        if text.count(old) != 1:
+            raise SystemExit(f"{file}: the original of {kind!r} is not there exactly once")
+        cmd = [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", test]
+        clean = subprocess.run(cmd, cwd=scratch, env=env, capture_output=True, text=True)
+        path.write_text(text.replace(old, new))
+        mutated = subprocess.run(cmd, cwd=scratch, env=env, capture_output=True, text=True)
+        path.write_text(text)
+        ok = clean.returncode == 0 and mutated.returncode == 1
+        bad += not ok
+        verdict = "killed" if ok else f"NOT KILLED (clean exit {clean.returncode}, mutant " \
+                                      f"exit {mutated.returncode})"
+        rows.append(f"| {kind} | `{file}`: `{' '.join(new.split())}` | `{test.split('::')[1]}` "
+                    f"| {verdict} |")
+        print(rows[-1], flush=True)
+    section = ("## Kinds\n\nThe changes of issue 14 that convergence-only checks let through, "
+               "each applied alone (`python tools/mutation.py kinds`): the named property test "
+               "passes on the original and fails on the change.\n\n"
+               "| kind | change | test | verdict |\n|---|---|---|---|\n" + "\n".join(rows) + "\n")
+    (workdir / "kinds.md").write_text(section, encoding="utf-8")
+    shutil.rmtree(scratch)
+    return 1 if bad else 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -208,9 +293,13 @@ def main(argv: list[str] | None = None) -> int:
                    help="parallel mutants (default: the core count)")
     t = sub.add_parser("table", help="write docs/mutation.md and the theorem-checks section")
     t.add_argument("--docs", type=Path, default=ROOT / "docs")
+    k = sub.add_parser("kinds", help="each kind of change of issue 14 against its named test")
+    k.add_argument("--docs", type=Path, default=ROOT / "docs")
     a = ap.parse_args(argv)
     if a.cmd == "run":
         return run(a.suite, a.workdir, a.children)
+    if a.cmd == "kinds":
+        return kinds(a.workdir, a.docs)
     table(a.workdir, a.docs)
     return 0
 
