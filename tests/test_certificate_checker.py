@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import copy
 import json
+import os
 import random
 import subprocess
 import sys
@@ -457,7 +458,7 @@ def test_definiteness_is_fast_for_60x60_dense_binary64_data():
     M = matrix(sym_rat(A.T @ P @ A + P))
     t0 = time.perf_counter()
     assert definiteness(M, "pd").holds
-    assert time.perf_counter() - t0 < 10.0  # about 0.1 s here; generous for slow CI
+    assert time.perf_counter() - t0 < 10.0 * float(os.environ.get("LQVERIFY_TEST_TIME_SCALE", "1"))  # ~0.1 s
 
 
 @pytest.mark.parametrize("q", [2, Fraction(1, 3), Fraction(10**40 + 1), Fraction(1, 10**300), 0, Fraction(9, 4),

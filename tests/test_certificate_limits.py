@@ -13,6 +13,7 @@ message, so each can fail.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import time
@@ -37,7 +38,10 @@ from lqverify.certificates.checker import main, verify
 
 CERT_DIR = Path(certificates.__file__).resolve().parent
 REPO = CERT_DIR.parents[1]
-SECONDS = 10.0  # must-show 5: every row ends within 10 s (measured around the check only)
+# must-show 5: every row ends within 10 s (measured around the check only);
+# LQVERIFY_TEST_TIME_SCALE stretches it under instrumentation (make mutation
+# sets 10: mutmut's tracing and a loaded machine slow everything down).
+SECONDS = 10.0 * float(os.environ.get("LQVERIFY_TEST_TIME_SCALE", "1"))
 MB = 1_000_000
 
 

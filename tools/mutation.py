@@ -97,7 +97,8 @@ def run(suite: str, workdir: Path, children: int) -> int:
         if not names:
             print("property_tests/ killed every mutant: nothing for tests/ to do")
             return 0
-    env = dict(os.environ, HYPOTHESIS_PROFILE="mutation")
+    # (time limits in tests stretched: mutmut's tracing slows every test)
+    env = dict(os.environ, HYPOTHESIS_PROFILE="mutation", LQVERIFY_TEST_TIME_SCALE="10")
     mutmut = Path(sys.executable).with_name("mutmut")
     return subprocess.run([str(mutmut), "run", "--max-children", str(children), *names],
                           cwd=proj, env=env).returncode
