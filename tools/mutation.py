@@ -36,6 +36,7 @@ import ast
 import difflib
 import json
 import os
+import re
 import subprocess
 import sys
 from collections import Counter, defaultdict
@@ -131,6 +132,28 @@ def change(proj: Path, key: str, cache: dict) -> str:
     return " / ".join(" ".join(ln.split()) for ln in lines)[:300]
 
 
+_STRING = re.compile(r'f?"(?:[^"\\\\]|\\\\.)*"')
+
+
+#: Calls whose string arguments only label: a check's name and stated
+#: condition, a derived number's key (the checker), an error's message.
+_LABEL_CALLS = ("out.add(", "out.definite(", "out.symmetric(", "out.not_evaluated(", "_derive(")
+
+
+def reason(key: str, diff: str) -> str:
+    """Why a mutant was not killed, where the change itself says it."""
+    if key in EQUIVALENT:
+        return f"equivalent: {EQUIVALENT[key]}"
+    minus = " ".join(p[2:] for p in diff.split(" / ") if p.startswith("- "))
+    plus = " ".join(p[2:] for p in diff.split(" / ") if p.startswith("+ "))
+    labelled = any(c in minus for c in _LABEL_CALLS) or re.search(r"\w+Error\(", minus)
+    for m in _STRING.finditer(minus):
+        if labelled and minus[:m.start()] + "None" + minus[m.end():] == plus:
+            return ("accepted: a string argument (a check's name or stated condition, a message, "
+                    "a key) replaced by None; no decision changes")
+    return "not killed: a gap (not classified)"
+
+
 def table(workdir: Path, docs: Path) -> None:
     prop_dir, tests_dir = workdir / "property" / "proj", workdir / "tests" / "proj"
     prop = verdicts(prop_dir)
@@ -177,9 +200,10 @@ def table(workdir: Path, docs: Path) -> None:
     cache: dict = {}
     surv_lines = ["| module | mutant | property | tests | change | reason |", "|---|---|---|---|---|---|"]
     for m, key, s, t in survivors:
-        reason = EQUIVALENT.get(key, "not killed (a gap, or not yet classified)")
-        diff = change(prop_dir, key, cache).replace("|", "\\|")
-        surv_lines.append(f"| {m} | `{key.rsplit('.', 1)[1]}` | {s} | {t} | `{diff}` | {reason} |")
+        diff = change(prop_dir, key, cache)
+        why = reason(key, diff)
+        surv_lines.append(f"| {m} | `{key.rsplit('.', 1)[1]}` | {s} | {t} | "
+                          f"`{diff.replace('|', '/')}` | {why} |")
     cmd = "python tools/mutation.py run property && python tools/mutation.py run tests && " \
           "python tools/mutation.py table"
     head = (f"Made by `{cmd}` (`make mutation`).  Score = (killed + timeout) / (mutants - "
