@@ -154,7 +154,7 @@ def reason(key: str, diff: str) -> str:
     return "not killed: a gap (not classified)"
 
 
-def table(workdir: Path, docs: Path) -> None:
+def table(workdir: Path, docs: Path, note: str = "") -> None:
     prop_dir, tests_dir = workdir / "property" / "proj", workdir / "tests" / "proj"
     prop = verdicts(prop_dir)
     tests = verdicts(tests_dir) if (tests_dir / "mutants").exists() else {}
@@ -172,7 +172,7 @@ def table(workdir: Path, docs: Path) -> None:
         r["unknown"] += both == "not checked"
         if key in EQUIVALENT:
             r["equivalent"] += 1
-        if both not in caught:
+        if both not in caught and both != "not checked":  # (not run: counted in the table)
             survivors.append((m, key, s, t))
     cols = ("mutants", "equivalent", "property killed", "property timeout", "property survived",
             "property no tests", "property score", "both killed", "both survived", "both score",
@@ -207,10 +207,11 @@ def table(workdir: Path, docs: Path) -> None:
     cmd = "python tools/mutation.py run property && python tools/mutation.py run tests && " \
           "python tools/mutation.py table"
     head = (f"Made by `{cmd}` (`make mutation`).  Score = (killed + timeout) / (mutants - "
-            "equivalent - not run); *both* = killed by `property_tests/` or by `tests/`.\n")
+            "equivalent - not run); *both* = killed by `property_tests/` or by `tests/`.\n"
+            + (f"\n{note}\n" if note else ""))
     (docs / "mutation.md").write_text(
         "# Mutation testing of the mathematical core\n\n" + (__doc__ or "") + "\n## Scores\n\n"
-        + head + "\n" + summary + "\n\n## Every mutant not killed by either suite\n\n"
+        + head + "\n" + summary + "\n\n## Every mutant not killed by either suite (of those run)\n\n"
         + "\n".join(surv_lines) + "\n" + kinds_md, encoding="utf-8")
     tc = docs / "theorem-checks.md"
     text = tc.read_text(encoding="utf-8")
@@ -318,6 +319,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="parallel mutants (default: the core count)")
     t = sub.add_parser("table", help="write docs/mutation.md and the theorem-checks section")
     t.add_argument("--docs", type=Path, default=ROOT / "docs")
+    t.add_argument("--note", default="", help="a paragraph on the state of the runs")
     k = sub.add_parser("kinds", help="each kind of change of issue 14 against its named test")
     k.add_argument("--docs", type=Path, default=ROOT / "docs")
     a = ap.parse_args(argv)
@@ -325,7 +327,7 @@ def main(argv: list[str] | None = None) -> int:
         return run(a.suite, a.workdir, a.children)
     if a.cmd == "kinds":
         return kinds(a.workdir, a.docs)
-    table(a.workdir, a.docs)
+    table(a.workdir, a.docs, a.note)
     return 0
 
 
