@@ -45,7 +45,7 @@ bench: $(VENV)/.installed
 # scored per suite: property_tests/ alone, then tests/ on what it left; each
 # in a clean clone under mutants-work/ (resumable: a rerun re-tests only what
 # changed).  Writes docs/mutation.md and the section of docs/theorem-checks.md.
-# Not part of `make test` (about an hour on 2 cores).
+# Not part of `make test` (many hours on 2 cores for a full run).
 $(VENV)/.installed-mutation: pyproject.toml | $(VENV)/.installed-test
 	$(BIN)/python -m pip install --quiet -e '.[mutation]'
 	touch $@
