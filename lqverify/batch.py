@@ -455,6 +455,17 @@ _PRELOAD = ["scipy.linalg", "lqverify.batch", "lqverify.riccati",
             "lqverify.certificates.producer", "lqverify.certificates.checker"]
 
 
+def _start_method() -> str:
+    """``LQVERIFY_START_METHOD`` if set (checked), else ``forkserver`` where
+    the platform has it, else ``spawn``."""
+    from .validation import check_choice
+
+    methods = tuple(multiprocessing.get_all_start_methods())
+    default = "forkserver" if "forkserver" in methods else "spawn"
+    return check_choice("LQVERIFY_START_METHOD",
+                        os.environ.get("LQVERIFY_START_METHOD", default), methods)
+
+
 def _mp_context(*extra_preload: str) -> Any:
     """The multiprocessing context of task children and local Dask workers.
 
@@ -476,9 +487,7 @@ def _mp_context(*extra_preload: str) -> Any:
     multiprocessing.context.BaseContext
         The context.
     """
-    methods = multiprocessing.get_all_start_methods()
-    method = os.environ.get("LQVERIFY_START_METHOD",
-                            "forkserver" if "forkserver" in methods else "spawn")
+    method = _start_method()
     ctx = multiprocessing.get_context(method)
     if method == "forkserver":  # effective until the server starts (once per process)
         ctx.set_forkserver_preload([*extra_preload, *_PRELOAD])
@@ -739,7 +748,7 @@ def _dask_client(workers: int, scheduler: str | None):
     # the task modules imported once): 0.2 s each instead of 1.5 s for a fresh
     # interpreter (on a 2-core machine that start-up is a third of a 40-game
     # batch), and without inheriting this process's threads' locks.
-    method = _mp_context().get_start_method()
+    method = _start_method()
     blas1 = {v: "1" for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
     # The workers' statistical profiler samples every task's stack every
     # 10 ms; for these CPU-bound tasks it cost a quarter of the throughput.
@@ -831,6 +840,7 @@ def run_batch(command: str, source: str | os.PathLike[str], outdir: str | os.Pat
         raise InvalidOptionError(f"timeout must be a positive number of seconds; got {timeout!r}")
     if workers is not None and not (isinstance(workers, int) and workers >= 1):
         raise InvalidOptionError(f"workers must be a positive integer; got {workers!r}")
+    _start_method()  # a bad LQVERIFY_START_METHOD is refused before any work
     out = Path(outdir)
     if out.exists() and not out.is_dir():
         raise InvalidOptionError(f"-o: {str(out)!r} exists and is not a directory")

@@ -260,6 +260,15 @@ def test_batch_options_are_checked_before_any_work(tmp_path, capsys, argv, fragm
     assert sorted(os.listdir(tmp_path)) == before
 
 
+def test_a_bad_start_method_is_refused_before_any_work(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("LQVERIFY_START_METHOD", "frok")
+    assert cli.main(["batch", "solve", "case1", "-o", str(tmp_path / "o"), "--sweep",
+                     "Rv=0.1:1:3", "--workers", "1", "--timeout", "5"]) == 2
+    err = capsys.readouterr().err
+    assert "LQVERIFY_START_METHOD must be one of" in err and "frok" in err, err
+    assert not (tmp_path / "o").exists()
+
+
 def test_without_dask_the_message_says_what_to_install(tmp_path, capsys, monkeypatch):
     import importlib.util
 
