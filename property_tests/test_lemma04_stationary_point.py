@@ -240,10 +240,16 @@ def test_the_runs_stationarity_measures_are_their_definitions(pair, data):
     _, _, sK, sL = _E_F(game, K, L, P)
     ev = evaluate(game, K, L)
     tol = max(1e-9, rounding_level(game, K, L, P))
+    if not tol < VACUOUS_TOL:  # as in _require_meaningful: the comparison could not fail
+        event(f"rejected: rounding level {tol:.2g} would make the check vacuous")
+        reject()
     assert abs(stationarity_K(game, ev) - sK) <= tol * max(1.0, sK), (stationarity_K(game, ev), sK)
     assert abs(stationarity_L(game, ev) - sL) <= tol * max(1.0, sL), (stationarity_L(game, ev), sL)
     ev_star = evaluate(game, sol.K, sol.L)
     level = rounding_level(game, sol.K, sol.L, ev_star.P)
+    if not level < VACUOUS_TOL:
+        event(f"rejected: rounding level {level:.2g} at the NE would make the check vacuous")
+        reject()
     assert stationarity_K(game, ev_star) <= level and stationarity_L(game, ev_star) <= level
     record(RESULT, LABEL, "the runs' stationarity measures are their definitions", passed=True,
            ratio=max(sK, sL), instance=_desc(game))

@@ -9,7 +9,7 @@ import time
 import numpy as np
 import pytest
 
-from lqverify import ZeroSumLQGame, paper_case, save_game, solve_gare
+from lqverify import paper_case, save_game, solve_gare
 from lqverify import batch as B
 from lqverify import cli
 from lqverify.generators import random_game
