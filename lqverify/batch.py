@@ -80,6 +80,9 @@ EXIT_CODES = {"ok": 0, "fails": 1, "invalid": 2, "error": 3, "timeout": 124}
 #: ``nonconvexity`` searches each game for a witness).
 BATCH_CLAIMS = ("stabilizing", "nash", "inner-bound", "projection", "nonconvexity")
 SWEEP_KEYS = ("A", "B", "C", "Q", "Ru", "Rv", "Sigma0")
+#: Relative cost of a claim's task (measured at d = 30: inner-bound 1.6 s,
+#: nash 0.23 s, projection and stabilizing 0.1 s), for the order of submission.
+_CLAIM_COST = {"inner-bound": 3, "nash": 2, "projection": 1, "stabilizing": 1}
 
 _NAME_OK = re.compile(r"[^A-Za-z0-9._=+-]+")
 
@@ -752,9 +755,18 @@ def _dask_client(workers: int, scheduler: str | None):
     blas1 = {v: "1" for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
     # The workers' statistical profiler samples every task's stack every
     # 10 ms; for these CPU-bound tasks it cost a quarter of the throughput.
+    # The system monitor (psutil, every 0.5 s in each of the five processes),
+    # the blocked-loop watchdog (every 20 ms) and work stealing (tasks are
+    # queued at the scheduler, so there is little to steal) take the GIL from
+    # the task in the worker and CPU from the two cores; with them slowed or
+    # off, 40 games x 4 claims ran at 2 workers in 43-46 s instead of 43-50 s
+    # (the tasks' own seconds summed to 78-85 s instead of 79-92 s).
     with dask.config.set({"distributed.worker.daemon": False,
                           "distributed.scheduler.allowed-failures": 3,
                           "distributed.worker.profile.enabled": False,
+                          "distributed.admin.system-monitor.interval": "5s",
+                          "distributed.admin.tick.interval": "1s",
+                          "distributed.scheduler.work-stealing": False,
                           "distributed.worker.multiprocessing-method": method}):
         get_mp_context()  # distributed sets its fork-server preload here, once ...
         _mp_context("distributed")  # ... and ours replaces it (until the server starts)
@@ -896,7 +908,10 @@ def run_batch(command: str, source: str | os.PathLike[str], outdir: str | os.Pat
             from distributed import as_completed
 
             futures = {}
-            for key, item, options, dig in tasks:
+            # Longest first (by claim), so the batch does not end on one long
+            # task while the other workers idle; rows keep the input order.
+            for key, item, options, dig in sorted(
+                    tasks, key=lambda t: -_CLAIM_COST.get(t[2]["claim"], 0)):
                 fut = client.submit(run_item, command, item, options, key=f"lqverify-{key}-{dig}",
                                     pure=False, retries=2)
                 futures[fut] = (key, item, options, dig)
