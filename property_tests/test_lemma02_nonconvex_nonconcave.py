@@ -39,7 +39,7 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from lqverify import ZeroSumLQGame
@@ -216,3 +216,112 @@ def test_exact_psd_rejects_a_zero_pivot_with_a_nonzero_column(args):
         assert definiteness(semidefinite, "psd", method=method).holds, method
         assert not definiteness(semidefinite, "pd", method=method).holds, method
     record(RESULT, LABEL, "exact PSD test at a zero pivot", passed=True, instance=f"n={n}")
+
+
+# --- The checker's exact arithmetic: inertia, and the helpers ------------------
+#
+# Sylvester's law of inertia: M = P L diag(D) L^T P^T with L unit lower
+# triangular and P a permutation has as many positive, zero and negative
+# eigenvalues as D has entries of each sign.  So the truth of every kind is
+# known from D, whatever route (the rounding bound, the elimination, the
+# diagonal shortcut) `definiteness` takes; "bound" alone may be inconclusive
+# but never wrong.  The helpers every claim builds its matrices with are
+# checked against Fraction arithmetic, their definition.
+
+@st.composite
+def _inertia_matrices(draw):
+    n = draw(st.integers(1, 6))
+    signs = draw(st.lists(st.sampled_from([-1, 0, 1, 1, 1]), min_size=n, max_size=n))
+    D = [Fraction(s * draw(st.integers(1, 9)), draw(st.integers(1, 4))) for s in signs]
+    dense = draw(st.booleans())  # False: L = I, a diagonal matrix (the shortcut)
+    Lrows = [[Fraction(1) if i == j else
+              (Fraction(draw(st.integers(-4, 4)), draw(st.integers(1, 3))) if dense and j < i
+               else Fraction(0)) for j in range(n)] for i in range(n)]
+    perm = draw(st.permutations(range(n)))
+    return Lrows, D, perm
+
+
+def _expected(D, kind):
+    return {"pd": all(x > 0 for x in D), "psd": all(x >= 0 for x in D),
+            "nd": all(x < 0 for x in D), "nsd": all(x <= 0 for x in D)}[kind]
+
+
+@given(_inertia_matrices())
+def test_exact_definiteness_is_the_inertia_of_a_congruent_diagonal(args):
+    from lqverify.certificates.exact import asymmetry, definiteness, is_pd, is_psd, matrix
+
+    Lrows, D, perm = args
+    n = len(D)
+    Pm = matrix([[Fraction(int(perm[i] == j)) for j in range(n)] for i in range(n)])
+    Lm = matrix(Lrows)
+    Dm = matrix([[D[i] if i == j else Fraction(0) for j in range(n)] for i in range(n)])
+    M = Pm * Lm * Dm * Lm.transpose() * Pm.transpose()
+    assert asymmetry(M) is None
+    for kind in ("pd", "psd", "nd", "nsd"):
+        truth = _expected(D, kind)
+        for method in ("auto", "ldl"):
+            r = definiteness(M, kind, method=method)
+            assert r.holds == truth, (kind, method, D, r.detail)
+            assert r.symmetric and r.kind == kind
+        bound = definiteness(M, kind, method="bound")
+        assert not bound.holds or truth, (kind, D, bound.detail)  # sound, maybe inconclusive
+    assert is_pd(M) == _expected(D, "pd") and is_psd(M) == _expected(D, "psd")
+    record(RESULT, LABEL, "exact definiteness = inertia (Sylvester)", passed=True,
+           instance=f"n={n} signs={''.join('+0-'[1 - (x > 0) + (x < 0)] for x in D)}")
+
+
+@given(_inertia_matrices(), st.data())
+def test_broken_asymmetric_matrix_fails_every_kind(args, data):
+    """Broken twin: one entry moved off symmetry.  The quadratic form only
+    sees the symmetric part, so a certificate resting on such a matrix is
+    malformed; every kind must fail and name the entry."""
+    from lqverify.certificates.exact import asymmetry, definiteness, fmpq, matrix
+
+    Lrows, D, perm = args
+    n = len(D)
+    assume(n >= 2)
+    i = data.draw(st.integers(1, n - 1))
+    j = data.draw(st.integers(0, i - 1))
+    M = matrix(Lrows) * matrix([[D[a] if a == b else Fraction(0) for b in range(n)]
+                                for a in range(n)]) * matrix(Lrows).transpose()
+    M[i, j] = M[i, j] + fmpq(1, 7)
+    where = asymmetry(M)
+    assert where is not None and sorted(where) == [j, i]
+    for kind in ("pd", "psd", "nd", "nsd"):
+        for method in ("auto", "ldl", "bound"):
+            r = definiteness(M, kind, method=method)
+            assert not r.holds and not r.symmetric, (kind, method)
+    record(RESULT, LABEL, "broken: asymmetric matrix", passed=False, broken=True, instance=f"n={n}")
+
+
+_rationals = st.fractions(min_value=-50, max_value=50, max_denominator=60)
+
+
+@given(st.lists(_rationals, min_size=1, max_size=5), st.integers(1, 4), st.data())
+def test_exact_helpers_are_fraction_arithmetic(entries, c, data):
+    from lqverify.certificates.exact import (block, column, fmpq_to_fraction, identity, matrix,
+                                             to_fmpq, trace, trace_product, zeros)
+
+    r = len(entries)
+    col = column(entries)
+    assert (col.nrows(), col.ncols()) == (r, 1)
+    assert [fmpq_to_fraction(col[i, 0]) for i in range(r)] == entries
+    for x in entries:
+        q = fmpq_to_fraction(to_fmpq(x))
+        assert isinstance(q, Fraction) and q == x
+    Z = zeros(r, c)
+    assert (Z.nrows(), Z.ncols()) == (r, c)
+    assert all(Z[i, j] == 0 for i in range(r) for j in range(c))
+    A = [[data.draw(_rationals) for _ in range(r)] for _ in range(r)]
+    B = [[data.draw(_rationals) for _ in range(r)] for _ in range(r)]
+    assert fmpq_to_fraction(trace(matrix(A))) == sum(A[i][i] for i in range(r))
+    assert fmpq_to_fraction(trace_product(matrix(A), matrix(B))) == sum(
+        A[i][k] * B[k][i] for i in range(r) for k in range(r))
+    I = identity(r)
+    assert all(I[i, j] == int(i == j) for i in range(r) for j in range(r))
+    M = block(matrix(A), col, col.transpose(), matrix([[entries[0]]]))
+    assert (M.nrows(), M.ncols()) == (r + 1, r + 1)
+    F = fmpq_to_fraction
+    assert all(F(M[i, j]) == A[i][j] for i in range(r) for j in range(r))
+    assert all(F(M[i, r]) == entries[i] and F(M[r, i]) == entries[i] for i in range(r))
+    assert F(M[r, r]) == entries[0]

@@ -197,3 +197,36 @@ def _true_distance(game, L_tilde, zeta, M, S):
     from .test_lemma08_proj_prop import _sdp_projection
 
     return _sdp_projection(game, L_tilde, zeta, M, S)
+
+
+def _inner_riccati_terms(game, L, P):
+    """The terms of ``equ:Inner_Riccati`` at ``P``, written out from the paper."""
+    A_L = game.A - game.C @ L
+    Q_L = game.Q - L.T @ game.Rv @ L
+    APA = A_L.T @ P @ A_L
+    BPA = game.B.T @ P @ A_L
+    corr = BPA.T @ np.linalg.solve(game.Ru + game.B.T @ P @ game.B, BPA)
+    return APA, Q_L, corr, APA + Q_L - corr - P
+
+
+@given(instances(), st.floats(0.5, 2.0))
+def test_P_L_solves_the_inner_riccati_equation_and_its_residual_is_its_definition(inst, scale):
+    from lqverify.riccati import inner_riccati_residual
+
+    game, sol, L = inst
+    inn = solve_inner(game, L)
+    APA, Q_L, corr, res = _inner_riccati_terms(game, L, inn.P)
+    size = sum(np.linalg.norm(X) for X in (APA, Q_L, corr, inn.P))
+    assert np.linalg.norm(res) <= 1e-10 * size
+    assert inner_riccati_residual(game, L, inn.P) <= 1e-10
+    # Off the solution, the function is the equation's relative residual.
+    P = scale * inn.P
+    APA, Q_L, corr, res = _inner_riccati_terms(game, L, P)
+    direct = np.linalg.norm(res) / sum(np.linalg.norm(X) for X in (APA, Q_L, corr, P))
+    got = inner_riccati_residual(game, L, P)
+    ok = abs(got - direct) <= 1e-9 * direct + 1e-15
+    record(RESULT, LABEL, "P_L* solves equ:Inner_Riccati; residual = its definition",
+           passed=ok, instance=_desc(game, L))
+    assert ok, (got, direct)
+    if abs(scale - 1) > 0.05:
+        assert got > 1e-6  # a scaled solution is not a solution (P_L* != 0)

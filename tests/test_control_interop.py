@@ -159,3 +159,42 @@ def test_singular_Q_in_the_cli(tmp_path, capsys):
     assert main(["certify", str(tmp_path / "det.json"), "--claim", "nash",
                  "-o", str(tmp_path / "n.json")]) == 1
     assert "Q itself is singular" in capsys.readouterr().err
+
+
+def test_statespace_boundaries_of_what_is_accepted():
+    from types import SimpleNamespace
+
+    A, BC = 0.5 * np.eye(2), np.arange(6.0).reshape(2, 3) / 10
+    kw = dict(Q=np.eye(2), Ru=1.0, Rv=np.eye(2) * 5)
+    # Discrete time: dt = True (unspecified sampling time) or dt > 0.
+    for dt in (True, 0.1, 2):
+        g = ZeroSumLQGame.from_statespace(control.ss(A, BC, np.eye(2), 0, dt=dt), m1=1, **kw)
+        assert (g.m1, g.m2) == (1, 2)
+    for dt in (0, False, -1.0, 0.0):
+        fake = SimpleNamespace(A=A, B=BC, dt=dt)
+        with pytest.raises(InvalidGameError, match="continuous-time"):
+            ZeroSumLQGame.from_statespace(fake, m1=1, **kw)
+    for fake in (SimpleNamespace(A=A, B=BC), SimpleNamespace(B=BC, dt=True),
+                 SimpleNamespace(A=A, dt=True), SimpleNamespace(A=A, B=BC, dt=None)):
+        with pytest.raises(InvalidGameError, match="must be a python-control StateSpace; got "
+                                                   "SimpleNamespace"):
+            ZeroSumLQGame.from_statespace(fake, m1=1, **kw)
+    sys3 = control.ss(A, BC, np.eye(2), 0, dt=True)
+    # 1 <= m1 < inputs: both ends, and integer types only.
+    g1 = ZeroSumLQGame.from_statespace(sys3, m1=1, **kw)
+    g2 = ZeroSumLQGame.from_statespace(sys3, m1=np.int64(2), Q=np.eye(2), Ru=np.eye(2), Rv=5.0)
+    assert np.array_equal(g1.B, BC[:, :1]) and np.array_equal(g1.C, BC[:, 1:])
+    assert np.array_equal(g2.B, BC[:, :2]) and np.array_equal(g2.C, BC[:, 2:])
+    for m1 in (0, 3, -1, 1.0, "1"):
+        with pytest.raises(InvalidGameError, match="1 <= m1 < 3"):
+            ZeroSumLQGame.from_statespace(sys3, m1=m1, **kw)
+
+
+def test_statespace_keeps_sigma0_name_and_float_data():
+    S = np.array([[2.0, 0.5], [0.5, 1.0]])
+    sys = control.ss(np.array([[0, 1], [0, 0]]), np.array([[1, 0], [0, 1]]), np.eye(2), 0, dt=1)
+    g = ZeroSumLQGame.from_statespace(sys, m1=1, Q=np.eye(2), Ru=1.0, Rv=9.0, Sigma0=S,
+                                      name="double integrator")
+    assert np.array_equal(g.Sigma0, S) and g.name == "double integrator"
+    assert g.A.dtype == np.float64 and g.B.dtype == np.float64 and g.C.dtype == np.float64
+    assert ZeroSumLQGame.from_statespace(sys, m1=1, Q=np.eye(2), Ru=1.0, Rv=9.0).name == ""

@@ -567,3 +567,135 @@ def test_the_dual_newton_is_a_newton_method():
                 assert res.kkt_residual <= 1e-10 and res.converged, (seed, kind)
                 its.append(res.polish_iterations)
     assert len(its) >= 60 and max(its) <= 15 and np.mean(its) <= 8, (max(its), np.mean(its))
+
+
+# --- The polish's building blocks, each against its definition -----------------
+#
+# The polish minimizes f(N) = <N, A N B> - 2 <N, G> over the spectral-norm
+# ball; these are reached only after the SDP, so they get direct tests: the
+# ball's Jacobian against central differences of the ball, and Newton and
+# the FISTA fallback against an independent cvxpy solve, with FISTA's
+# iteration count within its documented linear rate.
+
+def _spd_with_condition(rng, n, kappa):
+    Q, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    return (Q * np.geomspace(1.0, kappa, n)) @ Q.T
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_ball_jacobian_is_the_derivative_of_the_ball(seed):
+    rng = np.random.default_rng(seed)
+    m, r = [(2, 3), (3, 3), (1, 4), (3, 2), (2, 2), (1, 1)][seed]
+    U, _ = np.linalg.qr(rng.standard_normal((m, m)))
+    V, _ = np.linalg.qr(rng.standard_normal((r, r)))
+    k = min(m, r)
+    # singular values away from the kink at 1: some clipped, some not
+    s = np.array([1.7, 0.4, 2.5, 0.2][:k]) if seed % 2 else np.array([0.6, 1.3, 0.3, 3.0][:k])
+    Y = U[:, :k] @ np.diag(s) @ V[:k, :]
+    J = projections._ball_jacobian(Y)
+    h = 1e-6
+    for trial in range(3):
+        E = rng.standard_normal((m, r))
+        fd = (projections._ball(Y + h * E) - projections._ball(Y - h * E)) / (2 * h)
+        got = (J @ E.ravel()).reshape(m, r)  # row-major vec
+        assert np.linalg.norm(got - fd) <= 1e-7 * max(1.0, np.linalg.norm(fd)), trial
+    # tau > 0 changes nothing when no singular value is in [1 - tau, 1)
+    assert np.allclose(projections._ball_jacobian(Y, 0.05), J, rtol=0, atol=1e-14)
+    # Inside the ball the ball is the identity.
+    assert np.allclose(projections._ball_jacobian(Y / (2 * s.max())), np.eye(m * r), atol=1e-14)
+
+
+def test_ball_jacobian_treats_near_active_singular_values_as_on_the_sphere():
+    # A singular value 1 - tau/2 (inactive) is treated as active with tau:
+    # for a row y, Daleckii-Krein with h(1) = 1 and h'(1+) = -1/2 gives
+    # D[e] = e - (y . e) y, which at |y| = 1 is the sphere's derivative.
+    y = np.array([[0.6, 0.8]]) * (1 - 0.01)
+    J0 = projections._ball_jacobian(y)
+    Jt = projections._ball_jacobian(y, 0.02)
+    assert np.allclose(J0, np.eye(2), rtol=0, atol=1e-14)
+    assert np.allclose(Jt, np.eye(2) - np.outer(y, y), rtol=0, atol=1e-14)
+    # Just outside, tau changes nothing: the derivative of y / |y|.
+    z = np.array([[0.6, 0.8]]) * 1.25
+    u = z.ravel() / np.linalg.norm(z)
+    sphere = (np.eye(2) - np.outer(u, u)) / np.linalg.norm(z)
+    for tau in (0.0, 0.02):
+        assert np.allclose(projections._ball_jacobian(z, tau), sphere, rtol=0, atol=1e-14)
+
+
+def _cvxpy_ball_minimizer(A, B, G):
+    import cvxpy as cp
+
+    m, r = G.shape
+    N = cp.Variable((m, r))
+    S = np.linalg.cholesky(A).T  # A = S^T S
+    T = np.linalg.cholesky(B)    # B = T T^T
+    obj = cp.sum_squares(S @ N @ T) - 2 * cp.sum(cp.multiply(G, N))
+    cp.Problem(cp.Minimize(obj), [cp.sigma_max(N) <= 1]).solve(solver="CLARABEL")
+    return N.value
+
+
+@pytest.mark.parametrize("seed, kappa, active", [(0, 10.0, True), (1, 300.0, True),
+                                                  (2, 50.0, False), (3, 1e3, True)])
+def test_newton_and_fista_minimize_the_polish_objective(seed, kappa, active):
+    rng = np.random.default_rng(seed)
+    m, r = 2, 3
+    A = _spd_with_condition(rng, m, np.sqrt(kappa))
+    B = _spd_with_condition(rng, r, np.sqrt(kappa))
+    G = rng.standard_normal((m, r)) * (20.0 if active else 0.02)
+    ref = _cvxpy_ball_minimizer(A, B, G)
+    if not active:  # the unconstrained minimizer A N B = G lies inside the ball
+        inside = np.linalg.solve(A, np.linalg.solve(B.T, G.T).T)
+        assert np.linalg.norm(inside, 2) < 1
+        ref = inside
+    N0 = np.zeros((m, r))
+    Nn, its_n, ok_n = projections._newton(A, B, G, N0, max_iter=50)
+    Nf, its_f, ok_f = projections._fista(A, B, G, N0, max_iter=200000)
+    assert ok_n and ok_f
+    kap = float(np.linalg.cond(A) * np.linalg.cond(B))
+    # rate about 1 - 1/sqrt(kappa): from 0 to rounding level (~37 e-folds)
+    assert 1 <= its_f <= 5 * np.sqrt(kap) * 37, (its_f, kap)
+    assert its_n <= 30
+    for N in (Nn, Nf):
+        assert np.linalg.norm(N, 2) <= 1 + 1e-12
+        # (Clarabel's interior point is accurate to about 1e-5 here)
+        assert np.linalg.norm(N - ref) <= 1e-4 * max(1.0, np.linalg.norm(ref))
+        # Optimality to rounding level: N is a fixed point of projected
+        # gradient for any step (here a third of the methods' own).
+        t = 1.0 / (3 * np.linalg.eigvalsh(A)[-1] * np.linalg.eigvalsh(B)[-1])
+        fp = projections._ball(N - t * (A @ N @ B - G))
+        assert np.linalg.norm(fp - N) <= 1e-12 * max(1.0, np.linalg.norm(N))
+    assert np.linalg.norm(Nn - Nf) <= 1e-9
+    # a capped FISTA says it did not converge
+    _, its_cap, ok_cap = projections._fista(A, B, G, N0, max_iter=3)
+    assert (its_cap, ok_cap) == (3, False)
+
+
+@pytest.mark.parametrize("point, status, attempts", [
+    ("nan", "optimal", ("optimal",)), ("none", "optimal", None),
+    ("zeros", "optimal_inaccurate", ("infeasible", "optimal_inaccurate")),
+    ("zeros", "infeasible", None)])
+def test_the_sdp_path_accepts_only_an_optimal_finite_point(point, status, attempts, monkeypatch):
+    game = make_game(3, 1)
+    L_tilde = np.array([[2.0, 0.0, 0.0]])
+
+    def fake(q, V1, Rv_inv, M_half, S_half, L_tilde, *, scale):
+        L = {"nan": np.full_like(L_tilde, np.nan), "none": None,
+             "zeros": np.zeros_like(L_tilde)}[point]
+        return _projection_sdp.SDPSolution(L, None, status, "fake", 0.0, attempts or ())
+
+    monkeypatch.setattr(_projection_sdp, "solve_projection_sdp", fake)
+    tried = ", ".join(map(repr, attempts or (status,)))
+    with pytest.raises(ProjectionError, match=rf"not solved reliably: fake returned status "
+                                              rf"'{status}' \(attempts: {tried}; only 'optimal'"):
+        project(game, L_tilde, zeta=0.5, method="sdp")
+
+
+def test_the_sdp_path_without_polish_reports_no_polish_iterations():
+    rng = np.random.default_rng(11)
+    game, zeta, Sigma, W, L_tilde = random_problem(rng, 4, 2)
+    raw = project(game, L_tilde, zeta=zeta, kind="gn", Sigma=Sigma, W=W, polish=False,
+                  method="sdp")
+    assert raw.method == "sdp" and not raw.polished and raw.polish_iterations == 0
+    assert raw.converged == (raw.relative_gap <= projections.GAP_RTOL)
+    pol = project(game, L_tilde, zeta=zeta, kind="gn", Sigma=Sigma, W=W, method="sdp")
+    assert pol.method == "sdp+newton" and pol.polished and pol.polish_iterations >= 1

@@ -246,3 +246,64 @@ def test_no_stabilizing_solution_is_a_linalg_error_as_in_scipy_and_control(case1
     assert isinstance(info.value, ArithmeticError) and _exit_code(info.value) == 1
     with pytest.raises(np.linalg.LinAlgError):
         solve_inner(case1, [[3.0, 0.0, 0.0]])
+
+
+# --- The cross-check's own contract -------------------------------------------
+#
+# ``cross_check.converged`` means "a stabilizing fixed point": residual at
+# most NON_SOLUTION_RESIDUAL (inclusive), finite, and rho(A - G K) < 1
+# (strict).  Its failure branches are reached by replacing the solver it
+# calls; the verdict is then decided on the replaced numbers alone.
+
+def test_cross_check_reports_what_it_ran():
+    from lqverify.riccati import gare as gare_mod
+
+    game = paper_case(1)
+    sol = solve_gare(game, cross_check=True, max_newton=40)
+    cc = sol.cross_check
+    assert cc.method == "Newton on the GARE from the LQR solution of (A, B, Q, Ru)"
+    # The LQR start is not P*, so Newton takes steps, within its cap.
+    assert isinstance(cc.iterations, int) and 1 <= cc.iterations <= 40
+    assert cc.converged and cc.residual <= gare_mod.NON_SOLUTION_RESIDUAL
+    assert np.isfinite(cc.relative_difference)
+
+
+def test_cross_check_failure_branches(monkeypatch):
+    import scipy.linalg
+
+    from lqverify.riccati import gare as gare_mod
+
+    game = paper_case(1)
+    P = solve_gare(game).P
+    method = "Newton on the GARE from the LQR solution of (A, B, Q, Ru)"
+
+    def raising(*args, **kwargs):
+        raise np.linalg.LinAlgError("no LQR solution")
+
+    with monkeypatch.context() as m:
+        m.setattr(scipy.linalg, "solve_discrete_are", raising)
+        cc = gare_mod._cross_check(game, P, max_iter=10)
+    assert (cc.method, cc.converged, cc.iterations) == (method, False, 0)
+    assert cc.residual == float("inf") and cc.relative_difference == float("inf")
+
+    calls = []
+
+    def polish(returned_res):
+        def fake(A, G, Q, R, P0, *, max_iter, residual):
+            calls.append((max_iter, residual))
+            return P, returned_res, 7
+        return fake
+
+    bound = gare_mod.NON_SOLUTION_RESIDUAL
+    for res, rho, ok in [(bound, 0.5, True), (bound * 1.01, 0.5, False),
+                         (float("inf"), 0.5, False), (float("nan"), 0.5, False),
+                         (0.0, 1.0, False), (0.0, 1.0 - 1e-12, True)]:
+        with monkeypatch.context() as m:
+            m.setattr(gare_mod, "newton_polish", polish(res))
+            m.setattr(gare_mod, "_spectral_radius", lambda M, rho=rho: rho)
+            cc = gare_mod._cross_check(game, P, max_iter=10)
+        assert cc.converged is ok, (res, rho)
+        assert cc.iterations == 7 and cc.method == method
+        assert cc.relative_difference == 0.0
+    # The start's residual is not known, so Newton must not stop on it.
+    assert calls and all(c == (10, float("inf")) for c in calls)
