@@ -34,6 +34,7 @@ from __future__ import annotations
 import argparse
 import ast
 import difflib
+import fnmatch
 import json
 import os
 import re
@@ -85,16 +86,17 @@ def verdicts(proj: Path) -> dict[str, str]:
     return out
 
 
-def run(suite: str, workdir: Path, children: int) -> int:
+def run(suite: str, workdir: Path, children: int, only: list[str] | None = None) -> int:
     proj = _clone(suite, workdir)
-    names: list[str] = []
+    names: list[str] = list(only or [])
     if suite == "tests":
         prop = workdir / "property" / "proj"
         if not (prop / "mutants").exists():
             raise SystemExit("run the property suite first: tools/mutation.py run property")
         # (mutants the property run has not reached yet wait for it)
-        names = sorted(k for k, s in verdicts(prop).items()
-                       if s not in ("killed", "timeout", "not checked"))
+        left = sorted(k for k, s in verdicts(prop).items()
+                      if s not in ("killed", "timeout", "not checked"))
+        names = [k for k in left if not only or any(fnmatch.fnmatch(k, p) for p in only)]
         if not names:
             print("property_tests/ killed every mutant: nothing for tests/ to do")
             return 0
@@ -315,6 +317,10 @@ def main(argv: list[str] | None = None) -> int:
     sub = ap.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run", help="run one suite's mutants (resumable)")
     r.add_argument("suite", choices=sorted(SUITES))
+    r.add_argument("--only", action="append", metavar="GLOB",
+                   help="only the mutants whose names match (fnmatch, repeatable), e.g. "
+                        "'lqverify.policy.*' for one module or 'lqverify.policy.x_grad_K__*' "
+                        "for one function; the verdicts of the others are kept")
     r.add_argument("--children", type=int, default=os.cpu_count() or 1,
                    help="parallel mutants (default: the core count)")
     t = sub.add_parser("table", help="write docs/mutation.md and the theorem-checks section")
@@ -324,7 +330,7 @@ def main(argv: list[str] | None = None) -> int:
     k.add_argument("--docs", type=Path, default=ROOT / "docs")
     a = ap.parse_args(argv)
     if a.cmd == "run":
-        return run(a.suite, a.workdir, a.children)
+        return run(a.suite, a.workdir, a.children, a.only)
     if a.cmd == "kinds":
         return kinds(a.workdir, a.docs)
     table(a.workdir, a.docs, a.note)
