@@ -758,9 +758,9 @@ def _dask_client(workers: int, scheduler: str | None):
     # The system monitor (psutil, every 0.5 s in each of the five processes),
     # the blocked-loop watchdog (every 20 ms) and work stealing (tasks are
     # queued at the scheduler, so there is little to steal) take the GIL from
-    # the task in the worker and CPU from the two cores; with them slowed or
-    # off, 40 games x 4 claims ran at 2 workers in 43-46 s instead of 43-50 s
-    # (the tasks' own seconds summed to 78-85 s instead of 79-92 s).
+    # the task in the worker and CPU from the two cores, so they are slowed
+    # or off.  (On the shared 2-core machine the gain was within its noise:
+    # one build's runs of 40 games x 4 claims varied from 35 to 47 s.)
     with dask.config.set({"distributed.worker.daemon": False,
                           "distributed.scheduler.allowed-failures": 3,
                           "distributed.worker.profile.enabled": False,
