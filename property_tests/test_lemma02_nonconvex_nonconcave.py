@@ -132,6 +132,42 @@ def test_similar_instances_certify_exactly(T, form):
     assert report.valid, [c.name for c in report.failed_checks()]
 
 
+@given(st.lists(st.integers(-3, 3), min_size=9, max_size=9), st.sampled_from([2.0, 0.5]),
+       st.sampled_from(["K", "L"]))
+def test_certificates_with_a_nonzero_fixed_gain_and_unequal_inputs(entries, c, form):
+    """The canonical segment moved to a game where the fixed gain F0 is not
+    zero and the varying player's input matrix is c I (not the other's I):
+    A' = I + (other input) F0 and G -> G / c give the same closed loops, so
+    the certificate verifies; the checker must form A - B G - C F0 (form
+    K) or A - B F0 - C G (form L) exactly, with the right player on each."""
+    F0 = np.array(entries, dtype=float).reshape(3, 3) / 10
+    I = np.eye(3)
+    game = canonical_nonconvexity_game(form)
+    if form == "K":
+        game = game.replace(A=I + I @ F0, B=c * I)      # C = I carries the fixed L = F0
+    Ga, Gb = G1 / c, G2 / c
+    if form == "L":
+        game = game.replace(A=I + I @ F0, C=c * I)      # B = I carries the fixed K = F0
+        # Omega_ = {G : Q - G^T G > 0}: Q above ||G||_2^2 of G1, G2, midpoint.
+        s2 = max(np.linalg.norm(G, 2) for G in (Ga, Gb, (Ga + Gb) / 2)) ** 2
+        game = game.replace(Q=2.0 * s2 * I)
+    ok, ra, rb, rm = segment_is_nonconvex(game, form, Ga, Gb, F0)
+    cert = certify_nonconvexity(game, form=form, fixed=F0, G1=Ga, G2=Gb)
+    report = verify(cert)
+    record(RESULT, LABEL, f"certificate with a nonzero fixed gain (form {form}) verifies",
+           passed=report.valid and ok, margin=rm - 1, instance=f"form {form}, c={c}")
+    assert ok and rm == pytest.approx(np.sqrt(5), rel=1e-9), (ra, rb, rm)
+    assert report.valid, [c.name for c in report.failed_checks()]
+    assert_checks_named(report)
+    # Broken twin: G2 := G1 makes the midpoint G1, which is stabilizing, so
+    # no Y, z can show it is not (Stein: Y - Am Y Am^T > 0 with Am stable
+    # forces Y > 0).
+    bad = copy.deepcopy(cert.certificate)
+    bad["witness"]["G2"] = copy.deepcopy(bad["witness"]["G1"])
+    failed = {c.name for c in verify(seal(bad)).failed_checks()}
+    assert failed & {"z_Y_negative", "stein_Y_midpoint"}, failed
+
+
 @pytest.mark.parametrize("form", ["K", "L"])
 def test_broken_tampered_certificate_is_rejected(form):
     cert = copy.deepcopy(certify_nonconvexity(form=form).certificate)

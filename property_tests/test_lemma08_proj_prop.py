@@ -260,5 +260,28 @@ def test_projection_certificates_bound_the_true_distance_for_any_dual(drawn, dat
         far = L_hat + 10.0 * (1.0 + np.abs(L_hat).max()) * np.ones_like(L_hat)
         broken["witness"]["L_hat"] = to_hex(far)
         assert "L_hat_in_Omega" in failed_checks(broken)
+        # A metric or Rv that is not positive definite: the dual cannot be
+        # evaluated, and the gap checks fail as "not evaluated", whichever
+        # of the three it is.
+        edited = []
+        for where, key in (("game", "Rv"), ("parameters", "Sigma"), ("parameters", "W")):
+            if key not in broken[where]:
+                continue
+            edited.append(key)
+            broken = copy.deepcopy(res.certificate)
+            broken[where][key] = to_hex(-to_float(broken[where][key]))
+            rep3 = verify(seal(broken))
+            pd_check = {"Rv": "game_Rv_pd", "Sigma": "Sigma_pd", "W": "W_pd"}[key]
+            failed = {c.name: c for c in rep3.failed_checks()}
+            assert not rep3.valid and pd_check in failed, (kind, key, list(failed))
+            gap_checks = [n for n in ("duality_gap_nonnegative", "gap_bound")
+                          if any(c.name == n for c in report.checks)]
+            assert gap_checks and all(n in failed for n in gap_checks), (kind, key, list(failed))
+            for n in gap_checks:
+                assert failed[n].detail.startswith("not evaluated: Rv, Sigma and W must be "
+                                                   "positive definite"), failed[n].detail
+                assert failed[n].passed is False and not failed[n].informational
+            assert_checks_named(rep3)
+        assert len(edited) == {"gd": 1, "ng": 2, "gn": 3}[kind], (kind, edited)
     record(RESULT, LABEL, "projection: valid, gap bounds the true distance for any dual",
            passed=True, instance=f"d={game.d}")

@@ -1102,3 +1102,24 @@ def test_lmi_matrices_match_their_definitions():
     upper = block(T(A_K) * P * A_K - P + Q + T(K) * Ru * K, T(A_K) * P * C, T(C) * P * A_K, T(C) * P * C - Rv)
     assert _m_lower(game, P, L) == lower
     assert _m_upper(game, P, K) == upper
+
+
+def test_report_json_keeps_finite_floats_and_nulls_only_the_non_finite(nash_cert):
+    from lqverify.certificates.checker import Check
+
+    rep = verify(nash_cert)
+    d = rep.to_dict()
+    finite = [(c, e) for c, e in zip(rep.checks, d["checks"]) if c.margin_float is not None]
+    assert finite, "the nash claim's checks carry float margins"
+    for c, e in finite:
+        assert e["margin_float"] == c.margin_float and isinstance(e["margin_float"], float)
+    floats = {k: v for k, v in rep.derived.items() if isinstance(v, float)}
+    assert floats and all(d["derived"][k] == v for k, v in floats.items())
+    json.dumps(d, allow_nan=False)  # strict JSON
+    # Beyond binary64: None, with the exact margin kept.
+    for x in (float("inf"), float("-inf"), float("nan")):
+        c = Check("c", "a check", False, margin_exact="1/3", margin_float=x)
+        assert c.to_dict()["margin_float"] is None and c.to_dict()["margin_exact"] == "1/3"
+        big = VerificationReport(valid=False, claim="nash", statement="", conclusion="",
+                                 checks=(c,), derived={"eps_bound": x, "n": 3})
+        assert big.to_dict()["derived"] == {"eps_bound": None, "n": 3}

@@ -51,6 +51,12 @@ def test_stein_solver_both_equations(n, radius):
                                atol=1e-12 * np.linalg.norm(X))
     ev = np.linalg.eigvals(F)
     assert abs(s.spectral_radius - np.max(np.abs(ev))) <= 1e-10 * max(1.0, radius)
+    # Every eigenvalue, not only the largest modulus (complex pairs from the
+    # 2x2 blocks of the Schur form, each once with its conjugate).
+    mine = np.sort_complex(np.round(s.eigenvalues, 8))
+    np.testing.assert_allclose(mine, np.sort_complex(np.round(ev, 8)), rtol=0, atol=1e-7)
+    if n >= 10:
+        assert np.any(np.abs(ev.imag) > 1e-3)  # the draw has complex pairs to test
     if n > 1:
         # The two equations differ for a non-normal F: a solver that mixed
         # them up would fail the residual above; the check can tell them apart.
