@@ -3,7 +3,7 @@
 1. ``lqverify batch certify DIR --claim nash`` on 40 random games with
    d = 30, ``--workers 2`` against ``--workers 1``, each a fresh CLI process
    as a user runs it (start-up, the embedded cluster and the file writes
-   included), interleaved, best of two; the certificates of the two runs are
+   included), interleaved, best of three; the certificates of the two runs are
    compared byte for byte.  Goal: ``--workers 2`` at least 1.6 times faster.
 2. The cost of one input by state dimension and command/claim
    (``lqverify.batch.run_item`` in this process, one BLAS thread, the
@@ -38,6 +38,9 @@ COSTS = [(d, w) for d in (10, 30, 100) for w in ("solve", "stabilizing", "nash",
                                                   "projection")]
 COSTS += [(200, w) for w in ("solve", "stabilizing", "nash")]
 QUICK_COSTS = [(10, "solve"), (10, "nash"), (30, "nash")]
+#: Interleaved repetitions of each timing, the best kept: single runs of one
+#: build on this shared 2-core machine varied by +-15% (35-47 s at 2 workers).
+REPEATS = 3
 
 
 def _write_games(folder: Path, n: int, d: int) -> None:
@@ -68,7 +71,7 @@ def speedup_row(claim: str, *, quick: bool) -> tuple[Row, dict]:
         tmp = Path(tmp)
         _write_games(tmp / "games", n, D)
         best = {1: float("inf"), 2: float("inf")}
-        for rep in range(1 if quick else 2):
+        for rep in range(1 if quick else REPEATS):
             for w in (1, 2):
                 out = tmp / f"out{w}-{rep}"
                 best[w] = min(best[w], _cli_batch(tmp / "games", out, w, claim))
@@ -80,7 +83,7 @@ def speedup_row(claim: str, *, quick: bool) -> tuple[Row, dict]:
               "--workers 1", best[1], "<= 0.625 (1.6x)", ratio <= 0.625 and same, None,
               f"speed-up {1 / ratio:.2f}x; {len(certs)} certificates, byte-identical: {same}; "
               "each a fresh CLI process (start-up, importing Dask, the embedded cluster "
-              f"included), best of {1 if quick else 2}")
+              f"included), best of {1 if quick else REPEATS}")
     return row, {"n": n, "claim": claim, "t1": best[1], "t2": best[2], "speedup": 1 / ratio,
                  "same": same, "certs": len(certs)}
 
@@ -150,7 +153,7 @@ def write_doc(path: Path, stamp: str) -> None:
     lines = [MARKER_BEGIN, "", stamp, "",
              "Speed-up of `lqverify batch certify` on random games (d = 30), each run a fresh "
              "CLI process as a user runs it (Python start-up, importing Dask, the embedded "
-             "cluster and the file writes included), best of two:", "",
+             "cluster and the file writes included), best of three:", "",
              "| games | claim | `--workers 1` | `--workers 2` | speed-up | certificates | "
              "byte-identical |", "|---|---|---|---|---|---|---|"]
     for sp in sps:
