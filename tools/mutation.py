@@ -40,6 +40,7 @@ import os
 import re
 import subprocess
 import sys
+import time
 from collections import Counter, defaultdict
 from pathlib import Path
 
@@ -80,7 +81,14 @@ def verdicts(proj: Path) -> dict[str, str]:
     status = _status_by_exit_code()
     out: dict[str, str] = {}
     for meta in sorted((proj / "mutants").rglob("*.py.meta")):
-        data = json.loads(meta.read_text())
+        for attempt in range(5):  # a running mutmut rewrites these files
+            try:
+                data = json.loads(meta.read_text())
+                break
+            except json.JSONDecodeError:
+                if attempt == 4:
+                    raise SystemExit(f"{meta}: not JSON (is mutmut writing it? try again)")
+                time.sleep(0.5)
         for key, code in data.get("exit_code_by_key", {}).items():
             out[key] = status[code]
     return out
@@ -227,6 +235,65 @@ def table(workdir: Path, docs: Path, note: str = "") -> None:
     print(summary)
 
 
+def targeted(workdir: Path, docs: Path, only: list[str], note: str = "") -> None:
+    """Per function, the verdicts of the mutants matching ``only`` (a run of
+    ``run property --only`` and ``run tests --only``), written to
+    ``docs/mutation-targeted.md``: the score of a chosen part of the core
+    when a full run does not fit."""
+    prop_dir, tests_dir = workdir / "property" / "proj", workdir / "tests" / "proj"
+    prop = verdicts(prop_dir)
+    tests = verdicts(tests_dir) if (tests_dir / "mutants").exists() else {}
+    caught = ("killed", "timeout")
+    rows: dict[str, Counter] = defaultdict(Counter)
+    left = []
+    for key, st in sorted(prop.items()):
+        if not any(fnmatch.fnmatch(key, g) for g in only):
+            continue
+        fn = key.rsplit("__mutmut_", 1)[0]
+        r = rows[fn]
+        r["mutants"] += 1
+        r["p_caught"] += st in caught
+        r["p_not run"] += st == "not checked"
+        t = st if st in caught else tests.get(key, "not checked")
+        r["t_caught"] += st not in caught and t in caught
+        r["b_not run"] += t == "not checked"
+        if key in EQUIVALENT:
+            r["equivalent"] += 1
+        if t not in caught and t != "not checked":
+            left.append((key, st, t))
+    head = ["| function | mutants | equivalent | killed by property_tests/ | then by tests/ | "
+            "not killed | not run | property score | both score |", "|---" * 9 + "|"]
+    total: Counter = Counter()
+    for fn, r in sorted(rows.items()) + [("**all**", None)]:
+        if r is None:
+            r = total
+        else:
+            total.update(r)
+        n = r["mutants"] - r["equivalent"]
+        n_p, n_b = n - r["p_not run"], n - r["b_not run"]
+        notk = n_b - r["p_caught"] - r["t_caught"]
+        ps = f"{100 * r['p_caught'] / n_p:.1f}%" if n_p else "-"
+        bs = f"{100 * (r['p_caught'] + r['t_caught']) / n_b:.1f}%" if n_b else "-"
+        name = fn if fn.startswith("**") else f"`{fn}`"
+        head.append(f"| {name} | {r['mutants']} | {r['equivalent']} | {r['p_caught']} | "
+                    f"{r['t_caught']} | {notk} | {r['b_not run']} | {ps} | {bs} |")
+    cache: dict = {}
+    surv = ["| mutant | property | tests | change | reason |", "|---|---|---|---|---|"]
+    for key, st, t in left:
+        diff = change(prop_dir, key, cache)
+        surv.append(f"| `{key}` | {st} | {t} | `{diff.replace('|', '/')}` | {reason(key, diff)} |")
+    globs = " ".join(f"--only '{g}'" for g in only)
+    text = ("# Mutation testing: targeted runs\n\n"
+            "The mutants of chosen functions, scored when a full run (`make mutation`) does not "
+            f"fit.  Made by `python tools/mutation.py run property {globs}`, then `run tests` "
+            "with the same globs (on what property_tests/ left), then `python tools/mutation.py "
+            f"targeted {globs}`.\n" + (f"\n{note}\n" if note else "") + "\n"
+            + "\n".join(head) + "\n\n## Not killed\n\n" + ("\n".join(surv) if left else "None.")
+            + "\n")
+    (docs / "mutation-targeted.md").write_text(text, encoding="utf-8")
+    print("\n".join(head))
+
+
 #: The kinds of change of issue 14 that convergence-only checks let through,
 #: each as one edit of the source and the property test named for catching
 #: it: (kind, file, original text, mutant text, test).
@@ -328,11 +395,19 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--note", default="", help="a paragraph on the state of the runs")
     k = sub.add_parser("kinds", help="each kind of change of issue 14 against its named test")
     k.add_argument("--docs", type=Path, default=ROOT / "docs")
+    g = sub.add_parser("targeted", help="per function, the mutants matching --only: "
+                                        "docs/mutation-targeted.md")
+    g.add_argument("--only", action="append", metavar="GLOB", required=True)
+    g.add_argument("--docs", type=Path, default=ROOT / "docs")
+    g.add_argument("--note", default="", help="a paragraph on the state of the runs")
     a = ap.parse_args(argv)
     if a.cmd == "run":
         return run(a.suite, a.workdir, a.children, a.only)
     if a.cmd == "kinds":
         return kinds(a.workdir, a.docs)
+    if a.cmd == "targeted":
+        targeted(a.workdir, a.docs, a.only, a.note)
+        return 0
     table(a.workdir, a.docs, a.note)
     return 0
 
