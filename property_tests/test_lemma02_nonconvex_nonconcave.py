@@ -159,6 +159,43 @@ def test_certificates_with_a_nonzero_fixed_gain_and_unequal_inputs(entries, c, f
     assert ok and rm == pytest.approx(np.sqrt(5), rel=1e-9), (ra, rb, rm)
     assert report.valid, [c.name for c in report.failed_checks()]
     assert_checks_named(report)
+    # What each check is: its name, the closed loop it states, its margin.
+    checks = {c.name: c for c in report.checks}
+    names = {"X1_symmetric", "X1_pd", "stein_X1", "X2_symmetric", "X2_pd", "stein_X2",
+             "Y_symmetric", "stein_Y_midpoint",
+             "z_Y_negative"}
+    names |= ({"G1_in_Omega_underline", "G2_in_Omega_underline", "Gm_in_Omega_underline"}
+              if form == "L" else {"fixed_L_in_Omega_underline"})
+    assert set(checks) == names, sorted(checks)
+    loop = "A - B G - C L" if form == "K" else "A - B K - C G"
+    assert all(loop in checks[f"stein_X{i}"].description for i in (1, 2))
+    zYz = float(report.derived["zYz_float"])
+    assert zYz < 0 and checks["z_Y_negative"].margin_float == -zYz
+    w = cert.certificate["witness"]
+
+    def edited(part, key, value):
+        c2 = copy.deepcopy(cert.certificate)
+        c2[part][key] = value
+        return verify(seal(c2))
+
+    # z = 0: z^T Y z = 0 is not < 0.
+    rep = edited("witness", "z", [float.hex(0.0)] * 3)
+    assert "z_Y_negative" in {c.name for c in rep.failed_checks()}
+    # X1 = I certifies nothing when ||A1||_2 >= 1 (I - A1 A1^T is not > 0).
+    A1 = (game.A - game.B @ Ga - game.C @ F0) if form == "K" else (game.A - game.B @ F0 - game.C @ Ga)
+    if np.linalg.norm(A1, 2) >= 1.001:
+        rep = edited("witness", "X1", [[float.hex(float(i == j)) for j in range(3)] for i in range(3)])
+        assert "stein_X1" in {c.name for c in rep.failed_checks()}
+    # A tiny Q: the L-form gains leave Omega_underline (a failure); for the
+    # K form the fixed L's membership is informational (the claim stands).
+    rep = edited("game", "Q", [[float.hex(1e-6 * (i == j)) for j in range(3)] for i in range(3)])
+    failed = {c.name for c in rep.failed_checks()}
+    if form == "L":
+        assert {"G1_in_Omega_underline", "G2_in_Omega_underline"} <= failed and not rep.valid
+    else:
+        fixed = {c.name: c for c in rep.checks}["fixed_L_in_Omega_underline"]
+        assert fixed.informational and rep.valid and not failed
+        assert fixed.passed == bool(np.all(np.linalg.eigvalsh(1e-6 * I - F0.T @ F0) > 0))
     # Broken twin: G2 := G1 makes the midpoint G1, which is stabilizing, so
     # no Y, z can show it is not (Stein: Y - Am Y Am^T > 0 with Am stable
     # forces Y > 0).

@@ -245,6 +245,42 @@ def test_projection_certificates_bound_the_true_distance_for_any_dual(drawn, dat
         dist2 = _sdp_projection(game, L_tilde, zeta, M, Sm)
         gap = float(report.derived["gap_float"])
         assert gap <= 1e-6 * scale and f_hat - gap <= dist2 + 1e-6 * scale, (kind, gap, f_hat, dist2)
+        # Each number the checker reports is its definition: zeta's margin is
+        # zeta, the gap check's margin the derived gap, sqrt(gap) rounded up;
+        # the conclusion names the metric and the bound.
+        checks = {c.name: c for c in report.checks}
+        zeta_c = float.fromhex(res.certificate["parameters"]["zeta"])
+        assert checks["zeta_positive"].margin_float == zeta_c
+        assert checks["duality_gap_nonnegative"].margin_float == gap
+        assert checks["duality_gap_nonnegative"].detail == ""
+        eps_up = report.derived["eps_upper_float"]
+        assert np.sqrt(gap) <= eps_up <= np.sqrt(gap) * (1 + 1e-12) + 1e-300
+        metric = {"gd": "M = I, S = I", "ng": "M = I, S = Sigma", "gn": "M = W, S = Sigma"}[kind]
+        assert metric in report.conclusion and f"<= {eps_up!r} (sqrt(gap) rounded up)" in \
+            report.conclusion and "None" not in report.conclusion, report.conclusion
+        # With a stated bound on the gap: it holds at twice the gap, fails at half
+        # (unless the gap is exactly 0, as for an exact projection).
+        for factor, holds in ((2.0, True), (0.5, gap == 0)):
+            bounded = copy.deepcopy(res.certificate)
+            bounded["parameters"]["eps_sq_bound"] = float.hex(factor * gap)
+            rep_b = verify(seal(bounded))
+            gb = {c.name: c for c in rep_b.checks}["gap_bound"]
+            assert rep_b.valid is holds and gb.passed is holds, (kind, factor, gb)
+            assert abs(gb.margin_float - (factor - 1.0) * gap) <= 1e-9 * gap
+            assert rep_b.derived["eps_sq_bound_float"] == factor * gap
+        # zeta = 0: Omega's margin must be positive.
+        flat = copy.deepcopy(res.certificate)
+        flat["parameters"]["zeta"] = float.hex(0.0)
+        assert "zeta_positive" in failed_checks(flat)
+        # L_hat := L_tilde outside Omega: f = 0 below the dual's value, a
+        # negative gap, which the detail names (and no distance is derived).
+        inside = copy.deepcopy(res.certificate)
+        inside["witness"]["L_hat"] = res.certificate["parameters"]["L_tilde"]
+        rep_n = verify(seal(inside))
+        if float(rep_n.derived["gap_float"]) < 0:
+            dg = {c.name: c for c in rep_n.checks}["duality_gap_nonnegative"]
+            assert not dg.passed and dg.detail.startswith("a negative gap contradicts weak duality")
+            assert "eps_upper_float" not in rep_n.derived
         # any other dual factor still bounds (weak duality), never below f_hat - dist^2
         broken = copy.deepcopy(res.certificate)
         Y = to_float(broken["witness"]["Z_factor"]) if broken["witness"]["Z_factor"] else None
