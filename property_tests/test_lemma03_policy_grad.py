@@ -25,6 +25,7 @@ have it) must fail the same check.
 import copy
 
 import numpy as np
+import pytest
 from hypothesis import event, reject
 from hypothesis import assume, example, given
 from hypothesis import strategies as st
@@ -199,3 +200,52 @@ def test_public_gradient_functions_are_the_lemma3_formulas(args):
            ratio=worst, instance=f"d={game.d} m1={game.m1} m2={game.m2}")
     assert worst <= 1e-8, worst
     assert gk.passed and gl.passed, (gk.relative_error, gl.relative_error)
+
+
+# --- At user scale: d >= 10, where the Stein equations take the Cayley-Schur
+# route (below it, the Kronecker one) ----------------------------------------
+#
+# The evaluation's spectral radius (read off the Schur form), P, Sigma and
+# the gradients against numpy's eigenvalues and scipy's Lyapunov solver; an
+# unstable twin (the closed loop scaled past rho = 1) is refused by the gate.
+
+large_instances = st.builds(
+    lambda seed, d, m1, m2: (seed, d, m1, m2),
+    st.integers(0, 2**32 - 1), st.integers(10, 16), st.integers(1, 3), st.integers(1, 3))
+
+
+@given(large_instances, st.floats(1.02, 1.5))
+def test_lemma3_formulas_at_user_scale_on_the_schur_route(args, beyond):
+    from scipy.linalg import solve_discrete_lyapunov
+
+    from lqverify.errors import NotStabilizingError
+    from lqverify.riccati.stein import KRONECKER_MAX, SteinSolver
+
+    seed, d, m1, m2 = args
+    game, _ = random_game(seed, d=d, m1=m1, m2=m2)
+    K, L = random_stabilizing_pair(game, seed + 1, radius=0.3)
+    ev = evaluate(game, K, L)
+    A_cl = game.A - game.B @ K - game.C @ L
+    assert d > KRONECKER_MAX and SteinSolver(A_cl).method == "cayley-schur"
+    eig = np.linalg.eigvals(A_cl)
+    rho = float(np.max(np.abs(eig)))
+    P = solve_discrete_lyapunov(A_cl.T, game.Q + K.T @ game.Ru @ K - L.T @ game.Rv @ L)
+    S = solve_discrete_lyapunov(A_cl, game.Sigma0)
+    E = (game.Ru + game.B.T @ P @ game.B) @ K - game.B.T @ P @ (game.A - game.C @ L)
+    F = (-game.Rv + game.C.T @ P @ game.C) @ L - game.C.T @ P @ (game.A - game.B @ K)
+    cond = 1.0 / (1.0 - rho)
+    errs = [np.linalg.norm(a - b) / np.linalg.norm(b)
+            for a, b in ((ev.P, P), (ev.Sigma, S), (ev.grad_K, 2 * E @ S), (ev.grad_L, 2 * F @ S))]
+    ok = abs(ev.spectral_radius - rho) <= 1e-10 and max(errs) <= 1e-9 * cond
+    record(RESULT, LABEL, "formulas at d >= 10 (Cayley-Schur Stein route)", passed=ok,
+           ratio=max(errs), instance=f"d={d} m1={m1} m2={m2} rho={rho:.3g}")
+    assert abs(ev.spectral_radius - rho) <= 1e-10, (ev.spectral_radius, rho)
+    assert max(errs) <= 1e-9 * cond, errs
+    # Every eigenvalue of the closed loop, complex pairs included.
+    mine = np.sort_complex(np.round(SteinSolver(A_cl).eigenvalues, 7))
+    assert np.allclose(mine, np.sort_complex(np.round(eig, 7)), rtol=0, atol=1e-6)
+    # Broken twin: the closed loop scaled past the unit circle is refused.
+    gone = game.replace(A=game.B @ K + game.C @ L + (beyond / rho) * A_cl)
+    with pytest.raises(NotStabilizingError):
+        evaluate(gone, K, L)
+    assert cost(gone, K, L, unstable="inf") == float("inf")
