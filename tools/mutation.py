@@ -218,7 +218,10 @@ def table(workdir: Path, docs: Path, note: str = "") -> None:
           "python tools/mutation.py table"
     head = (f"Made by `{cmd}` (`make mutation`).  Score = (killed + timeout) / (mutants - "
             "equivalent - not run); *both* = killed by `property_tests/` or by `tests/`.\n"
-            + (f"\n{note}\n" if note else ""))
+            + (f"\n{note}\n" if note else "")
+            + ("\nScores of chosen functions from targeted runs (`run --only`): "
+               "[mutation-targeted.md](mutation-targeted.md).\n"
+               if (docs / "mutation-targeted.md").exists() else ""))
     (docs / "mutation.md").write_text(
         "# Mutation testing of the mathematical core\n\n" + (__doc__ or "") + "\n## Scores\n\n"
         + head + "\n" + summary + "\n\n## Every mutant not killed by either suite (of those run)\n\n"
