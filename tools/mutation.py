@@ -50,7 +50,29 @@ BEGIN, END = "<!-- mutation:begin -->", "<!-- mutation:end -->"
 
 #: Surviving mutants no input can distinguish from the original, with why.
 #: Keys are mutmut's mutant names; see docs/mutation.md for each change.
-EQUIVALENT: dict[str, str] = {}
+_DT = ("the continuous-time test `dt is False or dt == 0 or (dt is not True and not dt > 0)` "
+       "decides every dt the same way: ")
+_ASFLOAT = ("the constructor converts every matrix with np.array(..., dtype=float) "
+            "(game._as_matrix), so the game of a real system is the same")
+_DISCARDED = ("np.where(close, ...) discards the divided difference wherever `close` holds, and "
+              "only there is the denominator changed")
+EQUIVALENT: dict[str, str] = {
+    "lqverify.game.xǁZeroSumLQGameǁfrom_statespace__mutmut_23":
+        _DT + "`dt is False and dt == 0` is dt is False, already the first clause's case",
+    "lqverify.game.xǁZeroSumLQGameǁfrom_statespace__mutmut_30":
+        _DT + "`dt is not False` differs from `dt is not True` only at dt True (then `not dt > 0` "
+        "is False either way) and dt False (caught by the first clause)",
+    "lqverify.game.xǁZeroSumLQGameǁfrom_statespace__mutmut_32":
+        _DT + "`not dt >= 0` differs from `not dt > 0` only at dt == 0, caught by `dt == 0`",
+    "lqverify.game.xǁZeroSumLQGameǁfrom_statespace__mutmut_37": _ASFLOAT,
+    "lqverify.game.xǁZeroSumLQGameǁfrom_statespace__mutmut_39": _ASFLOAT,
+    "lqverify.game.xǁZeroSumLQGameǁfrom_statespace__mutmut_68": _ASFLOAT,
+    "lqverify.game.xǁZeroSumLQGameǁfrom_statespace__mutmut_70": _ASFLOAT,
+    "lqverify.projections.x__ball_jacobian__mutmut_18":
+        "h(lam) = min(1, lam^-1/2): at lam = 1 both branches give 1",
+    "lqverify.projections.x__ball_jacobian__mutmut_89": _DISCARDED,
+    "lqverify.projections.x__ball_jacobian__mutmut_95": _DISCARDED,
+}
 
 
 def _status_by_exit_code():
