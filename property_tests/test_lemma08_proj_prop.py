@@ -281,6 +281,7 @@ def test_projection_certificates_bound_the_true_distance_for_any_dual(drawn, dat
             dg = {c.name: c for c in rep_n.checks}["duality_gap_nonnegative"]
             assert not dg.passed and dg.detail.startswith("a negative gap contradicts weak duality")
             assert "eps_upper_float" not in rep_n.derived
+            assert "sqrt(gap)" not in rep_n.conclusion and "None" not in rep_n.conclusion
         # any other dual factor still bounds (weak duality), never below f_hat - dist^2
         broken = copy.deepcopy(res.certificate)
         Y = to_float(broken["witness"]["Z_factor"]) if broken["witness"]["Z_factor"] else None
@@ -306,13 +307,13 @@ def test_projection_certificates_bound_the_true_distance_for_any_dual(drawn, dat
             edited.append(key)
             broken = copy.deepcopy(res.certificate)
             broken[where][key] = to_hex(-to_float(broken[where][key]))
+            broken["parameters"]["eps_sq_bound"] = float.hex(2 * gap + 1.0)
             rep3 = verify(seal(broken))
             pd_check = {"Rv": "game_Rv_pd", "Sigma": "Sigma_pd", "W": "W_pd"}[key]
             failed = {c.name: c for c in rep3.failed_checks()}
             assert not rep3.valid and pd_check in failed, (kind, key, list(failed))
-            gap_checks = [n for n in ("duality_gap_nonnegative", "gap_bound")
-                          if any(c.name == n for c in report.checks)]
-            assert gap_checks and all(n in failed for n in gap_checks), (kind, key, list(failed))
+            gap_checks = ["duality_gap_nonnegative", "gap_bound"]
+            assert all(n in failed for n in gap_checks), (kind, key, list(failed))
             for n in gap_checks:
                 assert failed[n].detail.startswith("not evaluated: Rv, Sigma and W must be "
                                                    "positive definite"), failed[n].detail

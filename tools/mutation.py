@@ -68,6 +68,12 @@ EQUIVALENT: dict[str, str] = {
     "lqverify.game.xǁZeroSumLQGameǁfrom_statespace__mutmut_39": _ASFLOAT,
     "lqverify.game.xǁZeroSumLQGameǁfrom_statespace__mutmut_68": _ASFLOAT,
     "lqverify.game.xǁZeroSumLQGameǁfrom_statespace__mutmut_70": _ASFLOAT,
+    "lqverify.certificates.checker.xǁ_Checksǁnot_evaluated__mutmut_3":
+        "_Checks.add stores bool(passed), and bool(None) is False",
+    **{f"lqverify.riccati.stein.x__quasi_triangular_eigenvalues__mutmut_{i}":
+       "LAPACK's real Schur form is standardized (dgees): a 2x2 block has equal diagonal "
+       "entries, so a == dd and any change of the (a - dd) term is multiplied by 0"
+       for i in (28, 29, 31, 32)},
     "lqverify.projections.x__ball_jacobian__mutmut_18":
         "h(lam) = min(1, lam^-1/2): at lam = 1 both branches give 1",
     "lqverify.projections.x__ball_jacobian__mutmut_89": _DISCARDED,
