@@ -283,13 +283,16 @@ def targeted(workdir: Path, docs: Path, only: list[str], note: str = "") -> None
         fn = key.rsplit("__mutmut_", 1)[0]
         r = rows[fn]
         r["mutants"] += 1
+        t = st if st in caught else tests.get(key, "not checked")
+        if key in EQUIVALENT:  # out of every count but its own; listed with its reason
+            r["equivalent"] += 1
+            if t not in caught:
+                left.append((key, st, t))
+            continue
         r["p_caught"] += st in caught
         r["p_not run"] += st == "not checked"
-        t = st if st in caught else tests.get(key, "not checked")
         r["t_caught"] += st not in caught and t in caught
         r["b_not run"] += t == "not checked"
-        if key in EQUIVALENT:
-            r["equivalent"] += 1
         if t not in caught and t != "not checked":
             left.append((key, st, t))
     head = ["| function | mutants | equivalent | killed by property_tests/ | then by tests/ | "
