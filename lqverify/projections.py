@@ -1656,7 +1656,7 @@ def project(
         # Q = zeta I up to rounding: Omega = {0}, the projection needs no solver.
         L, margin = _into_omega(prob, np.zeros_like(L_tilde))
         cert = _certify(prob, L, None, margin)
-        return _result(prob, kind, L, cert, status="optimal", solver="", solve_time=0.0,
+        return _result(kind, L, cert, status="optimal", solver="", solve_time=0.0,
                        polished=False, its=0, polish_ok=True, method="")
     if method == "auto" and polish:
         N, its, _ = _dual_newton(*_quadratic(prob), max_iter=NEWTON_MAX_ITER)
@@ -1667,7 +1667,7 @@ def project(
             # own stopping test said), and only at the accuracy the polished
             # SDP solution has.
             if cert.relative_gap <= GAP_RTOL and cert.kkt_residual <= NEWTON_KKT_RTOL:
-                return _result(prob, kind, L, cert, status="optimal", solver="", solve_time=0.0,
+                return _result(kind, L, cert, status="optimal", solver="", solve_time=0.0,
                                polished=True, its=its, polish_ok=True, method="newton")
             message = (f"the dual Newton point failed its certificate (relative gap "
                        f"{cert.relative_gap:.3g}, KKT residual {cert.kkt_residual:.3g} after "
@@ -1680,7 +1680,7 @@ def project(
                 L_pol, margin = _into_omega(prob, L_pol)
                 cert = _certify(prob, L_pol, None, margin)
                 if polish_ok and cert.relative_gap <= GAP_RTOL:
-                    return _result(prob, kind, L_pol, cert, status="optimal", solver="",
+                    return _result(kind, L_pol, cert, status="optimal", solver="",
                                    solve_time=0.0, polished=True, its=its + more,
                                    polish_ok=True, method="newton",
                                    message=message + "; polished")
@@ -1722,12 +1722,12 @@ def _project_sdp(prob: _Problem, kind: str, polish: bool, message: str) -> Proje
         if f_pol - f_sdp <= OBJECTIVE_ULPS * L.size * _EPS * max(f_pol, f_sdp):
             L, margin, polished = L_pol, margin_pol, True
     cert = _certify(prob, L, sdp_Z, margin)
-    return _result(prob, kind, L, cert, status=status, solver=solver, solve_time=elapsed,
+    return _result(kind, L, cert, status=status, solver=solver, solve_time=elapsed,
                    polished=polished, its=its, polish_ok=polish_ok,
                    method="sdp+newton" if polished else "sdp", message=message)
 
 
-def _result(prob: _Problem, kind: str, L: np.ndarray, cert: ProjectionCertificate, *,
+def _result(kind: str, L: np.ndarray, cert: ProjectionCertificate, *,
             status: str, solver: str, solve_time: float, polished: bool, its: int,
             polish_ok: bool, method: str, message: str = "") -> ProjectionResult:
     if not cert.relative_gap <= REJECT_RTOL:

@@ -690,12 +690,23 @@ def test_the_sdp_path_accepts_only_an_optimal_finite_point(point, status, attemp
         project(game, L_tilde, zeta=0.5, method="sdp")
 
 
-def test_the_sdp_path_without_polish_reports_no_polish_iterations():
+def test_the_sdp_path_without_polish_reports_no_polish_iterations(monkeypatch):
     rng = np.random.default_rng(11)
     game, zeta, Sigma, W, L_tilde = random_problem(rng, 4, 2)
     raw = project(game, L_tilde, zeta=zeta, kind="gn", Sigma=Sigma, W=W, polish=False,
                   method="sdp")
     assert raw.method == "sdp" and not raw.polished and raw.polish_iterations == 0
-    assert raw.converged == (raw.relative_gap <= projections.GAP_RTOL)
+    assert raw.kind == "gn" and raw.converged == (raw.relative_gap <= projections.GAP_RTOL)
     pol = project(game, L_tilde, zeta=zeta, kind="gn", Sigma=Sigma, W=W, method="sdp")
     assert pol.method == "sdp+newton" and pol.polished and pol.polish_iterations >= 1
+    assert pol.kind == "gn" and pol.converged
+    # An SDP that returns the projection itself needs no polish to converge:
+    # "converged" is the gap test alone when polish=False.
+    def exact(q, V1, Rv_inv, M_half, S_half, L_t, *, scale):
+        return _projection_sdp.SDPSolution(pol.L.copy(), None, "optimal", "fake", 0.0)
+
+    monkeypatch.setattr(_projection_sdp, "solve_projection_sdp", exact)
+    again = project(game, L_tilde, zeta=zeta, kind="gn", Sigma=Sigma, W=W, polish=False,
+                    method="sdp")
+    assert again.relative_gap <= projections.GAP_RTOL and again.converged
+    assert again.method == "sdp" and again.polish_iterations == 0 and again.kind == "gn"

@@ -74,6 +74,9 @@ EQUIVALENT: dict[str, str] = {
        "LAPACK's real Schur form is standardized (dgees): a 2x2 block has equal diagonal "
        "entries, so a == dd and any change of the (a - dd) term is multiplied by 0"
        for i in (28, 29, 31, 32)},
+    **{f"lqverify.projections.x__project_sdp__mutmut_{i}":
+       "_certify recomputes the margin when it is not given: the same number"
+       for i in (82, 86)},
     "lqverify.projections.x__ball_jacobian__mutmut_18":
         "h(lam) = min(1, lam^-1/2): at lam = 1 both branches give 1",
     "lqverify.projections.x__ball_jacobian__mutmut_89": _DISCARDED,
