@@ -834,6 +834,12 @@ def run_batch(command: str, source: str | os.PathLike[str], outdir: str | os.Pat
     InvalidOptionError
         A bad command, claim, option, input or output folder; Dask missing
         for ``workers > 1``.
+
+    Notes
+    -----
+    With more than one worker, call it from a script under
+    ``if __name__ == "__main__":``: the workers start from a fork server,
+    which imports the main module (as ``spawn`` does).
     """
     if command not in COMMANDS:
         raise InvalidOptionError(f"command must be one of {', '.join(COMMANDS)}; got {command!r}")
