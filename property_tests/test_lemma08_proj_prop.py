@@ -278,6 +278,7 @@ def test_projection_certificates_bound_the_true_distance_for_any_dual(drawn, dat
         inside["witness"]["L_hat"] = res.certificate["parameters"]["L_tilde"]
         rep_n = verify(seal(inside))
         if float(rep_n.derived["gap_float"]) < 0:
+            event("L_hat := L_tilde gives a negative gap")
             dg = {c.name: c for c in rep_n.checks}["duality_gap_nonnegative"]
             assert not dg.passed and dg.detail.startswith("a negative gap contradicts weak duality")
             assert "eps_upper_float" not in rep_n.derived

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import copy
 import json
-import os
 import random
 import subprocess
 import sys
@@ -47,6 +46,8 @@ from lqverify.certificates import (
 from lqverify.certificates.checker import VerificationReport, main, verify
 from lqverify.certificates.exact import matrix, sqrt_upper
 from lqverify.errors import LQVerifyError
+
+from tests._time_scale import TIME_SCALE
 
 CERT_DIR = Path(certificates.__file__).resolve().parent
 CHECKER_SCRIPT = CERT_DIR / "checker.py"
@@ -458,7 +459,7 @@ def test_definiteness_is_fast_for_60x60_dense_binary64_data():
     M = matrix(sym_rat(A.T @ P @ A + P))
     t0 = time.perf_counter()
     assert definiteness(M, "pd").holds
-    assert time.perf_counter() - t0 < 10.0 * float(os.environ.get("LQVERIFY_TEST_TIME_SCALE", "1"))  # ~0.1 s
+    assert time.perf_counter() - t0 < 10.0 * TIME_SCALE  # about 0.1 s here
 
 
 @pytest.mark.parametrize("q", [2, Fraction(1, 3), Fraction(10**40 + 1), Fraction(1, 10**300), 0, Fraction(9, 4),

@@ -13,7 +13,6 @@ message, so each can fail.
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 import time
@@ -36,12 +35,13 @@ from lqverify.certificates import (
 )
 from lqverify.certificates.checker import main, verify
 
+from tests._time_scale import TIME_SCALE
+
 CERT_DIR = Path(certificates.__file__).resolve().parent
 REPO = CERT_DIR.parents[1]
-# must-show 5: every row ends within 10 s (measured around the check only);
-# LQVERIFY_TEST_TIME_SCALE stretches it under instrumentation (make mutation
-# sets 10: mutmut's tracing and a loaded machine slow everything down).
-SECONDS = 10.0 * float(os.environ.get("LQVERIFY_TEST_TIME_SCALE", "1"))
+# must-show 5: every row ends within 10 s (measured around the check only),
+# stretched under instrumentation (see tests/_time_scale.py).
+SECONDS = 10.0 * TIME_SCALE
 MB = 1_000_000
 
 
