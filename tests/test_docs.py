@@ -5,6 +5,7 @@ import re
 from pathlib import Path
 
 import pytest
+from hypothesis import Phase, settings
 
 import lqverify
 from lqverify import algorithms, game, generators, gradcheck, plots, policy, projections, reproduce, riccati
@@ -59,5 +60,15 @@ def test_strategies_doc_example_catches_a_wrong_gradient():
     code = re.findall(r"```python\n(.*?)```", text, flags=re.S)[0]
     broken = code.replace("return 2 * F @ S", "return -2 * F @ S")
     assert broken != code
-    with pytest.raises(AssertionError):
-        exec(compile(broken, "docs/strategies.md (broken)", "exec"), {})
+    # Without hypothesis' shrink and explain phases (they only make the
+    # failure report smaller, and took 40 s of the suite): the example's own
+    # settings inherit the default profile's phases when the code is run.
+    settings.register_profile("_before_doc_example", settings.default)
+    settings.register_profile("_doc_example_no_shrink", settings.default,
+                              phases=[Phase.explicit, Phase.reuse, Phase.generate])
+    settings.load_profile("_doc_example_no_shrink")
+    try:
+        with pytest.raises(AssertionError):
+            exec(compile(broken, "docs/strategies.md (broken)", "exec"), {})
+    finally:
+        settings.load_profile("_before_doc_example")

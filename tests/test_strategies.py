@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import find, given, settings
+from hypothesis import Phase, find, given, settings
 from hypothesis import strategies as st
 
 from lqverify import InvalidOptionError, is_stabilizing, paper_case
@@ -75,9 +75,14 @@ def test_games_failing_ii_strengthens_the_adversary_of_a_C_zero_draw():
     """The draw with every raw entry 0 has C = 0 (then L* = 0 and (ii) holds
     for every Q): C is lifted and doubled, so (ii) fails without falling
     back to the paper's Case 2."""
+    # Hypothesis tries the simplest draw (every choice at its minimum) first;
+    # generating it alone, without shrinking, takes 0.5 s instead of 20 s.
     game, sol = find(games_failing_ii(d=1, m1=1, m2=1), lambda pair: True,
-                     settings=settings(database=None, max_examples=1))
-    assert game.name == "random" and np.any(game.C)
+                     settings=settings(database=None, max_examples=1, phases=[Phase.generate]))
+    # the lifted C = 2^-10 I, doubled k times: a power of two (a drawn C is not)
+    assert game.name == "random" and game.C.shape == (1, 1)
+    k = np.log2(game.C[0, 0] * 2.0**10)
+    assert k == round(k) and 0 <= k <= 12
     assert sol.assumption.i and not sol.assumption.ii
 
 
