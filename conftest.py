@@ -1,0 +1,34 @@
+"""pytest set-up shared by ``tests/`` and ``property_tests/``: the order of a
+mutant's tests in ``make mutation`` (tools/mutation.py).  A no-op otherwise.
+
+mutmut runs each mutant's tests with ``-x`` in collection order, so a mutant
+that only a late test kills first pays for every earlier test.  Here, when a
+mutant is under test (mutmut's ``MUTANT_UNDER_TEST``), the tests run fastest
+first by the durations of mutmut's own stats run (``mutmut-stats.json`` in
+the mutants folder).  The set of tests is mutmut's (the tests that reach the
+mutated function), so a verdict is the same in either order: only the time
+to a kill changes (the suites already run in any order: pytest-xdist
+spreads them over workers).
+"""
+
+import json
+import os
+from functools import lru_cache
+from pathlib import Path
+
+
+@lru_cache(maxsize=1)
+def _durations(stats: Path, mtime: float) -> dict[str, float]:
+    return json.loads(stats.read_text()).get("duration_by_test", {})
+
+
+def pytest_collection_modifyitems(session, config, items):
+    mutant = os.environ.get("MUTANT_UNDER_TEST", "")
+    if "__mutmut_" not in mutant:  # not a mutant (make test, mutmut's stats and clean runs)
+        return
+    stats = Path(config.rootpath) / "mutmut-stats.json"
+    if not stats.is_file():
+        return
+    durations = _durations(stats, stats.stat().st_mtime)
+    unknown = max(durations.values(), default=0.0)
+    items.sort(key=lambda item: durations.get(item.nodeid, unknown))
