@@ -1421,16 +1421,22 @@ def _dual_start(A: np.ndarray, b: np.ndarray, Gt: np.ndarray, N0: np.ndarray) ->
     s2, U0 = np.linalg.eigh(symmetrize(N0 @ N0.T))
     a = np.sum(U0 * (A @ U0), axis=0)
     g = U0.T @ Gt
-    k = a[:, None] * b[None, :]
     out = s2 > 1.0
-    gam = np.zeros(a.size)
+    # Only the directions outside (n_i = N0's i-th component has ||n_i|| > 1,
+    # so the Newton denominators are positive); the others keep gamma_i = 0
+    # (a direction with g_i = 0 would make the step 0 / 0).
+    k = a[out, None] * b[None, :]
+    g_out = g[out]
+    gam_out = np.zeros(k.shape[0])
     for _ in range(30):
-        n = g / (k + gam[:, None])
+        n = g_out / (k + gam_out[:, None])
         nn = np.sqrt(np.sum(n * n, axis=1))
-        step = nn * nn * (nn - 1.0) / np.sum(n * n / (k + gam[:, None]), axis=1)
-        gam = np.where(out, gam + step, 0.0)
-        if np.all(np.abs(step[out]) <= 1e-3 * gam[out]):
+        step = nn * nn * (nn - 1.0) / np.sum(n * n / (k + gam_out[:, None]), axis=1)
+        gam_out = gam_out + step
+        if np.all(np.abs(step) <= 1e-3 * gam_out):
             break
+    gam = np.zeros(a.size)
+    gam[out] = gam_out
     return symmetrize((U0 * gam) @ U0.T)
 
 

@@ -710,3 +710,23 @@ def test_the_sdp_path_without_polish_reports_no_polish_iterations(monkeypatch):
                     method="sdp")
     assert again.relative_gap <= projections.GAP_RTOL and again.converged
     assert again.method == "sdp" and again.polish_iterations == 0 and again.kind == "gn"
+
+
+@pytest.mark.parametrize("kind", ["gd", "ng", "gn"])
+def test_a_direction_already_inside_gives_no_warning(kind):
+    """With m2 = 2 and L~ = [[50, 0], [0, 0]] the dual Newton's start has a
+    direction with nothing to project (g_i = 0); its secular step was 0 / 0,
+    a RuntimeWarning that leaked out of project().  The projection is the
+    boundary point L = [[sqrt(1/8), 0], [0, 0]] (Q - zeta I - L^T Rv L =
+    diag(0.5 - 4/8, 0.5)) in every metric of this diagonal problem."""
+    import warnings
+
+    game = ZeroSumLQGame(A=0.5 * np.eye(2), B=np.eye(2), C=np.eye(2), Q=np.eye(2), Ru=np.eye(2),
+                         Rv=4.0 * np.eye(2), Sigma0=np.eye(2))
+    L_tilde = np.array([[50.0, 0.0], [0.0, 0.0]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        res = project(game, L_tilde, zeta=0.5, kind=kind, Sigma=np.diag([1.0, 2.0]),
+                      W=np.diag([1.0, 3.0]))
+    assert res.converged and res.active and res.method == "newton"
+    np.testing.assert_allclose(res.L, [[np.sqrt(0.125), 0.0], [0.0, 0.0]], rtol=1e-12, atol=1e-15)
