@@ -323,3 +323,114 @@ def test_projection_certificates_bound_the_true_distance_for_any_dual(drawn, dat
         assert len(edited) == {"gd": 1, "ng": 2, "gn": 3}[kind], (kind, edited)
     record(RESULT, LABEL, "projection: valid, gap bounds the true distance for any dual",
            passed=True, instance=f"d={game.d}")
+
+
+# --- the public duality functions are their definitions (issue 14) ---------------
+# projection_objective, dual_objective, kkt_residual, certify and in_omega are
+# what the projections' optimality rests on (and what users call to check
+# their own projections); each is compared here with the formula of its
+# docstring, written out independently, and the dual with the Lagrangian it
+# is the minimum of:  g(Z) = min_L f(L) - <Z, Phi(L)>,
+# Phi(L) = [[Q - zeta I, L^T], [L, Rv^{-1}]]  (Phi(L) >= 0 iff L in Omega).
+
+def _phi(game, zeta, L):
+    return np.block([[game.Q - zeta * np.eye(game.d), L.T], [L, np.linalg.inv(game.Rv)]])
+
+
+def _kkt_by_docstring(game, zeta, M, S, L_tilde, L, Lam):
+    Qz = game.Q - zeta * np.eye(game.d)
+    MLS, MLtS, RLL = M @ L @ S, M @ L_tilde @ S, game.Rv @ L @ Lam
+    terms = sum(np.linalg.norm(t) for t in (MLS, MLtS, RLL))
+    stationarity = np.linalg.norm(MLS - MLtS + RLL) / terms if terms else 0.0
+    LRL = L.T @ game.Rv @ L
+    lam = np.linalg.eigvalsh((Lam + Lam.T) / 2)
+    scale_C = np.linalg.norm(Qz) + np.linalg.norm(LRL)
+    compl = (np.linalg.norm((Qz - LRL) @ Lam) / (scale_C * np.linalg.norm(Lam))
+             if np.linalg.norm(Lam) > 0 else 0.0)
+    margin = np.linalg.eigvalsh(Qz - LRL)[0]
+    primal = max(0.0, -margin) / (np.linalg.norm(game.Q, 2) + np.linalg.norm(LRL, 2) + zeta)
+    spec = max(abs(lam[0]), abs(lam[-1]))
+    dual = max(0.0, -lam[0]) / spec if spec > 0 else 0.0
+    return max(stationarity, compl, primal, dual)
+
+
+@given(games(d=st.integers(1, 3), m1=st.just(1), m2=st.integers(1, 2)), st.data())
+def test_the_duality_functions_are_their_definitions(drawn, data):
+    from lqverify.projections import (certify, dual_objective, in_omega, kkt_residual,
+                                      projection_objective)
+
+    game, sol = drawn
+    d, m2 = game.d, game.m2
+    lam_Q = float(np.linalg.eigvalsh(game.Q)[0])
+    zeta = data.draw(st.floats(0.1, 0.9), label="zeta/lambda_min(Q)") * lam_Q
+    kind = data.draw(st.sampled_from(["gd", "ng", "gn"]), label="kind")
+    Sigma = data.draw(spd_matrices(d, cond=10.0), label="Sigma")
+    W = data.draw(spd_matrices(m2, cond=10.0), label="W")
+    M, S = _metric(kind, Sigma, W, game)
+    kw = dict(kind=kind, Sigma=None if kind == "gd" else Sigma, W=W if kind == "gn" else None)
+    L_tilde = 3.0 * (data.draw(grid_arrays((m2, d)), label="G") + sol.L)
+    L = data.draw(grid_arrays((m2, d)), label="L")
+
+    def f(X):
+        return float(np.trace(M @ (X - L_tilde) @ S @ (X - L_tilde).T))
+
+    scale = f(np.zeros_like(L)) + f(L) + 1.0
+    assert abs(projection_objective(game, L_tilde, L, **kw) - f(L)) <= 1e-12 * scale
+
+    # g(Z) at a drawn PSD Z: the Lagrangian's value at its minimizer
+    # L~ + M^{-1} Z21 S^{-1}, and no more than the Lagrangian anywhere else.
+    Y = data.draw(grid_arrays((d + m2, d + m2)), label="Y")
+    Z = Y @ Y.T
+    g = dual_objective(game, L_tilde, Z, zeta=zeta, **kw)
+    L_min = L_tilde + np.linalg.solve(M, Z[d:, :d]) @ np.linalg.inv(S)
+
+    def lagrangian(X):
+        return f(X) - float(np.sum(Z * _phi(game, zeta, X)))
+
+    big = scale + np.linalg.norm(Z) * (np.linalg.norm(_phi(game, zeta, L_min)) + 1.0)
+    assert abs(g - lagrangian(L_min)) <= 1e-9 * big, (g, lagrangian(L_min))
+    assert lagrangian(L) >= g - 1e-9 * big
+    # weak duality at the (feasible) projection
+    res = project(game, L_tilde, zeta=zeta, **kw)
+    assert g <= f(res.L) + 1e-9 * big
+
+    # in_omega is lambda_min(Q - L^T Rv L) >= zeta, decided away from ties;
+    # on its boundary (L = 0, zeta = lambda_min(Q): margin exactly 0) it holds.
+    for X in (L, res.L, L_tilde):
+        m = float(np.linalg.eigvalsh(game.Q - X.T @ game.Rv @ X)[0]) - zeta
+        if abs(m) > 1e-9 * (np.linalg.norm(game.Q, 2) + zeta):
+            assert in_omega(game, X, zeta) is (m > 0), (m, in_omega(game, X, zeta))
+    assert in_omega(game, np.zeros((m2, d)), lam_Q) is True
+    assert omega_margin(game, np.zeros((m2, d)), lam_Q) == 0.0
+
+    # kkt_residual: the four residuals of its docstring, at the projection with
+    # its multiplier, at a drawn L with a drawn (indefinite) multiplier.
+    Lams = [res.Lam] if res.Lam is not None else []
+    Lams.append(data.draw(grid_arrays((d, d)), label="Lam"))
+    for X, Lam in ((res.L, Lams[0]), (L, Lams[-1])):
+        Lam = (Lam + Lam.T) / 2
+        mine = _kkt_by_docstring(game, zeta, M, S, L_tilde, X, Lam)
+        ours = kkt_residual(game, L_tilde, X, Lam, zeta=zeta, **kw)
+        # (both are relative residuals, dimensionless: rounding of ~1e-14 absolute)
+        assert abs(ours - mine) <= 1e-8 * mine + 1e-13, (ours, mine)
+
+    # certify: each field is its definition, at the projection and at L.
+    for X in (res.L, L):
+        cert = certify(game, L_tilde, X, zeta=zeta, **kw)
+        margin = omega_margin(game, X, zeta)
+        assert cert.margin == margin
+        assert abs(cert.objective - f(X)) <= 1e-12 * scale
+        assert cert.dual_bound == dual_objective(game, L_tilde, cert.Z, zeta=zeta, **kw)
+        if margin >= 0:
+            assert cert.gap == max(cert.objective - cert.dual_bound, 0.0)
+        else:
+            assert cert.gap == float("inf")
+        f0 = f(np.zeros_like(X))
+        rel = cert.gap / f0 if f0 > 0 else (0.0 if cert.gap == 0 else np.inf)
+        assert cert.relative_gap == rel or abs(cert.relative_gap - rel) <= 1e-12 * rel, (cert, rel)
+        assert cert.kkt_residual == kkt_residual(game, L_tilde, X, cert.Lam, zeta=zeta, **kw)
+        # Z is built from Lam as [I; -Rv X] Lam [I; -Rv X]^T (no V0 part: zeta < lambda_min(Q))
+        T = np.vstack([np.eye(d), -game.Rv @ X])
+        assert np.allclose(cert.Z, T @ cert.Lam @ T.T, rtol=1e-12, atol=1e-12 * np.linalg.norm(cert.Z))
+    record(RESULT, LABEL, "duality functions are their definitions", passed=True,
+           instance=f"d={d} m2={m2} kind={kind}")
