@@ -224,3 +224,42 @@ def test_no_attenuation_certificates_verify_and_broken_twins_fail(drawn):
     assert "adjoint_X_zero" in failed_checks(broken)
     record(RESULT, LABEL, "no-attenuation: valid, broken twins fail", passed=True,
            instance=f"d={game.d}")
+
+
+# --- the GARE's residual and gains are their formulas (issue 14) ------------------
+# equ:P_GARE, equ:K_GARE, equ:L_GARE: with G = [B C], R = diag(Ru, -Rv) and
+# H = R + G^T P G, the gains [K; L] = H^{-1} G^T P A (the paper's Schur
+# complement formulas are this block solve, an identity of linear algebra
+# that holds at every symmetric P with H and its blocks invertible), and
+# the GARE residual is ||A^T P A + Q - A^T P G H^{-1} G^T P A - P||_F over
+# the sum of its terms' norms.  Both are checked at P* (where the gains are
+# the solution's and the residual vanishes) and at a drawn symmetric P.
+
+@given(games(d=st.integers(1, 4), m1=st.integers(1, 2), m2=st.integers(1, 2)), st.data())
+def test_gare_gains_and_residual_are_their_formulas(drawn, data):
+    from lqverify.riccati import gare_gains, gare_residual
+
+    game, sol = drawn
+    A, Q, d, m1 = game.A, game.Q, game.d, game.m1
+    G = np.hstack([game.B, game.C])
+    R = np.block([[game.Ru, np.zeros((m1, game.m2))], [np.zeros((game.m2, m1)), -game.Rv]])
+    E = data.draw(grid_arrays((d, d)), label="E")
+    for P in (sol.P, sol.P + 0.1 * (E + E.T)):
+        H = R + G.T @ P @ G
+        if min(abs(np.linalg.eigvalsh(M)).min() for M in
+               (H, H[:m1, :m1], H[m1:, m1:])) < 1e-6 * np.linalg.norm(H):
+            continue  # (a drawn P where a block is singular: no gains)
+        KL = np.linalg.solve(H, G.T @ P @ A)
+        K, L = gare_gains(game, P)
+        tol = 1e-9 * np.linalg.norm(KL) * np.linalg.cond(H)
+        assert np.abs(K - KL[:m1]).max() <= tol and np.abs(L - KL[m1:]).max() <= tol, (K, L, KL)
+        T = A.T @ P @ G @ KL
+        terms = [A.T @ P @ A, Q, T, P]
+        mine = np.linalg.norm(A.T @ P @ A + Q - T - P) / sum(np.linalg.norm(t) for t in terms)
+        ours = gare_residual(game, P)
+        assert abs(ours - mine) <= 1e-9 * mine + 1e-14 * np.linalg.cond(H), (ours, mine)
+    np.testing.assert_allclose(gare_gains(game, sol.P)[0], sol.K, rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(gare_gains(game, sol.P)[1], sol.L, rtol=1e-8, atol=1e-10)
+    assert gare_residual(game, sol.P) <= 1e-10
+    record(RESULT, LABEL, "GARE gains and residual are their formulas", passed=True,
+           instance=f"d={d} m1={m1} m2={game.m2}")
