@@ -84,6 +84,41 @@ EQUIVALENT: dict[str, str] = {
 }
 
 
+#: Functions of the mutated modules that are the program's interface, not its
+#: mathematics: file and JSON I/O, the command line, text output, interop.
+#: They are mutated and scored like the rest, in their own table; the score
+#: of issue 14's must-show is the mathematics' (these are contracts of the
+#: code, whose tests live in tests/, not results of the paper).
+INTERFACE: dict[str, str] = {
+    "lqverify.game.x_game_from_dict*": "game files: JSON to a game",
+    "lqverify.game.x__matrix_from_json*": "game files: JSON to a matrix",
+    "lqverify.game.x_game_from_bytes*": "game files: bytes to a game",
+    "lqverify.game.x_game_to_dict*": "game files: a game to JSON",
+    "lqverify.game.x_save_game*": "game files: writing",
+    "lqverify.game.x_load_game*": "game files: reading",
+    "lqverify.game.x_builtin_game*": "the CLI's names of the paper's cases",
+    "lqverify.game.xǁZeroSumLQGameǁfrom_statespace*": "python-control interop",
+    "lqverify.game.xǁZeroSumLQGameǁto_statespace*": "python-control interop",
+    "lqverify.game.xǁZeroSumLQGameǁ__repr__*": "text output",
+    "lqverify.game.xǁZeroSumLQGameǁ__eq__*": "value semantics of the game object (file round trips)",
+    "lqverify.riccati.gare.x__fmt_complex*": "text of messages",
+    "lqverify.certificates.checker.x_main*": "the checker's command line",
+    "lqverify.certificates.checker.x_add_limit_options*": "the checker's command line",
+    "lqverify.certificates.checker.x_limits_from_args*": "the checker's command line",
+    "lqverify.certificates.checker.x__positive_int*": "the checker's command line",
+    "lqverify.certificates.checker.xǁVerificationReportǁformat_text*": "text output",
+    "lqverify.certificates.checker.x__printable*": "text output",
+    "lqverify.certificates.checker.xǁVerificationReportǁto_dict*": "JSON output",
+    "lqverify.certificates.checker.xǁCheckǁto_dict*": "JSON output",
+    "lqverify.certificates.checker.x__json_float*": "JSON output",
+}
+
+
+def part(key: str) -> str:
+    """``"interface"`` for a mutant of :data:`INTERFACE`, else ``"mathematics"``."""
+    return "interface" if any(fnmatch.fnmatch(key, g) for g in INTERFACE) else "mathematics"
+
+
 def _status_by_exit_code():
     from mutmut.stats import status_by_exit_code
 
@@ -204,7 +239,7 @@ def table(workdir: Path, docs: Path, note: str = "") -> None:
     survivors = []
     for key, s in sorted(prop.items()):
         m = _module(key)
-        r = rows[m]
+        r = rows[(part(key), m)]
         r["mutants"] += 1
         r[f"p_{s}"] += 1
         t = tests.get(key, "not checked") if s not in caught else s
@@ -225,25 +260,33 @@ def table(workdir: Path, docs: Path, note: str = "") -> None:
         k = r[f"{prefix}_killed"] + r[f"{prefix}_timeout"]
         return f"{100 * k / n:.1f}%" if n else "-"
 
-    total = Counter()
-    for r in rows.values():
-        total.update(r)
-    lines = ["| module | " + " | ".join(cols) + " |", "|---" * (len(cols) + 1) + "|"]
-    for m, r in sorted(rows.items()) + [("**all**", total)]:
-        b_surv = r["mutants"] - r["b_killed"] - r["b_timeout"] - r["unknown"]
-        vals = (r["mutants"], r["equivalent"], r["p_killed"], r["p_timeout"], r["p_survived"],
-                r["p_no tests"], score(r, "p"), r["b_killed"] + r["b_timeout"], b_surv,
-                score(r, "b"), r["unknown"])
-        lines.append(f"| {m} | " + " | ".join(str(v) for v in vals) + " |")
-    summary = "\n".join(lines)
+    tables = []
+    for which, title in (("mathematics", "The mathematics (issue 14's must-show 1 is on these)"),
+                         ("interface", "The interface (file I/O, command line, text and JSON "
+                                       "output, interop; see INTERFACE in tools/mutation.py)")):
+        mine = sorted((m, r) for (p, m), r in rows.items() if p == which)
+        total = Counter()
+        for _, r in mine:
+            total.update(r)
+        lines = [f"**{title}**", "", "| module | " + " | ".join(cols) + " |",
+                 "|---" * (len(cols) + 1) + "|"]
+        for m, r in mine + [("**all**", total)]:
+            b_surv = r["mutants"] - r["b_killed"] - r["b_timeout"] - r["unknown"]
+            vals = (r["mutants"], r["equivalent"], r["p_killed"], r["p_timeout"], r["p_survived"],
+                    r["p_no tests"], score(r, "p"), r["b_killed"] + r["b_timeout"], b_surv,
+                    score(r, "b"), r["unknown"])
+            lines.append(f"| {m} | " + " | ".join(str(v) for v in vals) + " |")
+        tables.append("\n".join(lines))
+    summary = "\n\n".join(tables)
     kinds_file = workdir / "kinds.md"
     kinds_md = "\n" + kinds_file.read_text(encoding="utf-8") if kinds_file.exists() else ""
     cache: dict = {}
-    surv_lines = ["| module | mutant | property | tests | change | reason |", "|---|---|---|---|---|---|"]
-    for m, key, s, t in survivors:
+    surv_lines = ["| part | module | mutant | property | tests | change | reason |",
+                  "|---|---|---|---|---|---|---|"]
+    for m, key, s, t in sorted(survivors, key=lambda x: (part(x[1]), x[0], x[1])):
         diff = change(prop_dir, key, cache)
         why = reason(key, diff)
-        surv_lines.append(f"| {m} | `{key.rsplit('.', 1)[1]}` | {s} | {t} | "
+        surv_lines.append(f"| {part(key)} | {m} | `{key.rsplit('.', 1)[1]}` | {s} | {t} | "
                           f"`{diff.replace('|', '/')}` | {why} |")
     cmd = "python tools/mutation.py run property && python tools/mutation.py run tests && " \
           "python tools/mutation.py table"
