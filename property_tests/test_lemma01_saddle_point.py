@@ -31,6 +31,7 @@ non-stabilizing ``K`` cost ``+inf`` rather than ``-inf``.)
 """
 
 import copy
+from fractions import Fraction
 
 import numpy as np
 from hypothesis import event, reject
@@ -155,8 +156,72 @@ def test_nash_certificates_of_drawn_games_verify_and_broken_twins_fail(drawn):
         broken["witness"][field] = [[float(x).hex() for x in row] for row in M]
         failed = [c.name for c in verify(seal(broken)).failed_checks()]
         assert check in failed, (field, failed)
+    _nash_report_is_its_definitions(res.certificate, report, Pl, Pu)
     record(RESULT, LABEL, "nash certificate of the saddle point", passed=True,
            margin=float(sol.value) - eps, instance=f"d={game.d}")
+
+
+#: The checks of a nash certificate, in order (docs/certificates.md).
+NASH_CHECKS = ["game_Ru_psd", "game_Sigma0_psd", "P_lower_symmetric", "P_upper_symmetric",
+               "L_in_Omega_underline", "lower_lmi", "P_upper_psd", "upper_lmi", "eps_nonnegative"]
+
+
+def _exact(rows):
+    return [[Fraction(x) if not isinstance(x, str) or "/" in x or x.lstrip("-").isdigit()
+             else Fraction(float.fromhex(x)) for x in r] for r in rows]
+
+
+def _tr_prod(X, Y):
+    return sum(X[i][j] * Y[j][i] for i in range(len(X)) for j in range(len(X)))
+
+
+def _nash_report_is_its_definitions(cert, report, Pl, Pu):
+    """Each number the checker derives for a nash certificate is its
+    definition, in exact rationals: lower = tr(P_lower Sigma0), upper =
+    tr(P_upper Sigma0), eps = upper - lower, the enclosure width
+    tr(P_upper - P_lower); the checks are the claim's, named; eps_bound
+    holds at 2 eps and fails at eps / 2; an L outside Omega_underline fails
+    that check."""
+    names = [c.name for c in report.checks]
+    assert names == NASH_CHECKS + ["Rv_minus_CPuC_pd"], names
+    checks = {c.name: c for c in report.checks}
+    assert checks["Rv_minus_CPuC_pd"].informational is True
+    assert not any(checks[n].informational for n in NASH_CHECKS)
+    w, g = cert["witness"], cert["game"]
+    XL, XU, S0 = _exact(w["P_lower"]), _exact(w["P_upper"]), _exact(g["Sigma0"])
+    lower, upper = _tr_prod(XL, S0), _tr_prod(XU, S0)
+    d = len(XL)
+    width = sum(XU[i][i] - XL[i][i] for i in range(d))
+    der = report.derived
+    assert Fraction(der["lower"]) == lower and Fraction(der["upper"]) == upper
+    assert Fraction(der["eps"]) == upper - lower and Fraction(der["enclosure_width"]) == width
+    assert der["enclosure_width_float"] == float(width) and der["eps_float"] == float(upper - lower)
+    assert "eps_bound" not in der and "<= eps_bound" not in report.conclusion
+    assert f"= {float(width):.6g}." in report.conclusion
+    eps = upper - lower
+    assert checks["eps_nonnegative"].passed and checks["eps_nonnegative"].margin_float == float(eps)
+    # eps = 0 (P_upper := P_lower) is non-negative: the check is >=, not >
+    flat = copy.deepcopy(cert)
+    flat["witness"]["P_upper"] = cert["witness"]["P_lower"]
+    c0 = {c.name: c for c in verify(seal(flat)).checks}["eps_nonnegative"]
+    assert c0.passed and c0.margin_float == 0.0, c0
+    for factor, holds in ((2, True), (1, True), (Fraction(1, 2), eps == 0)):
+        bounded = copy.deepcopy(cert)
+        bounded["parameters"]["eps_bound"] = str(factor * eps)
+        rep = verify(seal(bounded))
+        eb = {c.name: c for c in rep.checks}["eps_bound"]
+        assert rep.valid is holds and eb.passed is holds, (factor, eb)
+        assert Fraction(rep.derived["eps_bound"]) == factor * eps
+        assert eb.margin_float == float(factor * eps - eps)
+        assert [c.name for c in rep.checks] == NASH_CHECKS + ["eps_bound", "Rv_minus_CPuC_pd"]
+        assert " <= eps_bound" in rep.conclusion
+    # L far outside Omega_underline (Q - L^T Rv L not > 0)
+    broken = copy.deepcopy(cert)
+    L = to_float(cert["parameters"]["L"])
+    Q, Rv = to_float(g["Q"]), to_float(g["Rv"])
+    t = 2.0 * np.sqrt(np.linalg.norm(Q, 2) / np.linalg.eigvalsh(Rv)[0])
+    broken["parameters"]["L"] = to_hex(L + t * np.eye(*L.shape))
+    assert "L_in_Omega_underline" in failed_checks(broken)
 
 
 # --- the attenuation claims (issue 14): the upper LMI at Rv = gamma^2 Rv0 -------
