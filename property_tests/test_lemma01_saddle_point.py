@@ -326,5 +326,14 @@ def test_gare_gains_and_residual_are_their_formulas(drawn, data):
     np.testing.assert_allclose(gare_gains(game, sol.P)[0], sol.K, rtol=1e-8, atol=1e-10)
     np.testing.assert_allclose(gare_gains(game, sol.P)[1], sol.L, rtol=1e-8, atol=1e-10)
     assert gare_residual(game, sol.P) <= 1e-10
+    # The independent solve (Newton from the LQR solution of (A, B, Q, Ru))
+    # confirms P*: a stabilizing fixed point at rounding level, P* again.
+    from lqverify import solve_gare
+    from lqverify.riccati.gare import NON_SOLUTION_RESIDUAL
+
+    cc = solve_gare(game, cross_check=True).cross_check
+    assert cc.method == "Newton on the GARE from the LQR solution of (A, B, Q, Ru)"
+    assert cc.converged is True and isinstance(cc.iterations, int) and cc.iterations >= 0, cc
+    assert 0.0 <= cc.residual <= NON_SOLUTION_RESIDUAL and 0.0 <= cc.relative_difference <= 1e-8, cc
     record(RESULT, LABEL, "GARE gains and residual are their formulas", passed=True,
            instance=f"d={d} m1={m1} m2={game.m2}")
