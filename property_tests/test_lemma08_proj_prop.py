@@ -434,3 +434,42 @@ def test_the_duality_functions_are_their_definitions(drawn, data):
         assert np.allclose(cert.Z, T @ cert.Lam @ T.T, rtol=1e-12, atol=1e-12 * np.linalg.norm(cert.Z))
     record(RESULT, LABEL, "duality functions are their definitions", passed=True,
            instance=f"d={d} m2={m2} kind={kind}")
+
+
+# --- the SDP path agrees with the dual Newton, and its polish is Newton -----------
+# The two ways project() computes a projection are independent solves of
+# equ:def_proj_*: the dual Newton from L~ (method "newton"), and the SDP
+# (Clarabel) whose point, accurate to ~1e-8, is polished by semismooth
+# Newton on the projection's fixed-point equation (method "sdp+newton").
+# Both must give the projection within their certified distances, and the
+# polish, a Newton method started this close, must reach rounding level in
+# a few steps (seen: 2 in 150 random draws; POLISH_NEWTON_STEPS allows 5x):
+# a wrong Jacobian or step makes it linear at best, and the slow FISTA
+# fallback would take over.
+
+#: Most semismooth Newton steps the polish may take from the SDP's point.
+POLISH_NEWTON_STEPS = 10
+
+
+@given(instances(s_range=(1.2, 3.0)))
+def test_the_sdp_path_agrees_with_the_dual_newton_and_polishes_in_a_few_newton_steps(inst):
+    game, zeta, kind, Sigma, W, L1, _ = inst
+    M, S = _metric(kind, Sigma, W, game)
+    kw = dict(kind=kind, Sigma=None if kind == "gd" else Sigma, W=W if kind == "gn" else None)
+    a = project(game, L1, zeta=zeta, **kw)
+    b = project(game, L1, zeta=zeta, method="sdp", **kw)
+    assert a.active and b.active and a.kind == b.kind == kind
+    assert a.method == "newton" and a.polished and a.solver == "" and a.converged, a.message
+    assert b.method == "sdp+newton" and b.polished and b.converged, b.message
+    assert b.solver.startswith("CLARABEL") and b.status == "optimal"
+    assert 1 <= b.polish_iterations <= POLISH_NEWTON_STEPS, b.polish_iterations
+    dist = _norm(M, S, a.L - b.L)
+    bound = np.sqrt(a.gap) + np.sqrt(b.gap) + 1e3 * EPS * (1.0 + _norm(M, S, a.L))
+    assert dist <= bound, (dist, bound)
+    # polish=False: the SDP's own point, certified to about 1e-6
+    c = project(game, L1, zeta=zeta, polish=False, **kw)
+    assert c.method == "sdp" and not c.polished and c.polish_iterations == 0
+    assert _norm(M, S, c.L - a.L) <= np.sqrt(c.gap) + np.sqrt(a.gap) + 1e3 * EPS * (1.0 + _norm(M, S, a.L))
+    record(RESULT, LABEL, f"{kind} projection: the SDP path agrees with the dual Newton",
+           passed=True, margin=(bound - dist) / max(bound, EPS), ratio=b.polish_iterations,
+           instance=f"d={game.d} m2={game.m2}")
