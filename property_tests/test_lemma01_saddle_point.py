@@ -243,6 +243,14 @@ def test_attenuation_certificates_verify_and_broken_twins_fail(drawn):
     report = verify(res.certificate)
     assert report.valid
     assert_checks_named(report)
+    assert [c.name for c in report.checks] == ["gamma_positive", "game_Q_pd", "game_Ru_psd",
+                                               "P_symmetric", "P_psd", "bounded_real_lmi"]
+    gp = {c.name: c for c in report.checks}["gamma_positive"]
+    assert gp.margin_float == 1.05 and report.derived["gamma_float"] == 1.05
+    # gamma must be positive, not merely non-negative
+    zero = copy.deepcopy(res.certificate)
+    zero["parameters"]["gamma"] = float.hex(0.0)
+    assert "gamma_positive" in failed_checks(zero)
     d = game.d
     broken = copy.deepcopy(res.certificate)
     broken["witness"]["P"] = to_hex(np.zeros((d, d)))

@@ -188,8 +188,32 @@ def test_inner_bound_certificates_verify_and_broken_orderings_fail(drawn, data):
         broken["witness"][field] = to_hex(M)
         failed = failed_checks(broken)
         assert check in failed, (field, failed)
+    # The claim's checks, by name and in order (docs/certificates.md), and a
+    # twin per inequality whose sign matters: P_L_lower := -Q_L / 2 is not
+    # above Q_L (though -Q_L/2 + Q_L would be >= 0); nash_L := L* + t I far
+    # outside Omega_underline; P_hat := 0 breaks its Lyapunov inequality
+    # (0 - A^T 0 A - Q_KL = -Q_KL, and Q_KL = Q + K^T Ru K - L^T Rv L > 0).
+    assert [c.name for c in report.checks] == INNER_BOUND_CHECKS
+    Q_L = game.Q - L.T @ game.Rv @ L
+    nash_L = to_float(w["nash_L"])
+    t = 2.0 * np.sqrt(np.linalg.norm(game.Q, 2) / np.linalg.eigvalsh(game.Rv)[0])
+    for field, M, check in (("P_L_lower", -0.5 * Q_L, "P_L_lower_above_Q_L"),
+                            ("nash_L", nash_L + t * np.eye(*nash_L.shape), "nash_L_in_Omega_underline"),
+                            ("P_hat", np.zeros_like(P_hat), "P_hat_lyapunov")):
+        broken = copy.deepcopy(res.certificate)
+        broken["witness"][field] = to_hex(M)
+        failed = failed_checks(broken)
+        assert check in failed, (field, failed)
     record(RESULT, LABEL, "inner-bound: valid, broken orderings fail", passed=True,
            instance=f"d={game.d}")
+
+
+#: The checks of an inner-bound certificate, in order (docs/certificates.md).
+INNER_BOUND_CHECKS = [
+    "game_Ru_pd", "L_in_Omega_underline", "X_symmetric", "X_pd", "stein_X", "P_hat_symmetric",
+    "P_hat_lyapunov", "P_L_lower_symmetric", "P_L_lower_lmi", "P_L_lower_above_Q_L",
+    "nash_L_in_Omega_underline", "P_star_lower_symmetric", "P_star_lower_lmi",
+    "P_star_lower_above_P_hat"]
 
 
 def _true_distance(game, L_tilde, zeta, M, S):
