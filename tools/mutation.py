@@ -77,6 +77,9 @@ EQUIVALENT: dict[str, str] = {
     **{f"lqverify.projections.x__project_sdp__mutmut_{i}":
        "_certify recomputes the margin when it is not given: the same number"
        for i in (82, 86)},
+    "lqverify.riccati.stein.xǁSteinSolverǁ_cayley__mutmut_4":
+        "LAPACK getrs' trans = 2 is the conjugate transpose, the transpose (trans = 1) for real "
+        "matrices",
     "lqverify.projections.x__ball_jacobian__mutmut_18":
         "h(lam) = min(1, lam^-1/2): at lam = 1 both branches give 1",
     "lqverify.projections.x__ball_jacobian__mutmut_89": _DISCARDED,
@@ -216,10 +219,24 @@ _STRING = re.compile(r'f?"(?:[^"\\\\]|\\\\.)*"')
 _LABEL_CALLS = ("out.add(", "out.definite(", "out.symmetric(", "out.not_evaluated(", "_derive(")
 
 
+#: Surviving mutants that inputs could tell apart but that are accepted, with
+#: why (they stay in the counts, as not killed).
+ACCEPTED: dict[str, str] = {
+    "lqverify.riccati.stein.xǁSteinSolverǁ_cayley__mutmut_44":
+        "trsyl's scale is its overflow guard, 1.0 unless the solution would overflow; no "
+        "test makes the Stein solution overflow",
+    "lqverify.riccati.stein.xǁSteinSolverǁ_cayley__mutmut_37":
+        "the branch is the LAPACK argument-error guard (`# pragma: no cover`): info < 0 cannot "
+        "occur with these shapes, and Y is finite for the validated, finite inputs",
+}
+
+
 def reason(key: str, diff: str) -> str:
     """Why a mutant was not killed, where the change itself says it."""
     if key in EQUIVALENT:
         return f"equivalent: {EQUIVALENT[key]}"
+    if key in ACCEPTED:
+        return f"accepted: {ACCEPTED[key]}"
     minus = " ".join(p[2:] for p in diff.split(" / ") if p.startswith("- "))
     plus = " ".join(p[2:] for p in diff.split(" / ") if p.startswith("+ "))
     labelled = any(c in minus for c in _LABEL_CALLS) or re.search(r"\w+Error\(", minus)
