@@ -149,6 +149,7 @@ def test_stabilizing_certificates_verify_and_an_unstable_twin_fails(drawn, data)
     report = verify(res.certificate)
     assert report.valid
     assert_checks_named(report)
+    assert [c.name for c in report.checks] == ["X_symmetric", "X_pd", "stein_X"]
     # the pair moved along a drawn direction until it is not stabilizing
     D = data.draw(grid_arrays(K.shape), label="D")
     if not np.linalg.norm(D) > 1e-6:
