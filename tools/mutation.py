@@ -17,9 +17,16 @@ in its own clean clone of the committed project under ``WORKDIR``:
     ``<!-- mutation:end -->`` markers of ``docs/theorem-checks.md``.
 
 Runs are resumable (mutmut keeps its verdicts in the clone's ``mutants/``):
-rerunning after new commits re-tests only what the changes affect.  The
-hypothesis profile is ``mutation`` (the ci profile's derandomized examples,
-without shrinking).  Verdicts: ``killed`` (a test failed), ``timeout``
+rerunning after new commits re-tests only what the changes affect -- but a
+test file that changed resets every function its tests reached (a weaker
+test could un-kill), so a new test in a module that reaches the whole core
+re-runs most of it.  Each mutant's tests (mutmut's: those that reach the
+mutated function) run fastest first (the project's ``conftest.py``), so a
+killed mutant costs its cheapest failing test; a survivor costs all of them.
+The hypothesis profile is ``mutation`` (the ci profile's derandomized
+examples, without shrinking).  The functions of the program's interface
+(``INTERFACE``: game files, the checker's command line, text and JSON
+output, python-control interop) are scored in a table of their own.  Verdicts: ``killed`` (a test failed), ``timeout``
 (the tests took more than ``timeout_multiplier`` times their usual time;
 counted as caught, shown apart), ``survived``, ``no tests`` (no test of the
 suite reaches the function).
