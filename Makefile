@@ -45,13 +45,16 @@ bench: $(VENV)/.installed
 # scored per suite: property_tests/ alone, then tests/ on what it left; each
 # in a clean clone under mutants-work/ (resumable: a rerun re-tests only what
 # changed).  Writes docs/mutation.md and the section of docs/theorem-checks.md.
-# Not part of `make test` (many hours on 2 cores for a full run).
+# Not part of `make test`.
 $(VENV)/.installed-mutation: pyproject.toml | $(VENV)/.installed-test
 	$(BIN)/python -m pip install --quiet -e '.[mutation]'
 	touch $@
+# MUTATION_BUDGET: seconds of each mutant's fastest tests (0: all of them;
+# a kill is exact either way, a survivor is one within the budget).
+MUTATION_BUDGET ?= 2
 mutation: $(VENV)/.installed-mutation
-	$(BIN)/python tools/mutation.py run property
-	$(BIN)/python tools/mutation.py run tests
+	$(BIN)/python tools/mutation.py run property --budget $(MUTATION_BUDGET)
+	$(BIN)/python tools/mutation.py run tests --budget $(MUTATION_BUDGET)
 	$(BIN)/python tools/mutation.py table
 
 clean:

@@ -8,7 +8,8 @@ first by the durations of mutmut's own stats run (``mutmut-stats.json`` in
 the mutants folder).  The set of tests is mutmut's (the tests that reach the
 mutated function), so a verdict is the same in either order: only the time
 to a kill changes (the suites already run in any order: pytest-xdist
-spreads them over workers).
+spreads them over workers).  With a budget (below), only the fastest of
+them run.
 """
 
 import json
@@ -32,3 +33,18 @@ def pytest_collection_modifyitems(session, config, items):
     durations = _durations(stats, stats.stat().st_mtime)
     unknown = max(durations.values(), default=0.0)
     items.sort(key=lambda item: durations.get(item.nodeid, unknown))
+    # ``tools/mutation.py run --budget B``: only the fastest tests whose
+    # stats-run durations add up to B seconds (at least one).  A kill is a
+    # kill whatever the budget; a survivor is one "within the budget", which
+    # a run without one (--budget 0) may still kill.
+    budget = float(os.environ.get("LQVERIFY_MUTATION_BUDGET", "0") or 0)
+    if budget > 0:
+        spent, keep = 0.0, 0
+        for item in items:
+            spent += durations.get(item.nodeid, unknown)
+            if keep and spent > budget:
+                break
+            keep += 1
+        if keep < len(items):
+            config.hook.pytest_deselected(items=items[keep:])
+            del items[keep:]

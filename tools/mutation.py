@@ -43,6 +43,7 @@ import ast
 import difflib
 import fnmatch
 import json
+import math
 import os
 import re
 import subprocess
@@ -170,9 +171,21 @@ def verdicts(proj: Path) -> dict[str, str]:
     return out
 
 
-def run(suite: str, workdir: Path, children: int, only: list[str] | None = None) -> int:
+def _budgets_file(workdir: Path, suite: str) -> Path:
+    return workdir / suite / "budgets.json"
+
+
+def budgets(workdir: Path, suite: str) -> dict[str, float]:
+    """Survivors of ``suite`` decided within a budget: mutant -> seconds."""
+    f = _budgets_file(workdir, suite)
+    return json.loads(f.read_text()) if f.exists() else {}
+
+
+def run(suite: str, workdir: Path, children: int, only: list[str] | None = None,
+        budget: float = 0.0) -> int:
     proj = _clone(suite, workdir)
     names: list[str] = list(only or [])
+    before = verdicts(proj) if (proj / "mutants").exists() else {}
     if suite == "tests":
         prop = workdir / "property" / "proj"
         if not (prop / "mutants").exists():
@@ -185,10 +198,23 @@ def run(suite: str, workdir: Path, children: int, only: list[str] | None = None)
             print("property_tests/ killed every mutant: nothing for tests/ to do")
             return 0
     # (time limits in tests stretched: mutmut's tracing slows every test)
-    env = dict(os.environ, HYPOTHESIS_PROFILE="mutation", LQVERIFY_TEST_TIME_SCALE="10")
+    env = dict(os.environ, HYPOTHESIS_PROFILE="mutation", LQVERIFY_TEST_TIME_SCALE="10",
+               LQVERIFY_MUTATION_BUDGET=str(budget))
     mutmut = Path(sys.executable).with_name("mutmut")
-    return subprocess.run([str(mutmut), "run", "--max-children", str(children), *names],
-                          cwd=proj, env=env).returncode
+    try:
+        return subprocess.run([str(mutmut), "run", "--max-children", str(children), *names],
+                              cwd=proj, env=env).returncode
+    finally:  # (also when stopped: the verdicts written so far are kept)
+        after = verdicts(proj)
+        ran = ({k for k in after if any(fnmatch.fnmatch(k, p) for p in names)} if names
+               else {k for k in after if before.get(k, "not checked") == "not checked"})
+        book = budgets(workdir, suite)
+        for k in ran:
+            if after.get(k) == "survived" and budget > 0:
+                book[k] = budget
+            elif after.get(k) != "not checked":
+                book.pop(k, None)  # a kill, or a survivor of every reaching test
+        _budgets_file(workdir, suite).write_text(json.dumps(book, indent=0, sort_keys=True))
 
 
 def _module(key: str) -> str:
@@ -258,6 +284,7 @@ def table(workdir: Path, docs: Path, note: str = "") -> None:
     prop_dir, tests_dir = workdir / "property" / "proj", workdir / "tests" / "proj"
     prop = verdicts(prop_dir)
     tests = verdicts(tests_dir) if (tests_dir / "mutants").exists() else {}
+    pb, tb = budgets(workdir, "property"), budgets(workdir, "tests")
     caught = ("killed", "timeout")
     rows = defaultdict(Counter)
     survivors = []
@@ -307,15 +334,28 @@ def table(workdir: Path, docs: Path, note: str = "") -> None:
     cache: dict = {}
     surv_lines = ["| part | module | mutant | property | tests | change | reason |",
                   "|---|---|---|---|---|---|---|"]
+    def within(v: str, key: str, book: dict) -> str:
+        return f"{v} (within {book[key]:g} s)" if v == "survived" and key in book else v
+
     for m, key, s, t in sorted(survivors, key=lambda x: (part(x[1]), x[0], x[1])):
         diff = change(prop_dir, key, cache)
         why = reason(key, diff)
+        s, t = within(s, key, pb), within(t, key, tb)
         surv_lines.append(f"| {part(key)} | {m} | `{key.rsplit('.', 1)[1]}` | {s} | {t} | "
                           f"`{diff.replace('|', '/')}` | {why} |")
-    cmd = "python tools/mutation.py run property && python tools/mutation.py run tests && " \
-          "python tools/mutation.py table"
+    used = sorted(set(pb.values()) | set(tb.values()))
+    opt = f" --budget {used[0]:g}" if len(used) == 1 else ""
+    cmd = f"python tools/mutation.py run property{opt} && python tools/mutation.py run tests{opt} " \
+          "&& python tools/mutation.py table"
+    n_pb = sum(1 for k, v in prop.items() if v == "survived" and k in pb)
+    n_tb = sum(1 for k in tb if tests.get(k) == "survived")
+    budget_note = (f"  Survivors decided within a budget (`run --budget`: only the fastest tests "
+                   f"of the mutant, so a later test might still kill it; the score is a lower "
+                   f"bound): {n_pb} of `property_tests/`, {n_tb} of `tests/`."
+                   if n_pb or n_tb else "")
     head = (f"Made by `{cmd}` (`make mutation`).  Score = (killed + timeout) / (mutants - "
-            "equivalent - not run); *both* = killed by `property_tests/` or by `tests/`.\n"
+            "equivalent - not run); *both* = killed by `property_tests/` or by `tests/`."
+            + budget_note + "\n"
             + (f"\n{note}\n" if note else "")
             + ("\nScores of chosen functions from targeted runs (`run --only`): "
                "[mutation-targeted.md](mutation-targeted.md).\n"
@@ -492,6 +532,10 @@ def main(argv: list[str] | None = None) -> int:
                    help="only the mutants whose names match (fnmatch, repeatable), e.g. "
                         "'lqverify.policy.*' for one module or 'lqverify.policy.x_grad_K__*' "
                         "for one function; the verdicts of the others are kept")
+    r.add_argument("--budget", type=float, default=0.0, metavar="SECONDS",
+                   help="run each mutant's fastest tests up to this many seconds of their "
+                        "stats-run time (0: all of them); a kill is exact either way, a "
+                        "survivor is one within the budget")
     r.add_argument("--children", type=int, default=os.cpu_count() or 1,
                    help="parallel mutants (default: the core count)")
     t = sub.add_parser("table", help="write docs/mutation.md and the theorem-checks section")
@@ -506,7 +550,9 @@ def main(argv: list[str] | None = None) -> int:
     g.add_argument("--note", default="", help="a paragraph on the state of the runs")
     a = ap.parse_args(argv)
     if a.cmd == "run":
-        return run(a.suite, a.workdir, a.children, a.only)
+        if not (a.budget >= 0 and math.isfinite(a.budget)):
+            ap.error(f"--budget must be a finite number >= 0; got {a.budget}")
+        return run(a.suite, a.workdir, a.children, a.only, a.budget)
     if a.cmd == "kinds":
         return kinds(a.workdir, a.docs)
     if a.cmd == "targeted":
