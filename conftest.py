@@ -38,6 +38,7 @@ def pytest_collection_modifyitems(session, config, items):
     # kill whatever the budget; a survivor is one "within the budget", which
     # a run without one (--budget 0) may still kill.
     budget = float(os.environ.get("LQVERIFY_MUTATION_BUDGET", "0") or 0)
+    cut = False
     if budget > 0:
         spent, keep = 0.0, 0
         for item in items:
@@ -45,6 +46,12 @@ def pytest_collection_modifyitems(session, config, items):
             if keep and spent > budget:
                 break
             keep += 1
-        if keep < len(items):
+        cut = keep < len(items)
+        if cut:
             config.hook.pytest_deselected(items=items[keep:])
             del items[keep:]
+    # One line per run of a mutant (the last one counts): the budget its
+    # tests were cut to, 0 if all of them ran.  (Small appends to one file
+    # are atomic, so the parallel mutants do not interleave.)
+    with (Path(config.rootpath) / "mutmut-budget.log").open("a") as log:
+        log.write(f"{mutant}\t{budget if cut else 0.0}\n")

@@ -171,21 +171,22 @@ def verdicts(proj: Path) -> dict[str, str]:
     return out
 
 
-def _budgets_file(workdir: Path, suite: str) -> Path:
-    return workdir / suite / "budgets.json"
-
-
 def budgets(workdir: Path, suite: str) -> dict[str, float]:
-    """Survivors of ``suite`` decided within a budget: mutant -> seconds."""
-    f = _budgets_file(workdir, suite)
-    return json.loads(f.read_text()) if f.exists() else {}
+    """Mutants of ``suite`` whose last run had its tests cut to a budget:
+    mutant -> seconds (from the log the project's ``conftest.py`` writes)."""
+    log = workdir / suite / "proj" / "mutants" / "mutmut-budget.log"
+    last: dict[str, float] = {}
+    if log.exists():
+        for line in log.read_text().splitlines():
+            name, _, b = line.partition("\t")
+            last[name] = float(b or 0)
+    return {k: b for k, b in last.items() if b > 0}
 
 
 def run(suite: str, workdir: Path, children: int, only: list[str] | None = None,
         budget: float = 0.0) -> int:
     proj = _clone(suite, workdir)
     names: list[str] = list(only or [])
-    before = verdicts(proj) if (proj / "mutants").exists() else {}
     if suite == "tests":
         prop = workdir / "property" / "proj"
         if not (prop / "mutants").exists():
@@ -201,20 +202,8 @@ def run(suite: str, workdir: Path, children: int, only: list[str] | None = None,
     env = dict(os.environ, HYPOTHESIS_PROFILE="mutation", LQVERIFY_TEST_TIME_SCALE="10",
                LQVERIFY_MUTATION_BUDGET=str(budget))
     mutmut = Path(sys.executable).with_name("mutmut")
-    try:
-        return subprocess.run([str(mutmut), "run", "--max-children", str(children), *names],
-                              cwd=proj, env=env).returncode
-    finally:  # (also when stopped: the verdicts written so far are kept)
-        after = verdicts(proj)
-        ran = ({k for k in after if any(fnmatch.fnmatch(k, p) for p in names)} if names
-               else {k for k in after if before.get(k, "not checked") == "not checked"})
-        book = budgets(workdir, suite)
-        for k in ran:
-            if after.get(k) == "survived" and budget > 0:
-                book[k] = budget
-            elif after.get(k) != "not checked":
-                book.pop(k, None)  # a kill, or a survivor of every reaching test
-        _budgets_file(workdir, suite).write_text(json.dumps(book, indent=0, sort_keys=True))
+    return subprocess.run([str(mutmut), "run", "--max-children", str(children), *names],
+                          cwd=proj, env=env).returncode
 
 
 def _module(key: str) -> str:
