@@ -262,6 +262,9 @@ def reason(key: str, diff: str) -> str:
     minus = " ".join(p[2:] for p in diff.split(" / ") if p.startswith("- "))
     plus = " ".join(p[2:] for p in diff.split(" / ") if p.startswith("+ "))
     labelled = any(c in minus for c in _LABEL_CALLS) or re.search(r"\w+Error\(", minus)
+    if plus.strip() == "None" and _STRING.fullmatch(minus.strip()):
+        return ("accepted: a string on a line of its own (an error's message, continued from "
+                "the line above) replaced by None; no decision changes")
     for m in _STRING.finditer(minus):
         if labelled and minus[:m.start()] + "None" + minus[m.end():] == plus:
             return ("accepted: a string argument (a check's name or stated condition, a message, "
