@@ -136,14 +136,15 @@ def _status_by_exit_code():
     return status_by_exit_code
 
 
-def _clone(suite: str, workdir: Path) -> Path:
+def _clone(suite: str, workdir: Path, rev: str = "HEAD") -> Path:
     proj = workdir / suite / "proj"
     if not proj.exists():
         proj.parent.mkdir(parents=True, exist_ok=True)
         subprocess.run(["git", "clone", "-q", str(ROOT), str(proj)], check=True)
-    else:  # the committed project, keeping mutmut's verdicts (mutants/ is ignored)
-        subprocess.run(["git", "-C", str(proj), "fetch", "-q", str(ROOT), "HEAD"], check=True)
-        subprocess.run(["git", "-C", str(proj), "reset", "-q", "--hard", "FETCH_HEAD"], check=True)
+    # the committed project (HEAD, or the commit asked for), keeping mutmut's
+    # verdicts (mutants/ is ignored)
+    subprocess.run(["git", "-C", str(proj), "fetch", "-q", str(ROOT), rev], check=True)
+    subprocess.run(["git", "-C", str(proj), "reset", "-q", "--hard", "FETCH_HEAD"], check=True)
     cfg = proj / "pyproject.toml"
     text = cfg.read_text()
     old = 'pytest_add_cli_args_test_selection = ["tests/", "property_tests/"]'
@@ -184,8 +185,8 @@ def budgets(workdir: Path, suite: str) -> dict[str, float]:
 
 
 def run(suite: str, workdir: Path, children: int, only: list[str] | None = None,
-        budget: float = 0.0) -> int:
-    proj = _clone(suite, workdir)
+        budget: float = 0.0, rev: str = "HEAD") -> int:
+    proj = _clone(suite, workdir, rev)
     names: list[str] = list(only or [])
     if suite == "tests":
         prop = workdir / "property" / "proj"
@@ -528,6 +529,9 @@ def main(argv: list[str] | None = None) -> int:
                    help="run each mutant's fastest tests up to this many seconds of their "
                         "stats-run time (0: all of them); a kill is exact either way, a "
                         "survivor is one within the budget")
+    r.add_argument("--rev", default="HEAD",
+                   help="the commit (or branch) to test, e.g. to finish a run on the tests it "
+                        "started with after later test edits (which reset verdicts)")
     r.add_argument("--children", type=int, default=os.cpu_count() or 1,
                    help="parallel mutants (default: the core count)")
     t = sub.add_parser("table", help="write docs/mutation.md and the theorem-checks section")
@@ -544,7 +548,7 @@ def main(argv: list[str] | None = None) -> int:
     if a.cmd == "run":
         if not (a.budget >= 0 and math.isfinite(a.budget)):
             ap.error(f"--budget must be a finite number >= 0; got {a.budget}")
-        return run(a.suite, a.workdir, a.children, a.only, a.budget)
+        return run(a.suite, a.workdir, a.children, a.only, a.budget, a.rev)
     if a.cmd == "kinds":
         return kinds(a.workdir, a.docs)
     if a.cmd == "targeted":
