@@ -6,9 +6,12 @@ mutmut runs each mutant's tests with ``-x`` in collection order, so a mutant
 that only a late test kills first pays for every earlier test.  Here, when a
 mutant is under test (mutmut's ``MUTANT_UNDER_TEST``), its tests run
 
-1. first the tests that killed other mutants of the same function (most
-   kills first; at most ``KILLERS``): a function's mutants tend to fall to
-   the same test, which is often not a fast one;
+1. first the tests that killed other mutants of the same function, then
+   those that killed most mutants of its module (most kills first; at most
+   ``KILLERS`` of each): a function's mutants tend to fall to the same
+   test, which is often not a fast one, and a module's strongest tests
+   (those that check its formulas against their definitions) kill beyond
+   the crashes any test sees;
 2. then the rest, fastest first, by the durations of mutmut's own stats run
    (``mutmut-stats.json`` in the mutants folder).
 
@@ -30,7 +33,7 @@ from collections import Counter
 from functools import lru_cache
 from pathlib import Path
 
-#: The most sibling-killing tests run first for a mutant.
+#: The most sibling-killing tests of the function, and of the module, run first.
 KILLERS = 3
 
 _ROOT: list[Path] = []  # the mutants folder, once collection has seen it
@@ -45,14 +48,25 @@ def _function(mutant: str) -> str:
     return mutant.rsplit("__mutmut_", 1)[0]
 
 
-def _killers(log: Path, function: str) -> Counter:
-    kills: Counter = Counter()
+def _module(mutant: str) -> str:
+    return mutant.split(".x_")[0].split(".xǁ")[0]
+
+
+def _killers(log: Path, mutant: str) -> list[str]:
+    """The tests that killed most other mutants of the mutant's function, then
+    of its module (``KILLERS`` of each), most kills first."""
+    by_function: Counter = Counter()
+    by_module: Counter = Counter()
     if log.is_file():
+        function, module = _function(mutant), _module(mutant)
         for line in log.read_text().splitlines():
             name, _, test = line.partition("\t")
-            if _function(name) == function and test:
-                kills[test] += 1
-    return kills
+            if test and _module(name) == module:
+                by_module[test] += 1
+                if _function(name) == function:
+                    by_function[test] += 1
+    first = [t for t, _ in by_function.most_common(KILLERS)]
+    return first + [t for t, _ in by_module.most_common(KILLERS + len(first)) if t not in first][:KILLERS]
 
 
 def _mutant() -> str:
@@ -69,8 +83,7 @@ def pytest_collection_modifyitems(session, config, items):
     stats = root / "mutmut-stats.json"
     durations = _durations(stats, stats.stat().st_mtime) if stats.is_file() else {}
     unknown = max(durations.values(), default=0.0)
-    kills = _killers(root / "mutmut-killers.log", _function(mutant))
-    first = [t for t, _ in kills.most_common(KILLERS)]
+    first = _killers(root / "mutmut-killers.log", mutant)
     rank = {t: i for i, t in enumerate(first)}
     items.sort(key=lambda item: (rank.get(item.nodeid, len(first)),
                                  durations.get(item.nodeid, unknown)))
