@@ -292,6 +292,9 @@ def table(workdir: Path, docs: Path, note: str = "") -> None:
         r["unknown"] += both == "not checked"
         if key in EQUIVALENT:
             r["equivalent"] += 1
+        # the scores' denominators: decided (run) and not equivalent
+        r["p_den"] += s != "not checked" and key not in EQUIVALENT
+        r["b_den"] += both != "not checked" and key not in EQUIVALENT
         if both not in caught and both != "not checked":  # (not run: counted in the table)
             survivors.append((m, key, s, t))
     cols = ("mutants", "equivalent", "property killed", "property timeout", "property survived",
@@ -299,8 +302,8 @@ def table(workdir: Path, docs: Path, note: str = "") -> None:
             "not run")
 
     def score(r: Counter, prefix: str) -> str:
-        n = r["mutants"] - r["equivalent"] - r[f"{prefix}_not checked"] - (
-            r["unknown"] - r["b_not checked"] if prefix == "b" else 0)
+        # (an equivalent mutant that is not yet run was subtracted twice before)
+        n = r[f"{prefix}_den"]
         k = r[f"{prefix}_killed"] + r[f"{prefix}_timeout"]
         return f"{100 * k / n:.1f}%" if n else "-"
 
@@ -346,8 +349,8 @@ def table(workdir: Path, docs: Path, note: str = "") -> None:
                    f"of the mutant, so a later test might still kill it; the score is a lower "
                    f"bound): {n_pb} of `property_tests/`, {n_tb} of `tests/`."
                    if n_pb or n_tb else "")
-    head = (f"Made by `{cmd}` (`make mutation`).  Score = (killed + timeout) / (mutants - "
-            "equivalent - not run); *both* = killed by `property_tests/` or by `tests/`."
+    head = (f"Made by `{cmd}` (`make mutation`).  Score = (killed + timeout) / (mutants run "
+            "that are not equivalent); *both* = killed by `property_tests/` or by `tests/`."
             + budget_note + "\n"
             + (f"\n{note}\n" if note else "")
             + ("\nScores of chosen functions from targeted runs (`run --only`): "
