@@ -199,6 +199,16 @@ def run(suite: str, workdir: Path, children: int, only: list[str] | None = None,
         if not names:
             print("property_tests/ killed every mutant: nothing for tests/ to do")
             return 0
+        # Named mutants are always re-run by mutmut, so only those without a
+        # tests/ verdict are named (resumable; mutmut itself resets the verdicts
+        # that source or test edits make stale, and the next run names them).
+        # --only names them all again (a deliberate re-run).
+        done = verdicts(proj) if (proj / "mutants").exists() else {}
+        if not only:
+            names = [k for k in names if done.get(k, "not checked") == "not checked"]
+        if not names:
+            print("every mutant property_tests/ left has a tests/ verdict")
+            return 0
     # (time limits in tests stretched: mutmut's tracing slows every test)
     env = dict(os.environ, HYPOTHESIS_PROFILE="mutation", LQVERIFY_TEST_TIME_SCALE="10",
                LQVERIFY_MUTATION_BUDGET=str(budget))
