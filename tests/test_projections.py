@@ -730,3 +730,30 @@ def test_a_direction_already_inside_gives_no_warning(kind):
                       W=np.diag([1.0, 3.0]))
     assert res.converged and res.active and res.method == "newton"
     np.testing.assert_allclose(res.L, [[np.sqrt(0.125), 0.0], [0.0, 0.0]], rtol=1e-12, atol=1e-15)
+
+
+def test_the_dual_newton_does_not_stop_on_the_first_steps_tiny_weight():
+    """The first step of Newton on the natural map weighs the gradient by
+    1/||H(0)||, here about 2e-16 (A and B of norm 0.1 and 0.01, a multiplier
+    of norm about 10): the stopping test then saw rounding only, passed, and
+    the line search's failure returned converged=True at a point with
+    ||N||_2 = 1.05.  Now a converged point is the fixed point of projected
+    gradient, ``N = ball(N - t (A N B - G))``."""
+    from lqverify.projections import _dual_newton
+
+    def m(rows):
+        return np.array([[float.fromhex(v) for v in r] for r in rows])
+
+    A = m([["0x1.0e3f1731ac07dp-4", "-0x1.2033b5067a0ccp-4"],
+           ["-0x1.2033b5067a0ccp-4", "0x1.538cdcdcd58a1p-4"]])
+    B = m([["0x1.5acaff28a1b34p-8", "-0x1.adb8a3881ad98p-9"],
+           ["-0x1.adb8a3881ad98p-9", "0x1.1424ff80cffd6p-8"]])
+    G = m([["0x1.bb51574dcf226p-1", "-0x1.69118b9a48578p+0"],
+           ["0x1.c70f5d0fc5f46p+0", "0x1.a832c908f5596p-2"]])
+    N, its, ok = _dual_newton(A, B, G, max_iter=50)
+    t = 1.0 / (np.linalg.eigvalsh(A)[-1] * np.linalg.eigvalsh(B)[-1])
+    U, s, Vt = np.linalg.svd(N - t * (A @ N @ B - G))
+    fixed = (U * np.minimum(s, 1.0)) @ Vt
+    assert ok and its > 1
+    assert np.linalg.norm(N, 2) <= 1.0 + 1e-12
+    assert np.linalg.norm(N - fixed) <= 1e-12
