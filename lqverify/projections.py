@@ -1308,17 +1308,26 @@ def _dual_newton(A: np.ndarray, B: np.ndarray, G: np.ndarray, *, max_iter: int):
         of the multiplier: with c much below ||Gamma|| an error delta in
         N N^T - I changes F by c delta only, hidden under the rounding
         eps ||Gamma|| of Gamma itself.  For the same reason the stopping
-        test counts only when c is at least half of ||Gamma||: with the
-        first step's 1/||H(0)|| far below it (tiny A and B, a large
+        test is made with a weight of at least half of ||Gamma||: with
+        the first step's 1/||H(0)|| far below it (tiny A and B, a large
         multiplier) the test passed at a point with ||N||_2 = 1.05."""
+
+        def stops(F, Y, c_w):
+            scale = float(np.linalg.norm(Gam)) + float(np.linalg.norm(Y)) + c_w * np.sqrt(p)
+            return float(np.linalg.norm(F)) <= POLISH_STOP_ULPS * _EPS * scale
+
         at_tol = False
         for it in range(1, n_iter + 1):
             g_norm = _sym_norm2(Gam)
             c_it = c if c is not None else (c0 if it == 1 else max(c0, g_norm))
             F, lam, U, Y = natural_map(Gam, sol[2], c_it)
             rn = float(np.linalg.norm(F))
-            scale = float(np.linalg.norm(Gam)) + float(np.linalg.norm(Y)) + c_it * np.sqrt(p)
-            if c_it >= 0.5 * g_norm and rn <= POLISH_STOP_ULPS * _EPS * scale:
+            if c_it >= 0.5 * g_norm:
+                done = stops(F, Y, c_it)
+            else:
+                F_w, _, _, Y_w = natural_map(Gam, sol[2], g_norm)
+                done = stops(F_w, Y_w, g_norm)
+            if done:
                 if at_tol:
                     return Gam, sol, it - 1, True
                 # One more step: near the solution it is quadratic and
