@@ -9,7 +9,7 @@ positive (semi)definite by one of two exact methods.
 
 **The rounding-error bound** (``method="bound"``, tried first).  With
 :math:`T = \operatorname{diag}(2^{e_i})` chosen so that the scaled diagonal
-of :math:`M_s = T M T` lies in :math:`[1/4, 16)` (a congruence: same
+of :math:`M_s = T M T` lies in :math:`[1/4, 32)` (a congruence: same
 inertia), a floating-point Cholesky factor of :math:`M_s - sI` for a small
 dyadic shift :math:`s > 0` is rounded to a lower-triangular dyadic matrix
 :math:`\tilde R` (entries on the grid :math:`2^{-62}`).  Then
@@ -603,9 +603,9 @@ def _scaled(M: fmpq_mat) -> tuple[fmpz_mat, list[int], int, list[int]] | None:
 
     Returns ``(N_s, entries, den, e)`` with ``M_s = N_s / den`` (``entries``
     its row-major Python integers) and ``T = diag(2^e_i)`` chosen from the
-    diagonal so that ``M_s[i][i]`` is in ``[1/4, 16)``, or in ``[1/64, 16)``
-    with one exponent for all when the diagonal spans less than a factor 64
-    (then FLINT scales, no Python loop); None when a diagonal entry is not
+    diagonal so that ``M_s[i][i]`` is in ``[1/4, 2)``, or in ``[1/4, 32)``
+    with one exponent for all (the largest, ``e_i`` differing by at most 2:
+    then FLINT scales, no Python loop); None when a diagonal entry is not
     positive.
     """
     n = M.nrows()
