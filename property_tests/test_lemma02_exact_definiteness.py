@@ -52,6 +52,17 @@ RESULT, LABEL = "Lemma 2", "lemma:nonconvex_nonconcave"
 KINDS = ("pd", "psd", "nd", "nsd")
 
 
+def _congruent(args):
+    """``(M, D, n)`` with ``M = P L diag(D) L^T P^T`` from a draw of
+    ``_inertia_matrices`` (as in ``test_lemma02_nonconvex_nonconcave``)."""
+    Lrows, D, perm = args
+    n = len(D)
+    Pm = matrix([[Fraction(int(perm[i] == j)) for j in range(n)] for i in range(n)])
+    Lm = matrix(Lrows)
+    Dm = matrix([[D[i] if i == j else Fraction(0) for j in range(n)] for i in range(n)])
+    return Pm * Lm * Dm * Lm.transpose() * Pm.transpose(), D, n
+
+
 def _frac_rows(M):
     return [[Fraction(int(M[i, j].p), int(M[i, j].q)) for j in range(M.ncols())]
             for i in range(M.nrows())]
@@ -88,12 +99,7 @@ def _psd_minus(rows, m):
 
 @given(_inertia_matrices())
 def test_each_field_of_definiteness_is_its_definition(args):
-    Lrows, D, perm = args
-    n = len(D)
-    Pm = matrix([[Fraction(int(perm[i] == j)) for j in range(n)] for i in range(n)])
-    Lm = matrix(Lrows)
-    Dm = matrix([[D[i] if i == j else Fraction(0) for j in range(n)] for i in range(n)])
-    M = Pm * Lm * Dm * Lm.transpose() * Pm.transpose()
+    M, D, n = _congruent(args)
     rows = _frac_rows(M)
     for kind in KINDS:
         negated, strict = kind in ("nd", "nsd"), kind in ("pd", "nd")
@@ -241,13 +247,8 @@ def test_sqrt_upper_is_the_root_rounded_up_by_at_most_one_ulp(q):
 
 @given(_inertia_matrices())
 def test_the_bounds_parts_are_their_definitions(args):
-    Lrows, D, perm = args
+    M, D, n = _congruent(args)
     assume(all(x > 0 for x in D))  # positive definite: the bound's domain
-    n = len(D)
-    Pm = matrix([[Fraction(int(perm[i] == j)) for j in range(n)] for i in range(n)])
-    M = Pm * matrix(Lrows) * matrix([[D[i] if i == j else Fraction(0) for j in range(n)]
-                                     for i in range(n)]) * matrix(Lrows).transpose() \
-        * Pm.transpose()
     rows = _frac_rows(M)
     sc = ex._scaled(M)
     assert sc is not None

@@ -44,7 +44,7 @@ Jacobian inside the ball) when a singular value is above 1.
 from unittest import mock
 
 import numpy as np
-from hypothesis import assume, event, given, settings
+from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
 import lqverify.projections as proj
