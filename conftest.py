@@ -12,8 +12,12 @@ mutant is under test (mutmut's ``MUTANT_UNDER_TEST``), its tests run
    test, which is often not a fast one, and a module's strongest tests
    (those that check its formulas against their definitions) kill beyond
    the crashes any test sees;
-2. then the rest, fastest first, by the durations of mutmut's own stats run
-   (``mutmut-stats.json`` in the mutants folder).
+2. then the rest, the most targeted first -- those that reach the fewest
+   functions of the core, by mutmut's own stats run (``mutmut-stats.json``
+   in the mutants folder): a test written for a function (its formula, its
+   messages, its boundaries) reaches little else, while one that draws
+   whole games reaches everything and mostly sees crashes -- and among
+   equally targeted tests the fastest first (the stats run's durations).
 
 The set of tests is mutmut's (the tests that reach the mutated function), so
 without a budget a verdict is the same in any order: only the time to a kill
@@ -40,8 +44,13 @@ _ROOT: list[Path] = []  # the mutants folder, once collection has seen it
 
 
 @lru_cache(maxsize=1)
-def _durations(stats: Path, mtime: float) -> dict[str, float]:
-    return json.loads(stats.read_text()).get("duration_by_test", {})
+def _stats(stats: Path, mtime: float) -> tuple[dict[str, float], dict[str, int]]:
+    """The stats run's durations, and per test the number of functions it reaches."""
+    data = json.loads(stats.read_text())
+    reach: Counter = Counter()
+    for tests in data.get("tests_by_mangled_function_name", {}).values():
+        reach.update(tests)
+    return data.get("duration_by_test", {}), dict(reach)
 
 
 def _function(mutant: str) -> str:
@@ -81,11 +90,12 @@ def pytest_collection_modifyitems(session, config, items):
     root = Path(config.rootpath)
     _ROOT[:] = [root]
     stats = root / "mutmut-stats.json"
-    durations = _durations(stats, stats.stat().st_mtime) if stats.is_file() else {}
+    durations, reach = _stats(stats, stats.stat().st_mtime) if stats.is_file() else ({}, {})
     unknown = max(durations.values(), default=0.0)
+    wide = max(reach.values(), default=0)
     first = _killers(root / "mutmut-killers.log", mutant)
     rank = {t: i for i, t in enumerate(first)}
-    items.sort(key=lambda item: (rank.get(item.nodeid, len(first)),
+    items.sort(key=lambda item: (rank.get(item.nodeid, len(first)), reach.get(item.nodeid, wide),
                                  durations.get(item.nodeid, unknown)))
     budget = float(os.environ.get("LQVERIFY_MUTATION_BUDGET", "0") or 0)
     cut = False

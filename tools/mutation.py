@@ -90,6 +90,12 @@ EQUIVALENT: dict[str, str] = {
         "matrices",
     "lqverify.projections.x__ball_jacobian__mutmut_18":
         "h(lam) = min(1, lam^-1/2): at lam = 1 both branches give 1",
+    **{f"lqverify.validation.x__definiteness_floor__mutmut_{i}":
+       "||M||_2 without -lambda_min (or with max(lambda_min, lambda_max)) differs only when "
+       "lambda_min < 0 and |lambda_min| > lambda_max; then M is not PD either way, and PSD needs "
+       "lambda_min >= -floor, false for a normal |lambda_min| (>= 2^52 spacings > PD_ULPS n "
+       "spacings) under both floors, and for a subnormal one both floors are PD_ULPS n 2^-1074"
+       for i in (5, 8)},
     "lqverify.projections.x__ball_jacobian__mutmut_89": _DISCARDED,
     "lqverify.projections.x__ball_jacobian__mutmut_95": _DISCARDED,
 }
