@@ -48,20 +48,32 @@ from .errors import InvalidOptionError
 __all__ = ["RESULTS", "ResultSummary", "run_report", "find_property_tests"]
 
 #: The paper's results (numbering of the compiled paper), their labels and
-#: the property-test module of each.
+#: the property-test module of each; a result with a second module (the
+#: code it rests on checked against its definitions, issue 14) has an entry
+#: per module, named in parentheses (its observations are recorded under
+#: the result's own name).
 RESULTS: tuple[tuple[str, str, str], ...] = (
     ("Assumption 1", "assum:invertibility", "test_assumption1_invertibility.py"),
+    ("Assumption 1 (game data)", "assum:invertibility", "test_assumption1_game_data.py"),
+    ("Assumption 1 (report)", "assum:invertibility", "test_assumption1_report.py"),
     ("Lemma 1", "lemma:saddle_point_formal", "test_lemma01_saddle_point.py"),
     ("Lemma 2", "lemma:nonconvex_nonconcave", "test_lemma02_nonconvex_nonconcave.py"),
+    ("Lemma 2 (exact definiteness)", "lemma:nonconvex_nonconcave", "test_lemma02_exact_definiteness.py"),
+    ("Lemma 2 (exact rounding bound)", "lemma:nonconvex_nonconcave", "test_lemma02_exact_rounding.py"),
     ("Lemma 3", "lemma:policy_grad", "test_lemma03_policy_grad.py"),
+    ("Lemma 3 (policy evaluation)", "lemma:policy_grad", "test_lemma03_policy_evaluation.py"),
     ("Lemma 4", "lemma:stationary_point", "test_lemma04_stationary_point.py"),
     ("Lemma 5", "lemma:convex_Omega", "test_lemma05_convex_omega.py"),
     ("Proposition 1", "prop:inner_full_grad_conv", "test_prop1_inner_full_grad_conv.py"),
     ("Theorem 1", "thm:full_grad_conv", "test_thm1_full_grad_conv.py"),
+    ("Theorem 1 (step directions)", "thm:full_grad_conv", "test_thm1_step_directions.py"),
     ("Theorem 2", "thm:full_grad_conv_local", "test_thm2_full_grad_conv_local.py"),
     ("Lemma 6", "lemma:Cost_Diff", "test_lemma06_cost_difference.py"),
     ("Lemma 7", "lemma:optim_of_KL", "test_lemma07_optim_of_KL.py"),
+    ("Lemma 7 (DARE)", "lemma:optim_of_KL", "test_lemma07_dare.py"),
     ("Lemma 8", "lemma:proj_prop", "test_lemma08_proj_prop.py"),
+    ("Lemma 8 (solvers)", "lemma:proj_prop", "test_lemma08_proj_solvers.py"),
+    ("Lemma 8 (numerics)", "lemma:proj_prop", "test_lemma08_proj_numerics.py"),
     ("Lemma 9", "lemma:conti_PLs", "test_lemma09_conti_PLs.py"),
     ("Lemma 10", "lemma:conti_Sigma", "test_lemma10_conti_Sigma.py"),
     ("Lemma 11", "lemma:bound_P_L_Sigma_L", "test_lemma11_bound_P_L_Sigma_L.py"),

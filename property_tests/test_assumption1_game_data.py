@@ -42,7 +42,7 @@ from lqverify.validation import (PD_ULPS, check_choice, check_int, check_real, c
 
 from ._record import record
 
-RESULT, LABEL = "Assumption 1", "assumption:invertibility"
+RESULT, LABEL = "Assumption 1", "assum:invertibility"
 KEYS = ("A", "B", "C", "Q", "Ru", "Rv", "Sigma0")
 
 

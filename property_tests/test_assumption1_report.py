@@ -47,7 +47,7 @@ from lqverify.riccati.gare import AssumptionReport, assumption_report
 
 from ._record import record
 
-RESULT, LABEL = "Assumption 1", "assumption:invertibility"
+RESULT, LABEL = "Assumption 1", "assum:invertibility"
 
 _margin = st.sampled_from([-0.5, -1e-9, 0.0, 1e-9, 0.25])
 

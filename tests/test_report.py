@@ -91,7 +91,7 @@ def test_report_summarizes_passing_failing_and_missing_modules(tmp_path, fake_te
     assert "the identity does not hold" in l6.failures[0]
     assert not l1.ok and l1.tests_passed == 0  # no module: not a pass
     text = md.read_text()
-    assert "**1 of 24 results pass**" in text
+    assert f"**1 of {len(RESULTS)} results pass**" in text
     assert "```math" in text and ":func:" not in text  # the docstring rendered as Markdown
     assert "*No property-test module.*" in text
     # The pytest section shows the outcome: the failed test and the count line.
@@ -159,9 +159,9 @@ def test_cli_report_json_lists_every_result(tmp_path, fake_tests, monkeypatch, c
     monkeypatch.setattr(report, "find_property_tests", lambda: fake_tests)
     code = main(["report", "--out", str(tmp_path), "--no-reproduction"])
     out, err = capsys.readouterr()
-    assert code == 1 and "1 of 24 results pass" in out and "Lemma 6" in out
+    assert code == 1 and f"1 of {len(RESULTS)} results pass" in out and "Lemma 6" in out
     rows = json.loads((tmp_path / DATA_DIR / "theorem-checks.json").read_text())
-    assert len(rows) == 24 and sum(r["ok"] for r in rows) == 1
+    assert len(rows) == len(RESULTS) and sum(r["ok"] for r in rows) == 1
     lemma3 = next(r for r in rows if r["result"] == "Lemma 3")
     assert lemma3["checks"]["step factor"] == dict(instances=1, instances_passed=1,
                                                    worst_margin=0.2, max_ratio=1e6, rates=[])
