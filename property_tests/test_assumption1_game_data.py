@@ -194,7 +194,6 @@ def test_real_and_integer_options_decide_their_bounds_as_documented(b, which):
     inclusive = which in ("ge", "le")
     sign = 1.0 if which in ("gt", "ge") else -1.0
     assert check_real("x", b + sign * 0.5, **{which: b}) == b + sign * 0.5  # inside
-    at = dict(x=b)
     ops = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
     if inclusive:
         assert check_real("x", b, **{which: b}) == b
@@ -217,7 +216,6 @@ def test_real_and_integer_options_decide_their_bounds_as_documented(b, which):
             check_real("x", bad)
         assert str(info.value) == f"x must be a finite number; got {bad!r}"
     assert check_real("x", None, allow_none=True) is None and check_real("x", 3) == 3.0
-    del at
     # integers: inclusive bounds, bool refused, numpy integers accepted
     k = int(round(b))
     assert check_int("n", k, low=k) == k and check_int("n", np.int64(k), low=k, high=k) == k
@@ -246,36 +244,34 @@ def test_definiteness_decides_at_its_floor(n, top, data):
     """``M > 0`` iff ``lambda_min > PD_ULPS n spacing(||M||_2)``, ``M >= 0``
     iff ``lambda_min >= -`` that floor, ``||M||_2 = max |lambda_i|``."""
     U = np.linalg.qr(data.draw(grid_arrays((n, n)), label="U") + 2 * np.eye(n))[0]
-    for lam_min_sign in (1.0, -1.0):
-        big = top if lam_min_sign > 0 else top  # the norm is max |lambda| either way
-        lams = np.r_[0.0, np.full(n - 1, big)] if n > 1 else np.array([0.0])
-        norm2 = max(big if n > 1 else 0.0, 0.0)
-        floor = PD_ULPS * n * float(np.spacing(norm2))
-        for factor, pd, psd in ((2.0, True, True), (0.5, False, True), (-0.5, False, True),
-                                (-2.0, False, False)):
-            w = lams.copy()
-            w[0] = factor * floor
-            M = np.diag(w)  # diagonal: eigvalsh returns w exactly
-            assert is_positive_definite(M) is pd, (n, factor, w)
-            assert is_positive_definite(M, psd=True) is psd, (n, factor, w)
-            if pd:
-                assert np.array_equal(check_spd("M", M), M)
-            else:
-                with pytest.raises(InvalidOptionError) as info:
-                    check_spd("M", M)
-                assert str(info.value) == (f"M must be positive definite; its smallest "
-                                           f"eigenvalue is {w[0]:.6g}")
-            if psd:
-                check_spd("M", M, psd=True)
-            else:
-                with pytest.raises(InvalidGameError) as info:
-                    check_spd("M", M, psd=True, error=InvalidGameError)
-                assert str(info.value) == (f"M must be positive semidefinite; its smallest "
-                                           f"eigenvalue is {w[0]:.6g}")
-        # a rotated matrix is decided the same way away from the floor
-        R = U @ np.diag(np.linspace(1.0, top, n)) @ U.T
-        assert is_positive_definite(R) and is_positive_definite(-R, psd=True) is False
-        assert is_positive_definite(R - 2 * max(1.0, top) * np.eye(n), psd=True) is False
+    lams = np.r_[0.0, np.full(n - 1, top)] if n > 1 else np.array([0.0])
+    norm2 = top if n > 1 else 0.0
+    floor = PD_ULPS * n * float(np.spacing(norm2))
+    for factor, pd, psd in ((2.0, True, True), (0.5, False, True), (-0.5, False, True),
+                            (-2.0, False, False)):
+        w = lams.copy()
+        w[0] = factor * floor
+        M = np.diag(w)  # diagonal: eigvalsh returns w exactly
+        assert is_positive_definite(M) is pd, (n, factor, w)
+        assert is_positive_definite(M, psd=True) is psd, (n, factor, w)
+        if pd:
+            assert np.array_equal(check_spd("M", M), M)
+        else:
+            with pytest.raises(InvalidOptionError) as info:
+                check_spd("M", M)
+            assert str(info.value) == (f"M must be positive definite; its smallest "
+                                       f"eigenvalue is {w[0]:.6g}")
+        if psd:
+            check_spd("M", M, psd=True)
+        else:
+            with pytest.raises(InvalidGameError) as info:
+                check_spd("M", M, psd=True, error=InvalidGameError)
+            assert str(info.value) == (f"M must be positive semidefinite; its smallest "
+                                       f"eigenvalue is {w[0]:.6g}")
+    # a rotated matrix is decided the same way away from the floor
+    R = U @ np.diag(np.linspace(1.0, top, n)) @ U.T
+    assert is_positive_definite(R) and is_positive_definite(-R, psd=True) is False
+    assert is_positive_definite(R - 2 * max(1.0, top) * np.eye(n), psd=True) is False
     # the negative side sets the norm too: diag(-top, eps) is not PD for a
     # floor from top, though eps exceeds the floor from eps alone
     if n > 1:
@@ -316,7 +312,7 @@ def test_undetectable_modes_are_the_pbh_test(d, data):
     Q = U @ np.diag(q) @ U.T
     Q = (Q + Q.T) / 2
     Q[np.abs(Q) < 1e-15] = 0.0
-    game = ZeroSumLQGame(A=A, B=np.ones((d, 1)), C=np.ones((d, 1)), Q=Q + 0.0 * np.eye(d),
+    game = ZeroSumLQGame(A=A, B=np.ones((d, 1)), C=np.ones((d, 1)), Q=Q,
                          Ru=1.0, Rv=1.0)
     want = sorted((x for x, s in zip(a, seen) if abs(x) >= 1.0 and not s), key=abs, reverse=True)
     got = game.undetectable_modes()
