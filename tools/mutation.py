@@ -96,6 +96,27 @@ EQUIVALENT: dict[str, str] = {
        "lambda_min >= -floor, false for a normal |lambda_min| (>= 2^52 spacings > PD_ULPS n "
        "spacings) under both floors, and for a subnormal one both floors are PD_ULPS n 2^-1074"
        for i in (5, 8)},
+    **{f"lqverify.projections.x_project__mutmut_{i}":
+       "_certify recomputes the margin when it is not given: _margin of the same L, the number "
+       "_into_omega returned (its margin(t) is _margin(t L), and it returns that t L)"
+       for i in (103, 107, 157, 161, 203, 207)},
+    **{f"lqverify.projections.x__certify__mutmut_{i}":
+       "_kkt recomputes the margin when it is not given: _margin of the same L, the number "
+       "_certify has (its caller's _into_omega margin, or _margin(L) itself)"
+       for i in (155, 159)},
+    **{f"lqverify.riccati.dare.x_solve_dare__mutmut_{i}":
+       "newton_polish recomputes the residual when it is not given: dare_residual(P) is the "
+       "same _residual_terms and relative_residual on the same arrays"
+       for i in (86, 93)},
+    "lqverify.riccati.dare.x_solve_dare__mutmut_77":
+        "with max_newton = 0, newton_polish(max_iter=0) takes no step and returns (P, residual, "
+        "0): the solution, residual, method and iterations are unchanged",
+    "lqverify.riccati.dare.x__sda_steps__mutmut_58":
+        "norm_A = 0 happens only at the first step with A = 0 (dH = 0, so change = 0 stops the "
+        "loop whatever the ratio) -- a later A_next = 0 gave ratio 0 and stopped the step before",
+    **{f"lqverify.projections.x__dual_newton__mutmut_{i}":
+       "A and B are square (the symmetric matrices of _quadratic): shape[0] == shape[1]"
+       for i in (1, 3, 14, 24)},
     "lqverify.projections.x__ball_jacobian__mutmut_89": _DISCARDED,
     "lqverify.projections.x__ball_jacobian__mutmut_95": _DISCARDED,
 }
