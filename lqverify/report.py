@@ -56,6 +56,7 @@ RESULTS: tuple[tuple[str, str, str], ...] = (
     ("Assumption 1", "assum:invertibility", "test_assumption1_invertibility.py"),
     ("Assumption 1 (game data)", "assum:invertibility", "test_assumption1_game_data.py"),
     ("Assumption 1 (report)", "assum:invertibility", "test_assumption1_report.py"),
+    ("Assumption 1 (boundaries)", "assum:invertibility", "test_assumption1_boundaries.py"),
     ("Lemma 1", "lemma:saddle_point_formal", "test_lemma01_saddle_point.py"),
     ("Lemma 2", "lemma:nonconvex_nonconcave", "test_lemma02_nonconvex_nonconcave.py"),
     ("Lemma 2 (exact definiteness)", "lemma:nonconvex_nonconcave", "test_lemma02_exact_definiteness.py"),
