@@ -117,6 +117,12 @@ EQUIVALENT: dict[str, str] = {
     **{f"lqverify.projections.x__dual_newton__mutmut_{i}":
        "A and B are square (the symmetric matrices of _quadratic): shape[0] == shape[1]"
        for i in (1, 3, 14, 24)},
+    "lqverify.game.xǁZeroSumLQGameǁundetectable_modes__mutmut_39":
+        "Q.astype(None) is a float64 copy, and np.vstack with the complex A - lambda I makes "
+        "it complex: the same matrix",
+    "lqverify.game.xǁZeroSumLQGameǁundetectable_modes__mutmut_41":
+        "np.linalg.svd tests `if compute_uv:`, and None is falsy: the singular values alone, "
+        "as with False",
     "lqverify.projections.x__ball_jacobian__mutmut_89": _DISCARDED,
     "lqverify.projections.x__ball_jacobian__mutmut_95": _DISCARDED,
 }
