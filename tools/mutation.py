@@ -123,6 +123,15 @@ EQUIVALENT: dict[str, str] = {
     "lqverify.game.xǁZeroSumLQGameǁundetectable_modes__mutmut_41":
         "np.linalg.svd tests `if compute_uv:`, and None is falsy: the singular values alone, "
         "as with False",
+    "lqverify.certificates.exact.x_asymmetry__mutmut_12":
+        "scanning j < i too finds nothing first: an asymmetric (i, j) with j < i is the pair "
+        "(j, i), found in the earlier row j",
+    "lqverify.certificates.exact.x_definiteness__mutmut_70":
+        "suffix is read only under `if negated and detail`: its value when not negated is unused",
+    **{f"lqverify.certificates.exact.x_trace_product__mutmut_{i}":
+       "sum from the int 0 instead of fmpz(0), fmpq(total) for fmpq(total, 1): the same "
+       "rational (an empty sum is 0 either way)"
+       for i in (11, 23)},
     "lqverify.projections.x__ball_jacobian__mutmut_89": _DISCARDED,
     "lqverify.projections.x__ball_jacobian__mutmut_95": _DISCARDED,
 }
