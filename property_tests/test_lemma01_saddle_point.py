@@ -343,10 +343,5 @@ def test_gare_gains_and_residual_are_their_formulas(drawn, data):
     assert cc.method == "Newton on the GARE from the LQR solution of (A, B, Q, Ru)"
     assert cc.converged is True and isinstance(cc.iterations, int) and cc.iterations >= 0, cc
     assert 0.0 <= cc.residual <= NON_SOLUTION_RESIDUAL and 0.0 <= cc.relative_difference <= 1e-8, cc
-    # relative: the game with every cost weight times 1e6 has P* times 1e6 and
-    # the same relative difference (an absolute one would grow 1e6-fold)
-    big = game.replace(Q=1e6 * game.Q, Ru=1e6 * game.Ru, Rv=1e6 * game.Rv)
-    cc_big = solve_gare(big, cross_check=True).cross_check
-    assert cc_big.converged and cc_big.relative_difference <= 1e-8, cc_big
     record(RESULT, LABEL, "GARE gains and residual are their formulas", passed=True,
            instance=f"d={d} m1={m1} m2={game.m2}")

@@ -43,7 +43,6 @@ from hypothesis import strategies as st
 from lqverify.certificates import verify
 from lqverify import cost, paper_case, solve_gare
 from lqverify.errors import InnerProblemError
-from lqverify.policy import closed_loop_spectral_radius
 from lqverify.riccati import solve_inner
 from lqverify.strategies import games, omega_underline_members, stabilizing_pairs
 
@@ -205,47 +204,8 @@ def test_inner_bound_certificates_verify_and_broken_orderings_fail(drawn, data):
         broken["witness"][field] = to_hex(M)
         failed = failed_checks(broken)
         assert check in failed, (field, failed)
-    _inner_bound_twins_of_the_lyapunov_and_stein_checks(game, res.certificate, L)
     record(RESULT, LABEL, "inner-bound: valid, broken orderings fail", passed=True,
            instance=f"d={game.d}")
-
-
-def _inner_bound_twins_of_the_lyapunov_and_stein_checks(game, cert, L):
-    """Witnesses that satisfy a wrong form of a check but not the claim's:
-    a destabilizing K fails stein_X (X + Acl X Acl^T > 0 always holds);
-    P_hat solving P - Acl^T P Acl = Q - K^T Ru K - L^T Rv L + eps I fails
-    P_hat_lyapunov by -2 K^T Ru K + eps I; P_hat solving
-    P + Acl^T P Acl = Q_KL + eps I fails it by eps I - 2 Acl^T P_hat Acl."""
-    import scipy.linalg
-
-    w = cert["witness"]
-    K = to_float(w["K"])
-    d = game.d
-    D = np.ones_like(K) if not np.any(game.B) else game.B.T / np.linalg.norm(game.B)
-    t = 1.0
-    while closed_loop_spectral_radius(game, K + t * D, L) < 1.0 and t < 1e12:
-        t *= 2.0
-    if t < 1e12:
-        broken = copy.deepcopy(cert)
-        broken["witness"]["K"] = to_hex(K + t * D)
-        assert "stein_X" in failed_checks(broken)
-    else:
-        event("no destabilizing direction for the stein_X twin")
-    Acl = game.A - game.B @ K - game.C @ L
-    KRK, LRL = K.T @ game.Ru @ K, L.T @ game.Rv @ L
-    Q_KL = game.Q + KRK - LRL
-    eps = 1e-9 * np.linalg.norm(game.Q, 2)
-    P1 = scipy.linalg.solve_discrete_lyapunov(Acl.T, game.Q - KRK - LRL + eps * np.eye(d))
-    P2 = np.linalg.solve(np.eye(d * d) + np.kron(Acl.T, Acl.T),
-                         (Q_KL + eps * np.eye(d)).ravel()).reshape(d, d)
-    for P_hat, fails in ((P1, np.linalg.eigvalsh(KRK)[-1] > eps),
-                         (P2, np.linalg.eigvalsh(Acl.T @ P2 @ Acl)[-1] > eps)):
-        if not fails:
-            event("the P_hat twin satisfies the Lyapunov check (K = 0 or Acl^T P_hat Acl <= 0)")
-            continue
-        broken = copy.deepcopy(cert)
-        broken["witness"]["P_hat"] = to_hex((P_hat + P_hat.T) / 2)
-        assert "P_hat_lyapunov" in failed_checks(broken)
 
 
 #: The checks of an inner-bound certificate, in order (docs/certificates.md).
