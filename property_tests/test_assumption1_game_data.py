@@ -48,16 +48,16 @@ KEYS = ("A", "B", "C", "Q", "Ru", "Rv", "Sigma0")
 
 @st.composite
 def game_data(draw):
-    d, m1, m2 = (draw(st.integers(1, 3), label=k) for k in ("d", "m1", "m2"))
-    A = draw(grid_arrays((d, d)), label="A")
-    B = draw(grid_arrays((d, m1)), label="B")
-    C = draw(grid_arrays((d, m2)), label="C")
-    H = draw(grid_arrays((draw(st.integers(1, d), label="rank Q"), d)), label="H")
+    d, m1, m2 = (draw(st.integers(1, 3)) for k in ("d", "m1", "m2"))
+    A = draw(grid_arrays((d, d)))
+    B = draw(grid_arrays((d, m1)))
+    C = draw(grid_arrays((d, m2)))
+    H = draw(grid_arrays((draw(st.integers(1, d)), d)))
     Q = H.T @ H  # possibly singular
     Q = (Q + Q.T) / 2
-    Ru = draw(spd_matrices(m1), label="Ru")
-    Rv = draw(spd_matrices(m2), label="Rv")
-    Sigma0 = draw(spd_matrices(d), label="Sigma0")
+    Ru = draw(spd_matrices(m1))
+    Rv = draw(spd_matrices(m2))
+    Sigma0 = draw(spd_matrices(d))
     return dict(A=A, B=B, C=C, Q=Q, Ru=Ru, Rv=Rv, Sigma0=Sigma0)
 
 

@@ -56,13 +56,12 @@ def _rel(res, *terms):
 
 @st.composite
 def stable_matrices(draw):
-    n = draw(st.sampled_from([1, 2, 3, KRONECKER_MAX, KRONECKER_MAX + 1, KRONECKER_MAX + 3]),
-             label="n")
-    F = draw(grid_arrays((n, n)), label="F")
+    n = draw(st.sampled_from([1, 2, 3, KRONECKER_MAX, KRONECKER_MAX + 1, KRONECKER_MAX + 3]))
+    F = draw(grid_arrays((n, n)))
     r = max(abs(np.linalg.eigvals(F))) if n else 0.0
-    rho = draw(st.sampled_from([0.3, 0.9, 0.99]), label="rho")
+    rho = draw(st.sampled_from([0.3, 0.9, 0.99]))
     F = F * (rho / r) if r > 1e-3 else rho * np.eye(n)
-    W = draw(spd_matrices(n, cond=10.0), label="W")
+    W = draw(spd_matrices(n, cond=10.0))
     return F, W
 
 
@@ -130,16 +129,16 @@ def test_the_stein_solver_refuses_its_singular_cases():
 @st.composite
 def games_and_pairs(draw):
     d, m1, m2 = draw(st.integers(1, 3)), draw(st.integers(1, 2)), draw(st.integers(1, 2))
-    A = draw(grid_arrays((d, d)), label="A")
+    A = draw(grid_arrays((d, d)))
     r = max(abs(np.linalg.eigvals(A)))
     A = A * (0.8 / r) if r > 1e-3 else 0.8 * np.eye(d)
-    game = ZeroSumLQGame(A=A, B=draw(grid_arrays((d, m1)), label="B"),
-                         C=draw(grid_arrays((d, m2)), label="C"),
-                         Q=draw(spd_matrices(d), label="Q"), Ru=draw(spd_matrices(m1), label="Ru"),
-                         Rv=draw(spd_matrices(m2), label="Rv"),
-                         Sigma0=draw(spd_matrices(d), label="Sigma0"))
-    K = 0.1 * draw(grid_arrays((m1, d)), label="K")
-    L = 0.1 * draw(grid_arrays((m2, d)), label="L")
+    game = ZeroSumLQGame(A=A, B=draw(grid_arrays((d, m1))),
+                         C=draw(grid_arrays((d, m2))),
+                         Q=draw(spd_matrices(d)), Ru=draw(spd_matrices(m1)),
+                         Rv=draw(spd_matrices(m2)),
+                         Sigma0=draw(spd_matrices(d)))
+    K = 0.1 * draw(grid_arrays((m1, d)))
+    L = 0.1 * draw(grid_arrays((m2, d)))
     return game, K, L
 
 

@@ -84,14 +84,14 @@ def _residual(A, B, Q, R, P):
 
 @st.composite
 def dare_data(draw):
-    d, m = draw(st.integers(1, 4), label="d"), draw(st.integers(1, 2), label="m")
-    radius = draw(st.sampled_from([0.5, 1.0, 1.5]), label="rho(A)")
-    A = draw(grid_arrays((d, d)), label="A")
+    d, m = draw(st.integers(1, 4)), draw(st.integers(1, 2))
+    radius = draw(st.sampled_from([0.5, 1.0, 1.5]))
+    A = draw(grid_arrays((d, d)))
     r = max(abs(np.linalg.eigvals(A)))
     A = A * (radius / r) if r > 1e-3 else radius * np.eye(d)
-    B = draw(grid_arrays((d, m)), label="B") + np.eye(d, m)
-    Q = draw(spd_matrices(d, cond=10.0), label="Q")
-    R = draw(spd_matrices(m, cond=10.0), label="R")
+    B = draw(grid_arrays((d, m))) + np.eye(d, m)
+    Q = draw(spd_matrices(d, cond=10.0))
+    R = draw(spd_matrices(m, cond=10.0))
     return A, B, Q, R
 
 

@@ -82,18 +82,18 @@ def _fixed_point_residual(A, B, G, N, t):
 def quadratics(draw, max_cond=100.0):
     """``(A, B, G, s, cond)``: the solvers' problem with the unconstrained
     minimizer at spectral norm ``s``, ``A`` and ``B`` of condition ``<= cond``."""
-    m, r = draw(st.integers(1, 3), label="m"), draw(st.integers(1, 4), label="r")
-    cond = draw(st.sampled_from([1.0, 10.0, max_cond]), label="cond")
-    sa, sb = (10.0 ** draw(st.integers(-2, 1), label=f"log10 ||{x}||") for x in "AB")
-    A = draw(spd_matrices(m, cond=cond, scale=sa), label="A")
-    if draw(st.booleans(), label="B diagonal"):
+    m, r = draw(st.integers(1, 3)), draw(st.integers(1, 4))
+    cond = draw(st.sampled_from([1.0, 10.0, max_cond]))
+    sa, sb = (10.0 ** draw(st.integers(-2, 1)) for x in "AB")
+    A = draw(spd_matrices(m, cond=cond, scale=sa))
+    if draw(st.booleans()):
         B = np.diag(np.linspace(sb / cond, sb, r)[::-1] if r > 1 else [sb])
     else:
-        B = draw(spd_matrices(r, cond=cond, scale=sb), label="B")
-    D = draw(grid_arrays((m, r)), label="direction")
+        B = draw(spd_matrices(r, cond=cond, scale=sb))
+    D = draw(grid_arrays((m, r)))
     if not np.linalg.norm(D) > 1e-3:
         D = np.eye(m, r)
-    s = draw(st.sampled_from([0.5, 1.5, 4.0]), label="||N_unconstrained||")
+    s = draw(st.sampled_from([0.5, 1.5, 4.0]))
     Nu = s * D / np.linalg.norm(D, 2)
     return A, B, A @ Nu @ B, s, cond
 
@@ -197,22 +197,22 @@ def _game(Q, Rv):
 
 @st.composite
 def projection_problems(draw):
-    d, m2 = draw(st.integers(1, 3), label="d"), draw(st.integers(1, 2), label="m2")
-    Q = draw(spd_matrices(d, cond=10.0, scale=2.0), label="Q")
-    Rv = draw(spd_matrices(m2, cond=10.0), label="Rv")
+    d, m2 = draw(st.integers(1, 3)), draw(st.integers(1, 2))
+    Q = draw(spd_matrices(d, cond=10.0, scale=2.0))
+    Rv = draw(spd_matrices(m2, cond=10.0))
     game = _game(Q, Rv)
-    zeta = draw(st.sampled_from([0.25, 0.5, 0.9]), label="zeta/lambda_min(Q)") \
+    zeta = draw(st.sampled_from([0.25, 0.5, 0.9])) \
         * float(np.linalg.eigvalsh(Q)[0])
-    kind = draw(st.sampled_from(["gd", "ng", "gn"]), label="kind")
-    Sigma = draw(spd_matrices(d, cond=10.0), label="Sigma")
-    W = draw(spd_matrices(m2, cond=10.0), label="W")
-    D = draw(grid_arrays((m2, d)), label="direction")
+    kind = draw(st.sampled_from(["gd", "ng", "gn"]))
+    Sigma = draw(spd_matrices(d, cond=10.0))
+    W = draw(spd_matrices(m2, cond=10.0))
+    D = draw(grid_arrays((m2, d)))
     if not np.linalg.norm(D) > 1e-3:
         D = np.ones((m2, d))
     # s times the boundary point of Omega along D
     w, U = np.linalg.eigh(Q - zeta * np.eye(d))
     Rh = np.linalg.cholesky(Rv).T
-    s = draw(st.sampled_from([1.5, 3.0]), label="s")
+    s = draw(st.sampled_from([1.5, 3.0]))
     L_tilde = s * D / np.linalg.norm(Rh @ D @ ((U / np.sqrt(w)) @ U.T), 2)
     kw = dict(kind=kind, Sigma=None if kind == "gd" else Sigma, W=W if kind == "gn" else None)
     return game, zeta, L_tilde, kw
