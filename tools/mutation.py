@@ -134,6 +134,13 @@ EQUIVALENT: dict[str, str] = {
        for i in (11, 23)},
     "lqverify.projections.x__ball_jacobian__mutmut_89": _DISCARDED,
     "lqverify.projections.x__ball_jacobian__mutmut_95": _DISCARDED,
+    "lqverify.projections.x__into_omega__mutmut_33":
+        "at ||N||_2 = 1 exactly the factor is 1/1 = 1.0, and margin(1.0) is the m1 < 0 already "
+        "found: the search goes on from hi = 1.0 either way",
+    "lqverify.projections.x__into_omega__mutmut_68":
+        "the bisection always ends by its break before 60 halvings: its bracket is hi 2^j eps "
+        "(the ladder's last delta, j <= 51, delta < 1) with lo >= hi / 2, i.e. at most "
+        "2^(j+2) <= 2^53 ulps of lo, so adjacent floats are reached within 54 halvings",
 }
 
 
