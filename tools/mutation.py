@@ -134,6 +134,14 @@ EQUIVALENT: dict[str, str] = {
        for i in (11, 23)},
     "lqverify.projections.x__ball_jacobian__mutmut_89": _DISCARDED,
     "lqverify.projections.x__ball_jacobian__mutmut_95": _DISCARDED,
+    "lqverify.projections.x__eigh__mutmut_2": "X is square (a symmetric matrix): shape[0] == shape[1]",
+    "lqverify.projections.x__eigh__mutmut_6":
+        "with subset None the slices w[:None], U[:, :None] are w and U themselves (views of the "
+        "same arrays, the same numbers)",
+    **{f"lqverify.projections.x__eigh__mutmut_{i}":
+       "scipy.linalg.eigh's default driver for a standard problem (b None) is 'evr', the "
+       "driver named: the same LAPACK call"
+       for i in (14, 18)},
     "lqverify.projections.x__into_omega__mutmut_33":
         "at ||N||_2 = 1 exactly the factor is 1/1 = 1.0, and margin(1.0) is the m1 < 0 already "
         "found: the search goes on from hi = 1.0 either way",
