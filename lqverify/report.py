@@ -63,6 +63,7 @@ RESULTS: tuple[tuple[str, str, str], ...] = (
     ("Lemma 2 (exact definiteness)", "lemma:nonconvex_nonconcave", "test_lemma02_exact_definiteness.py"),
     ("Lemma 2 (exact rounding bound)", "lemma:nonconvex_nonconcave", "test_lemma02_exact_rounding.py"),
     ("Lemma 2 (exact helpers)", "lemma:nonconvex_nonconcave", "test_lemma02_exact_helpers.py"),
+    ("Lemma 2 (bound shifts)", "lemma:nonconvex_nonconcave", "test_lemma02_exact_bound_shift.py"),
     ("Lemma 3", "lemma:policy_grad", "test_lemma03_policy_grad.py"),
     ("Lemma 3 (policy evaluation)", "lemma:policy_grad", "test_lemma03_policy_evaluation.py"),
     ("Lemma 4", "lemma:stationary_point", "test_lemma04_stationary_point.py"),

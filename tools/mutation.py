@@ -142,6 +142,10 @@ EQUIVALENT: dict[str, str] = {
        "scipy.linalg.eigh's default driver for a standard problem (b None) is 'evr', the "
        "driver named: the same LAPACK call"
        for i in (14, 18)},
+    "lqverify.certificates.exact.x__bound_test__mutmut_58":
+        "`return` (None) for the `break` at a shift <= 0: the loop is left with margin None "
+        "either way (a margin found breaks the loop first), and then `if margin is None: "
+        "return None`",
     "lqverify.projections.x__into_omega__mutmut_33":
         "at ||N||_2 = 1 exactly the factor is 1/1 = 1.0, and margin(1.0) is the m1 < 0 already "
         "found: the search goes on from hi = 1.0 either way",
