@@ -96,3 +96,35 @@ def test_a_nearly_singular_matrix_takes_the_estimate_over_four(n, k, perm, signs
     assert not _is_lower_bound(M, delta * (1 + fmpq(1, 2 ** 20)))
     record(RESULT, LABEL, "a nearly singular matrix takes the estimate over four", passed=True,
            ratio=float(bound / delta), instance=f"n={n} delta=2^{k}")
+
+
+@given(st.integers(1, 5), st.lists(st.integers(-9, 9), min_size=25, max_size=25),
+       st.integers(-8, 2), st.lists(st.integers(0, 6), min_size=5, max_size=5),
+       st.integers(0, 4))
+def test_the_scaling_is_the_congruence_of_its_docstring(n, entries, offset, spread, zero):
+    """``M_s = T M T = N_s / den`` exactly for ``T = diag(2^e_i)``, with the
+    scaled diagonal in ``[1/4, 32)``; the bound of ``D M D`` (``D = diag(2^k_i)``,
+    diagonals of very different sizes) is still a lower bound; a zero
+    diagonal entry (broken: not positive definite) gives None."""
+    G = fmpq_mat(n, n, entries[: n * n])
+    # diagonal entries 4^k_i apart: both scalings (one exponent, or one per
+    # entry when they differ by more than 2), with exponents of either sign
+    k = [offset - s for s in spread]
+    D = fmpq_mat(n, n, [fmpq(2) ** k[i] if i == j else 0 for i in range(n) for j in range(n)])
+    M = D * (G * G.transpose() + fmpq_mat(n, n, [n if i == j else 0 for i in range(n)
+                                                 for j in range(n)])) * D
+    N_s, ints, den, e = exact._scaled(M)
+    T = fmpq_mat(n, n, [fmpq(2) ** e[i] if i == j else 0 for i in range(n) for j in range(n)])
+    M_s = T * M * T
+    assert [int(x) for x in N_s.entries()] == ints
+    assert fmpq_mat(N_s) / den == M_s
+    assert all(fmpq(1, 4) <= M_s[i, i] < 32 for i in range(n)), (e, M_s)
+    out = exact._bound_test(M)
+    assert out is not None and _is_lower_bound(M, out[0])
+    assert out[0] == _bound_at(M, out[1])
+    # broken: a zero diagonal entry
+    i = zero % n
+    Z = fmpq_mat(n, n, [0 if i in (r, c) else M[r, c] for r in range(n) for c in range(n)])
+    assert exact._scaled(Z) is None and exact._bound_test(Z) is None
+    record(RESULT, LABEL, "the scaling is the congruence of its docstring", passed=True,
+           instance=f"n={n} e={e}")

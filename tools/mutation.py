@@ -146,6 +146,29 @@ EQUIVALENT: dict[str, str] = {
         "`return` (None) for the `break` at a shift <= 0: the loop is left with margin None "
         "either way (a margin found breaks the loop first), and then `if margin is None: "
         "return None`",
+    **{f"lqverify.certificates.exact.x_to_float__mutmut_{i}":
+       "p / d overflows only for |p| > 1.8e308 (d >= 1), so p > 0, p > 1 and p >= 0 give the "
+       "sign alike"
+       for i in (9, 10)},
+    **{f"lqverify.certificates.exact.x__scaled__mutmut_{i}":
+       "at an exponent of exactly 0 both branches leave the numbers alone (N * 1 and den << 0, "
+       "x << 0 and den << 0)"
+       for i in (24, 25, 50, 51)},
+    "lqverify.certificates.exact.x__exact_bound__mutmut_29":
+        "at S = 0 the next test, norm_sq < (S den)^2 = 0, is false for every norm_sq >= 0: None "
+        "either way",
+    **{f"lqverify.certificates.exact.x__exact_bound__mutmut_{i}":
+       "the early exit norm_sq < (S den)^2 is exact r < s; when it fails, the upper bound r' "
+       ">= r >= s of sqrt_upper makes margin = s - r' <= 0, and the later `not margin > 0` "
+       "returns None: the early exit decides nothing of its own, loosened or not"
+       for i in (51, 54)},
+    **{f"lqverify.certificates.exact.x__lambda_min_estimate__mutmut_{i}":
+       "the initial values of y and z are never read: the forward (backward) substitution "
+       "assigns y[i] (z[i]) before any later row reads it"
+       for i in (12, 27)},
+    "lqverify.certificates.exact.x__lambda_min_estimate__mutmut_8":
+        "the initial lam is returned only after zero steps, and its one caller uses the default "
+        "8 (each step assigns lam or returns 0.0)",
     "lqverify.projections.x__into_omega__mutmut_33":
         "at ||N||_2 = 1 exactly the factor is 1/1 = 1.0, and margin(1.0) is the m1 < 0 already "
         "found: the search goes on from hi = 1.0 either way",
