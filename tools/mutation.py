@@ -169,6 +169,14 @@ EQUIVALENT: dict[str, str] = {
     "lqverify.certificates.exact.x__lambda_min_estimate__mutmut_8":
         "the initial lam is returned only after zero steps, and its one caller uses the default "
         "8 (each step assigns lam or returns 0.0)",
+    "lqverify.riccati.stein.xǁSteinSolverǁ_solve__mutmut_19":
+        "numpy's reshape takes any negative size as the one to infer: W.reshape(-2) is "
+        "W.reshape(-1)",
+    "lqverify.riccati.stein.xǁSteinSolverǁ_solve__mutmut_22":
+        "LAPACK getrs' trans = 2 is the conjugate transpose, the transpose (trans = 1) for real "
+        "matrices",
+    "lqverify.riccati.stein.xǁSteinSolverǁ__init____mutmut_52": "scipy.linalg.schur's default output is 'real', the one named",
+    "lqverify.riccati.dare.x__sda_steps__mutmut_2": "A is square (the state matrix): shape[0] == shape[1]",
     "lqverify.projections.x__into_omega__mutmut_33":
         "at ||N||_2 = 1 exactly the factor is 1/1 = 1.0, and margin(1.0) is the m1 < 0 already "
         "found: the search goes on from hi = 1.0 either way",
