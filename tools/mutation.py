@@ -177,6 +177,15 @@ EQUIVALENT: dict[str, str] = {
         "matrices",
     "lqverify.riccati.stein.xǁSteinSolverǁ__init____mutmut_52": "scipy.linalg.schur's default output is 'real', the one named",
     "lqverify.riccati.dare.x__sda_steps__mutmut_2": "A is square (the state matrix): shape[0] == shape[1]",
+    **{f"lqverify.projections.x__spd_inverse__mutmut_{i}":
+       "a shortcut not taken gives the same numbers: LAPACK's inverse of I is I exactly, of a "
+       "1 x 1 matrix the one division 1/x, and symmetrize leaves both as they are (X square "
+       "for shape[1])"
+       for i in (1, 2, 6, 8, 9)},
+    **{f"lqverify.projections.x__gram_norm2__mutmut_{i}":
+       "the Gram matrix is square, so the 1 x 1 shortcut is missed only for a 1 x 1 gram, whose "
+       "eigvalsh (LAPACK syevd sets w = a11 for n = 1) of symmetrize(g) = (g + g)/2 = g is g"
+       for i in (8, 9)},
     "lqverify.projections.x__into_omega__mutmut_33":
         "at ||N||_2 = 1 exactly the factor is 1/1 = 1.0, and margin(1.0) is the m1 < 0 already "
         "found: the search goes on from hi = 1.0 either way",
