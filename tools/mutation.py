@@ -186,6 +186,8 @@ EQUIVALENT: dict[str, str] = {
        "the Gram matrix is square, so the 1 x 1 shortcut is missed only for a 1 x 1 gram, whose "
        "eigvalsh (LAPACK syevd sets w = a11 for n = 1) of symmetrize(g) = (g + g)/2 = g is g"
        for i in (8, 9)},
+    "lqverify.projections.x__dual_newton__mutmut_155":
+        "ndarray.astype(None) is astype(float64), numpy's default dtype: the same array",
     "lqverify.projections.x__into_omega__mutmut_33":
         "at ||N||_2 = 1 exactly the factor is 1/1 = 1.0, and margin(1.0) is the m1 < 0 already "
         "found: the search goes on from hi = 1.0 either way",
