@@ -84,6 +84,7 @@ RESULTS: tuple[tuple[str, str, str], ...] = (
     ("Lemma 8 (paths)", "lemma:proj_prop", "test_lemma08_proj_paths.py"),
     ("Lemma 8 (candidates)", "lemma:proj_prop", "test_lemma08_proj_candidates.py"),
     ("Lemma 8 (multipliers)", "lemma:proj_prop", "test_lemma08_proj_multipliers.py"),
+    ("Lemma 8 (KKT infeasibility)", "lemma:proj_prop", "test_lemma08_kkt_primal.py"),
     ("Lemma 8 (into Omega)", "lemma:proj_prop", "test_lemma08_into_omega.py"),
     ("Lemma 8 (secular Newton)", "lemma:proj_prop", "test_lemma08_secular_newton.py"),
     ("Lemma 8 (polish fallback)", "lemma:proj_prop", "test_lemma08_polish_fallback.py"),
