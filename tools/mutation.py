@@ -313,8 +313,12 @@ def run(suite: str, workdir: Path, children: int, only: list[str] | None = None,
             print("every mutant property_tests/ left has a tests/ verdict")
             return 0
     # (time limits in tests stretched: mutmut's tracing slows every test)
+    # One BLAS thread per mutant: mutmut's time limit is on CPU time, which a
+    # multithreaded BLAS inflates beyond the wall time the stats run measured
+    # (equivalent mutants "timed out" in the tests/ leg with the default).
     env = dict(os.environ, HYPOTHESIS_PROFILE="mutation", LQVERIFY_TEST_TIME_SCALE="10",
-               LQVERIFY_MUTATION_BUDGET=str(budget))
+               LQVERIFY_MUTATION_BUDGET=str(budget), OPENBLAS_NUM_THREADS="1",
+               OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
     mutmut = Path(sys.executable).with_name("mutmut")
     return subprocess.run([str(mutmut), "run", "--max-children", str(children), *names],
                           cwd=proj, env=env).returncode
@@ -398,16 +402,22 @@ def table(workdir: Path, docs: Path, note: str = "") -> None:
         m = _module(key)
         r = rows[(part(key), m)]
         r["mutants"] += 1
-        r[f"p_{s}"] += 1
         t = tests.get(key, "not checked") if s not in caught else s
         both = s if s in caught else t
+        if key in EQUIVALENT:
+            # out of every count but its own; one that a run "caught" (a
+            # timeout: an equivalent mutant cannot fail a test) is listed
+            r["equivalent"] += 1
+            r["eq_caught"] += both in caught
+            if both != "not checked":
+                survivors.append((m, key, s, t))
+            continue
+        r[f"p_{s}"] += 1
         r[f"b_{both}"] += 1
         r["unknown"] += both == "not checked"
-        if key in EQUIVALENT:
-            r["equivalent"] += 1
         # the scores' denominators: decided (run) and not equivalent
-        r["p_den"] += s != "not checked" and key not in EQUIVALENT
-        r["b_den"] += both != "not checked" and key not in EQUIVALENT
+        r["p_den"] += s != "not checked"
+        r["b_den"] += both != "not checked"
         if both not in caught and both != "not checked":  # (not run: counted in the table)
             survivors.append((m, key, s, t))
     cols = ("mutants", "equivalent", "property killed", "property timeout", "property survived",
@@ -431,7 +441,8 @@ def table(workdir: Path, docs: Path, note: str = "") -> None:
         lines = [f"**{title}**", "", "| module | " + " | ".join(cols) + " |",
                  "|---" * (len(cols) + 1) + "|"]
         for m, r in mine + [("**all**", total)]:
-            b_surv = r["mutants"] - r["b_killed"] - r["b_timeout"] - r["unknown"]
+            b_surv = (r["mutants"] - r["equivalent"] - r["b_killed"] - r["b_timeout"]
+                      - r["unknown"])
             vals = (r["mutants"], r["equivalent"], r["p_killed"], r["p_timeout"], r["p_survived"],
                     r["p_no tests"], score(r, "p"), r["b_killed"] + r["b_timeout"], b_surv,
                     score(r, "b"), r["unknown"])
