@@ -403,7 +403,11 @@ def table(workdir: Path, docs: Path, note: str = "") -> None:
         r = rows[(part(key), m)]
         r["mutants"] += 1
         t = tests.get(key, "not checked") if s not in caught else s
-        both = s if s in caught else t
+        # A timeout of the tests/ leg is not counted as caught: equivalent
+        # mutants timed out there (its larger tests against mutmut's 2x limit,
+        # two mutants at a time), so it does not show a changed behaviour.
+        # (The property leg's timeouts were each re-run and are loops.)
+        both = s if s in caught else ("survived" if t == "timeout" else t)
         if key in EQUIVALENT:
             # out of every count but its own; one that a run "caught" (a
             # timeout: an equivalent mutant cannot fail a test) is listed
@@ -474,7 +478,9 @@ def table(workdir: Path, docs: Path, note: str = "") -> None:
                    f"bound): {n_pb} of `property_tests/`, {n_tb} of `tests/`."
                    if n_pb or n_tb else "")
     head = (f"Made by `{cmd}` (`make mutation`).  Score = (killed + timeout) / (mutants run "
-            "that are not equivalent); *both* = killed by `property_tests/` or by `tests/`."
+            "that are not equivalent; equivalent mutants are out of every count); *both* = "
+            "killed by `property_tests/` or by `tests/`, where a timeout of `tests/` counts as "
+            "survived (equivalent mutants timed out there: not a sign of changed behaviour)."
             + budget_note + "\n"
             + (f"\n{note}\n" if note else "")
             + ("\nScores of chosen functions from targeted runs (`run --only`): "
