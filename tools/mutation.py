@@ -314,8 +314,9 @@ def run(suite: str, workdir: Path, children: int, only: list[str] | None = None,
             return 0
     # (time limits in tests stretched: mutmut's tracing slows every test)
     # One BLAS thread per mutant: mutmut's time limit is on CPU time, which a
-    # multithreaded BLAS inflates beyond the wall time the stats run measured
-    # (equivalent mutants "timed out" in the tests/ leg with the default).
+    # multithreaded BLAS inflates beyond the wall time the stats run measured.
+    # (It did not stop equivalent mutants timing out in the tests/ leg, which
+    # is why the table counts a tests/ timeout as survived.)
     env = dict(os.environ, HYPOTHESIS_PROFILE="mutation", LQVERIFY_TEST_TIME_SCALE="10",
                LQVERIFY_MUTATION_BUDGET=str(budget), OPENBLAS_NUM_THREADS="1",
                OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
