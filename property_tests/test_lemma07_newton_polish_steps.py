@@ -14,8 +14,9 @@ steps it took, from a perturbed solution ``P* (1 + s E)``: the ``j``-th
 result is the recurrence ``P_j = newton_step(P_{j-1})`` computed here
 (kept only when its residual is not larger), the stopping rule holds at the
 last step and at no earlier one, and the steps reported are ``j``.  The
-Riccati data are scaled by ``10^6`` too, where the residual's floor is a
-few ulps and the change criterion decides.
+Riccati data are also scaled by ``10^6`` (the rule is relative).  (In these
+draws the polish stops on a residual that no longer falls or reaches
+``eps``; the change criterion has not been seen to decide alone.)
 
 Broken inputs, rejected: a start far from the solution (``s = 10^-2``)
 needs more than one step, and one step short has not met the rule.

@@ -76,10 +76,8 @@ def test_fista_counts_its_iterations(p):
     N0 = np.zeros_like(G)
     N, its, ok = proj._fista(A, B, G, N0, max_iter=proj.POLISH_MAX_ITER)
     assert ok and 1 <= its < proj.POLISH_MAX_ITER
-    for j in sorted({1, max(1, its // 2), its - 1} - {0}):
-        if j >= its:
-            continue
-        N_j, its_j, ok_j = proj._fista(A, B, G, N0, max_iter=j)
+    for j in sorted({1, its // 2, its - 1} & set(range(1, its))):
+        _, its_j, ok_j = proj._fista(A, B, G, N0, max_iter=j)
         assert its_j == j and ok_j is False, (j, its_j, ok_j)
     N_again, its_again, _ = proj._fista(A, B, G, N0, max_iter=its)
     assert its_again == its and np.array_equal(N_again, N)

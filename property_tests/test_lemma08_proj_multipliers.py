@@ -66,9 +66,9 @@ def test_each_candidate_multiplier_is_the_clipped_least_squares_fit(d, m2, seed,
     Lp = project(game, L_tilde, zeta=zeta).L
     L = {"projection": Lp, "half": 0.5 * Lp, "zero": 0.0 * Lp,
          "rank one": 0.5 * np.outer(rng.standard_normal(m2), rng.standard_normal(d))}[which]
-    if which == "rank one":  # scaled into Omega
-        L = L / max(1.0, np.sqrt(max(0.0, proj._gram_norm2(np.linalg.cholesky(Rv).T @ L)))
-                    / np.sqrt(float(np.linalg.eigvalsh(Q)[0] - zeta)) * 1.01)
+    if which == "rank one":  # scaled into Omega: ||Rv^(1/2) L||_2 <= sqrt(lambda_min(Q) - zeta)
+        size = np.linalg.norm(np.linalg.cholesky(Rv).T @ L, 2)
+        L = L / max(1.0, 1.01 * size / np.sqrt(float(np.linalg.eigvalsh(Q)[0] - zeta)))
     prob = proj._problem(game, L_tilde, zeta, np.eye(m2), np.eye(d))
     cands = proj._fit_multipliers(prob, L)
     kmax = min(prob.V1.shape[1], m2)
@@ -77,6 +77,7 @@ def test_each_candidate_multiplier_is_the_clipped_least_squares_fit(d, m2, seed,
     w, X1 = np.linalg.eigh((Cm + Cm.T) / 2)
     R0 = (L - L_tilde)  # M = I, S = I
     scale = float(np.linalg.norm(R0)) * (1.0 + float(np.linalg.norm(L)))
+    clipped = []
     for k in range(1, kmax + 1):
         # the fit is defined by the k-dimensional subspace: a clear gap after it
         assume(k == w.size or w[k] - w[k - 1] > 1e-6 * (1.0 + abs(w).max()))
@@ -91,5 +92,6 @@ def test_each_candidate_multiplier_is_the_clipped_least_squares_fit(d, m2, seed,
         # broken: the fit without its clip, where the clip removes something
         if np.linalg.eigvalsh((G + G.T) / 2)[0] < -1e-6 * max(1.0, np.abs(G).max()):
             assert np.abs(cands[k] - Xk @ G @ Xk.T).max() > tol
+            clipped.append(k)
     record(RESULT, LABEL, "each candidate multiplier is the clipped least-squares fit",
-           passed=True, instance=f"d={d} m2={m2} {which}")
+           passed=True, instance=f"d={d} m2={m2} {which} clipped at k={clipped}")
