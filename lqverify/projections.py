@@ -1214,17 +1214,261 @@ NATURAL_FIRST_ITER = 30
 BARRIER_MAX_ITER = 100
 
 
+class _DualNewton:
+    r"""The dual of the projection in ``N`` for ``p = m > 1`` rows (the
+    comment above), in the eigenbasis ``B = U_B diag(b) U_B^T`` (``Gt = G
+    U_B``, columns ``g_j``): its pieces, each a formula of its own, and the
+    two Newton phases of :func:`_dual_newton`.
+
+    Symmetric ``p x p`` matrices are held in the orthonormal coordinates of
+    ``Bs`` (columns: the vectorized ``E_ii`` and ``(E_ij + E_ji) / sqrt 2``,
+    ``i < j``), so ``||D||_F`` is the 2-norm of its coordinates and a
+    symmetric operator has a symmetric matrix.
+
+    Attributes
+    ----------
+    sol0 : tuple
+        :meth:`minimizer` at ``Gamma = 0``.
+    c0 : float
+        ``1 / ||H(0)||_2`` (``H`` the Hessian of ``phi``, see
+        :meth:`hessian`), or 1 when ``H(0)`` is not negative definite
+        somewhere (``H(0) = 0`` when ``G = 0``): the weight of the gradient
+        in the first natural-map step.
+    """
+
+    def __init__(self, A: np.ndarray, b: np.ndarray, Gt: np.ndarray):
+        self.p = p = A.shape[0]
+        self.b, self.Gt = b, Gt
+        self.eye = np.eye(p)
+        iu, ju, D = _sym_basis(p)
+        self.Bs = D * np.where(iu == ju, 1.0, np.sqrt(0.5))
+        self.ns = iu.size
+        self.a, Ua = np.linalg.eigh(A)
+        self.A_ihalf = (Ua / np.sqrt(self.a)) @ Ua.T
+        self.b_min = float(np.min(b))
+        self.sol0 = self.minimizer(np.zeros((p, p)))
+        c0 = -float(np.linalg.eigvalsh(self.hessian(self.sol0))[0])
+        self.c0 = 1.0 / c0 if np.isfinite(c0) and c0 > 0 else 1.0
+
+    def minimizer(self, Gam):
+        r"""The Lagrangian's minimizer ``n_j = (b_j A + Gamma)^{-1} g_j``
+        as ``(P, inv, N U_B)``: ``A^{-1/2} Gamma A^{-1/2} = V diag(mu)
+        V^T``, ``P = A^{-1/2} V`` (so ``b_j A + Gamma = P^{-T} diag(b_j +
+        mu) P^{-1}``) and ``inv[k, j] = 1 / (b_j + mu_k)``.
+
+        ``None`` unless ``mu_min > -b_min / 2``: every ``b_j A + Gamma`` is
+        then positive definite with a margin of half of ``b_min A`` (the
+        Lagrangian is not convex in ``N`` below ``-b_min``, and near it the
+        solves lose the digits the line searches compare)."""
+        mu, V = np.linalg.eigh(symmetrize(self.A_ihalf @ Gam @ self.A_ihalf))
+        if not mu[0] > -0.5 * self.b_min:
+            return None
+        P = self.A_ihalf @ V
+        inv = 1.0 / (self.b[None, :] + mu[:, None])
+        return P, inv, P @ (inv * (P.T @ self.Gt))
+
+    def hessian(self, sol):
+        r"""The Hessian of ``phi`` at ``sol`` (a :meth:`minimizer`), in the
+        coordinates ``Bs``: ``H[D] = -sum_j (K_j^{-1} D n_j n_j^T + n_j
+        n_j^T D K_j^{-1})`` with ``K_j = b_j A + Gamma``, the derivative of
+        ``grad phi = N N^T - I``."""
+        # sum_j Kinv_j[c, a] n_j[d] n_j[b] = sum_k P[c, k] P[a, k] T_k[d, b],
+        # T_k = sum_j n_j n_j^T / (b_j + mu_k); as the matrix ((c, d), (a, b)).
+        p = self.p
+        P, inv, Nu = sol
+        Tk = (Nu[None, :, :] * inv[:, None, :]) @ Nu.T
+        PP = P[:, None, :] * P[None, :, :]
+        T = (PP.reshape(p * p, p) @ Tk.reshape(p, p * p)).reshape(p, p, p, p)
+        return -2.0 * (self.Bs.T @ T.transpose(0, 2, 1, 3).reshape(p * p, p * p) @ self.Bs)
+
+    def kron_sym(self, X):
+        r"""The matrix of ``D -> X D X`` (``X`` symmetric) in the
+        coordinates ``Bs``: ``Bs^T (X kron X) Bs``."""
+        p = self.p
+        return self.Bs.T @ (X[:, None, :, None] * X[None, :, None, :]).reshape(p * p, p * p) @ self.Bs
+
+    def natural_map(self, Gam, Nu, c):
+        r"""``F = Gamma - proj_PSD(Y)``, ``Y = Gamma + c (N N^T - I)``, with
+        the eigendecomposition ``Y = U diag(lam) U^T``: ``(F, lam, U, Y)``."""
+        Y = symmetrize(Gam + c * (Nu @ Nu.T - self.eye))
+        lam, U = np.linalg.eigh(Y)
+        return Gam - (U * np.maximum(lam, 0.0)) @ U.T, lam, U, Y
+
+    def psd_jacobian(self, lam, U):
+        r"""An element of the B-subdifferential of ``proj_PSD`` at ``Y = U
+        diag(lam) U^T`` in the coordinates ``Bs`` (Daleckii-Krein): ``D ->
+        U (Hd o (U^T D U)) U^T`` with ``Hd[i, k]`` the divided difference
+        ``(h(lam_i) - h(lam_k)) / (lam_i - lam_k)`` of ``h = max(., 0)``,
+        and, for ``|lam_i - lam_k| <= sqrt(eps) max(max |lam|, eps)``, the
+        mean ``(h'(lam_i) + h'(lam_k)) / 2`` with ``h'(l) = [l > 0]`` (0
+        at a zero eigenvalue: the element of the inactive side)."""
+        p = self.p
+        h = np.maximum(lam, 0.0)
+        dh = (lam > 0.0).astype(float)
+        dl = lam[:, None] - lam[None, :]
+        close = np.abs(dl) <= np.sqrt(_EPS) * max(float(np.max(np.abs(lam))), _EPS)
+        Hd = np.where(close, 0.5 * (dh[:, None] + dh[None, :]),
+                      (h[:, None] - h[None, :]) / np.where(close, 1.0, dl))
+        W1 = self.Bs.T @ (U[:, None, :, None] * U[None, :, None, :]).reshape(p * p, p * p)
+        return (W1 * Hd.ravel()) @ W1.T
+
+    def psi(self, Nu, w, mu):
+        r"""The barrier function ``phi(Gamma) + mu log det Gamma`` from the
+        minimizer's ``N U_B`` and the eigenvalues ``w`` of ``Gamma``:
+        ``-<Gt, N U_B> - sum(w) + mu sum(log w)``."""
+        return -float(np.sum(self.Gt.T * Nu.T)) - float(np.sum(w)) + mu * float(np.sum(np.log(w)))
+
+    def natural(self, Gam, sol, n_iter, c=None):
+        r"""Semismooth Newton on the natural map from ``Gam``; returns
+        ``(Gam, sol, iterations, converged)``.
+
+        Step ``it``: the weight ``c_it`` is ``c`` if given, else ``c0`` for
+        the first step and then ``max(c0, ||Gamma||_2)``: with ``c`` much
+        below ``||Gamma||`` an error ``delta`` in ``N N^T - I`` changes
+        ``F`` by ``c delta`` only, hidden under the rounding ``eps
+        ||Gamma||`` of ``Gamma`` itself.  For the same reason the stopping
+        test is made with a weight of at least half of ``||Gamma||_2`` (the
+        natural map recomputed with ``c = ||Gamma||_2`` when ``c_it`` is
+        below that): ``||F||_F <= POLISH_STOP_ULPS eps (||Gamma||_F +
+        ||Y||_F + c sqrt p)``; with the first step's ``1/||H(0)||`` far
+        below it (tiny ``A`` and ``B``, a large multiplier) the test passed
+        at a point with ``||N||_2 = 1.05``.  The first time it holds one
+        more step is taken (near the solution it is quadratic and cheap,
+        and takes ``N`` from a few hundred ulps to rounding); the second
+        time, the point is returned, converged, with ``it - 1`` iterations.
+        The Newton direction solves ``J dG = -F`` with ``J = I - V (I + c_it
+        H)`` (:meth:`psd_jacobian` at ``Y``, :meth:`hessian`); the step
+        ``alpha`` is the first of ``1, 1/2, ...`` (down to
+        ``NEWTON_MIN_STEP``) at which ``Gamma + alpha dG`` has a
+        :meth:`minimizer` and ``||F||`` decreases by the factor ``1 - 1e-4
+        alpha`` (with the same ``c_it``).  No such step, or a singular
+        ``J``: the point so far, converged if the stopping test held
+        once."""
+
+        def stops(F, Y, c_w):
+            scale = float(np.linalg.norm(Gam)) + float(np.linalg.norm(Y)) + c_w * np.sqrt(self.p)
+            return float(np.linalg.norm(F)) <= POLISH_STOP_ULPS * _EPS * scale
+
+        Bs, p = self.Bs, self.p
+        at_tol = False
+        for it in range(1, n_iter + 1):
+            g_norm = _sym_norm2(Gam)
+            c_it = c if c is not None else (self.c0 if it == 1 else max(self.c0, g_norm))
+            F, lam, U, Y = self.natural_map(Gam, sol[2], c_it)
+            rn = float(np.linalg.norm(F))
+            if c_it >= 0.5 * g_norm:
+                done = stops(F, Y, c_it)
+            else:
+                F_w, _, _, Y_w = self.natural_map(Gam, sol[2], g_norm)
+                done = stops(F_w, Y_w, g_norm)
+            if done:
+                if at_tol:
+                    return Gam, sol, it - 1, True
+                at_tol = True
+            J = np.eye(self.ns) - self.psd_jacobian(lam, U) @ (np.eye(self.ns) + c_it * self.hessian(sol))
+            try:
+                dG = symmetrize((Bs @ np.linalg.solve(J, -(Bs.T @ F.ravel()))).reshape(p, p))
+            except np.linalg.LinAlgError:
+                return Gam, sol, it, at_tol
+            alpha, step = 1.0, None
+            while alpha >= NEWTON_MIN_STEP:
+                trial = Gam + alpha * dG
+                sol_t = self.minimizer(trial)
+                if sol_t is not None:
+                    r_t = float(np.linalg.norm(self.natural_map(trial, sol_t[2], c_it)[0]))
+                    if r_t < (1.0 - 1e-4 * alpha) * rn:
+                        step = (trial, sol_t)
+                        break
+                alpha *= 0.5
+            if step is None:
+                return Gam, sol, it, at_tol
+            Gam, sol = step
+        return Gam, sol, n_iter, False
+
+    def barrier_start(self, Gam0):
+        r"""Where the barrier phase starts: ``Gamma_0 + t I`` with ``t =
+        1e-2 ||Gamma_0||_2``, or ``t = 1e-3 median(b) mean(eig A)`` when
+        ``Gamma_0 = 0`` (strictly inside ``Gamma > 0``)."""
+        g_norm = _sym_norm2(Gam0)
+        t = 1e-2 * g_norm if g_norm > 0 else 1e-3 * float(np.median(self.b) * np.mean(self.a))
+        return Gam0 + t * self.eye
+
+    def barrier(self, Gam, sol, *, max_iter=None):
+        r"""The central path of ``psi_mu = phi + mu log det Gamma`` from
+        ``Gam > 0``; returns ``(Gam, sol, mu, iterations)``.
+
+        ``mu`` starts at ``BARRIER_MU0 ||Gamma||_2`` and ends at
+        ``BARRIER_END`` times that.  Step ``it`` (at most ``max_iter``,
+        default ``BARRIER_MAX_ITER``): the gradient ``g = N N^T - I + mu
+        Gamma^{-1}`` and the Newton step ``s = (mu Gamma^{-1} kron
+        Gamma^{-1} - H)^{-1} g`` (:meth:`kron_sym`, :meth:`hessian`), the
+        decrement ``delta = g . s``; the point is centred when ``delta <=
+        mu / 2``, and returned when also ``mu <= mu_end``.  The line search
+        starts at ``alpha = min(1, 0.99 / -l)`` for ``l < 0`` the least
+        eigenvalue of ``Gamma^{-1/2} dG Gamma^{-1/2}`` (0.99 of the step to
+        the boundary of ``Gamma > 0``; ``alpha = 1`` when ``l >= 0``) and
+        halves it (down to ``NEWTON_MIN_STEP ** 2``) until ``Gamma + alpha
+        dG > 0`` has a :meth:`minimizer` and ``psi_mu`` increases by at
+        least ``1e-4 alpha delta`` (Armijo).  After a step from a centred
+        point ``mu`` shrinks by ``BARRIER_SHRINK``.  No step or a singular
+        system: the point so far."""
+        if max_iter is None:
+            max_iter = BARRIER_MAX_ITER
+        Bs, p = self.Bs, self.p
+        mu = BARRIER_MU0 * _sym_norm2(Gam)
+        mu_end = BARRIER_END * mu
+        psi = self.psi(sol[2], np.linalg.eigvalsh(Gam), mu)
+        for it in range(1, max_iter + 1):
+            w, U = np.linalg.eigh(Gam)
+            Gi = (U / w) @ U.T
+            Nu = sol[2]
+            grad = Bs.T @ (Nu @ Nu.T - self.eye + mu * Gi).ravel()
+            try:
+                step = np.linalg.solve(mu * self.kron_sym(Gi) - self.hessian(sol), grad)
+            except np.linalg.LinAlgError:
+                return Gam, sol, mu, it
+            decrement = float(grad @ step)  # the Newton decrement squared of psi
+            centred = decrement <= 0.5 * mu  # ... of the self-concordant psi / mu
+            if centred and mu <= mu_end:
+                return Gam, sol, mu, it
+            dG = symmetrize((Bs @ step).reshape(p, p))
+            # Start the line search at 0.99 of the step to the boundary of
+            # Gamma > 0 (after mu shrinks, the full step would send the
+            # small multipliers of the inactive directions negative).
+            Gh = (U / np.sqrt(w)) @ U.T
+            lo = float(np.linalg.eigvalsh(symmetrize(Gh @ dG @ Gh))[0])
+            alpha, moved = (min(1.0, 0.99 / -lo) if lo < 0 else 1.0), False
+            while alpha >= NEWTON_MIN_STEP ** 2:
+                trial = Gam + alpha * dG
+                w_t = np.linalg.eigvalsh(trial)
+                sol_t = self.minimizer(trial) if w_t[0] > 0 else None
+                if sol_t is not None:
+                    psi_t = self.psi(sol_t[2], w_t, mu)
+                    if psi_t >= psi + 1e-4 * alpha * decrement:
+                        moved = True
+                        break
+                alpha *= 0.5
+            if not moved:
+                return Gam, sol, mu, it
+            Gam, sol, psi = trial, sol_t, psi_t
+            if centred:
+                mu *= BARRIER_SHRINK
+                psi = self.psi(sol[2], w_t, mu)
+        return Gam, sol, mu, max_iter
+
+
 def _dual_newton(A: np.ndarray, B: np.ndarray, G: np.ndarray, *, max_iter: int):
     r"""Maximize the dual of the projection in ``N`` (see the comment above)
     and return the primal point ``N(Gamma)``.
 
     For ``p = 1`` (``m2 = 1`` or ``r = 1``) the constraint is a Euclidean
     ball and the dual is the secular equation of a trust-region step,
-    solved by :func:`_secular_newton`.  For ``p > 1``: semismooth Newton
-    on the natural map from :func:`_dual_start` (at most
+    solved by :func:`_secular_newton`.  For ``p > 1`` (:class:`_DualNewton`):
+    semismooth Newton on the natural map from :func:`_dual_start` (at most
     :data:`NATURAL_FIRST_ITER` steps); if that does not converge, the
-    barrier phase from the same start (at most :data:`BARRIER_MAX_ITER`
-    steps) and Newton on the natural map again (at most ``max_iter``).
+    barrier phase from the same start, moved inside (at most
+    :data:`BARRIER_MAX_ITER` steps), and Newton on the natural map again
+    (at most ``max_iter``, with the weight ``max(c0, ||Gamma||_2)``).
     The generalized Jacobian ``I - V (I + c H)`` (``V`` the Daleckii-Krein
     derivative of the PSD projection, ``H`` the Hessian of ``phi``) is
     nonsingular when ``phi`` is strictly concave, as the primal polish's
@@ -1248,172 +1492,17 @@ def _dual_newton(A: np.ndarray, B: np.ndarray, G: np.ndarray, *, max_iter: int):
     if p == 1:
         n, its, ok = _secular_newton(float(A[0, 0]) * b, Gt[0], max_iter=max_iter)
         return (n @ UB.T)[None, :], its, ok
-    eye = np.eye(p)
-    iu, ju, D = _sym_basis(p)
-    # Orthonormal coordinates of the symmetric matrices (off-diagonal basis
-    # elements scaled by 1/sqrt(2)): ||F||_F is the 2-norm of its
-    # coordinates and symmetric operators have symmetric matrices.
-    Bs = D * np.where(iu == ju, 1.0, np.sqrt(0.5))
-    ns = iu.size
-    a, Ua = np.linalg.eigh(A)
-    A_ihalf = (Ua / np.sqrt(a)) @ Ua.T
-    b_min = float(np.min(b))
-
-    def minimizer(Gam):
-        # (P, 1/(b_j + mu_k), N U); None if some b_j A + Gam is not
-        # positive definite (the Lagrangian is then not convex in N).
-        mu, V = np.linalg.eigh(symmetrize(A_ihalf @ Gam @ A_ihalf))
-        if not mu[0] > -0.5 * b_min:
-            return None
-        P = A_ihalf @ V
-        inv = 1.0 / (b[None, :] + mu[:, None])
-        return P, inv, P @ (inv * (P.T @ Gt))
-
-    def hessian(sol):
-        # sum_j Kinv_j[c, a] n_j[d] n_j[b] = sum_k P[c, k] P[a, k] T_k[d, b],
-        # T_k = sum_j n_j n_j^T / (b_j + mu_k); as the matrix ((c, d), (a, b)).
-        P, inv, Nu = sol
-        Tk = (Nu[None, :, :] * inv[:, None, :]) @ Nu.T
-        PP = P[:, None, :] * P[None, :, :]
-        T = (PP.reshape(p * p, p) @ Tk.reshape(p, p * p)).reshape(p, p, p, p)
-        return -2.0 * (Bs.T @ T.transpose(0, 2, 1, 3).reshape(p * p, p * p) @ Bs)
-
-    def kron_sym(X):
-        # The matrix of D -> X D X (X symmetric) on the symmetric D, in the
-        # coordinates Bs: Bs^T (X kron X) Bs.
-        return Bs.T @ (X[:, None, :, None] * X[None, :, None, :]).reshape(p * p, p * p) @ Bs
-
-    def natural_map(Gam, Nu, c):
-        Y = symmetrize(Gam + c * (Nu @ Nu.T - eye))
-        lam, U = np.linalg.eigh(Y)
-        return Gam - (U * np.maximum(lam, 0.0)) @ U.T, lam, U, Y
-
-    def psd_jacobian(lam, U):
-        # Daleckii-Krein for h = max(., 0): U (Hd o (U^T D U)) U^T, Hd the
-        # first divided differences of h (h' = 0 at a zero eigenvalue: the
-        # element of the B-subdifferential of the inactive side).
-        h = np.maximum(lam, 0.0)
-        dh = (lam > 0.0).astype(float)
-        dl = lam[:, None] - lam[None, :]
-        close = np.abs(dl) <= np.sqrt(_EPS) * max(float(np.max(np.abs(lam))), _EPS)
-        Hd = np.where(close, 0.5 * (dh[:, None] + dh[None, :]),
-                      (h[:, None] - h[None, :]) / np.where(close, 1.0, dl))
-        W1 = Bs.T @ (U[:, None, :, None] * U[None, :, None, :]).reshape(p * p, p * p)
-        return (W1 * Hd.ravel()) @ W1.T
-
-    def natural(Gam, sol, n_iter, c=None):
-        """Semismooth Newton on the natural map from Gam; returns
-        (Gam, sol, iterations, converged).  Its weight c of the gradient
-        is, unless given, 1/||H(0)|| for the first step and then the size
-        of the multiplier: with c much below ||Gamma|| an error delta in
-        N N^T - I changes F by c delta only, hidden under the rounding
-        eps ||Gamma|| of Gamma itself.  For the same reason the stopping
-        test is made with a weight of at least half of ||Gamma||: with
-        the first step's 1/||H(0)|| far below it (tiny A and B, a large
-        multiplier) the test passed at a point with ||N||_2 = 1.05."""
-
-        def stops(F, Y, c_w):
-            scale = float(np.linalg.norm(Gam)) + float(np.linalg.norm(Y)) + c_w * np.sqrt(p)
-            return float(np.linalg.norm(F)) <= POLISH_STOP_ULPS * _EPS * scale
-
-        at_tol = False
-        for it in range(1, n_iter + 1):
-            g_norm = _sym_norm2(Gam)
-            c_it = c if c is not None else (c0 if it == 1 else max(c0, g_norm))
-            F, lam, U, Y = natural_map(Gam, sol[2], c_it)
-            rn = float(np.linalg.norm(F))
-            if c_it >= 0.5 * g_norm:
-                done = stops(F, Y, c_it)
-            else:
-                F_w, _, _, Y_w = natural_map(Gam, sol[2], g_norm)
-                done = stops(F_w, Y_w, g_norm)
-            if done:
-                if at_tol:
-                    return Gam, sol, it - 1, True
-                # One more step: near the solution it is quadratic and
-                # cheap, and takes N from a few hundred ulps to rounding.
-                at_tol = True
-            J = np.eye(ns) - psd_jacobian(lam, U) @ (np.eye(ns) + c_it * hessian(sol))
-            try:
-                dG = symmetrize((Bs @ np.linalg.solve(J, -(Bs.T @ F.ravel()))).reshape(p, p))
-            except np.linalg.LinAlgError:
-                return Gam, sol, it, at_tol
-            alpha, step = 1.0, None
-            while alpha >= NEWTON_MIN_STEP:
-                trial = Gam + alpha * dG
-                sol_t = minimizer(trial)
-                if sol_t is not None:
-                    r_t = float(np.linalg.norm(natural_map(trial, sol_t[2], c_it)[0]))
-                    if r_t < (1.0 - 1e-4 * alpha) * rn:
-                        step = (trial, sol_t)
-                        break
-                alpha *= 0.5
-            if step is None:
-                return Gam, sol, it, at_tol
-            Gam, sol = step
-        return Gam, sol, n_iter, False
-
-    def barrier(Gam, sol):
-        """The central path from Gam > 0; returns (Gam, sol, iterations)."""
-        mu = BARRIER_MU0 * _sym_norm2(Gam)
-        mu_end = BARRIER_END * mu
-        w = np.linalg.eigvalsh(Gam)
-        psi = -float(np.sum(Gt.T * sol[2].T)) - float(np.sum(w)) + mu * float(np.sum(np.log(w)))
-        for it in range(1, BARRIER_MAX_ITER + 1):
-            w, U = np.linalg.eigh(Gam)
-            Gi = (U / w) @ U.T
-            Nu = sol[2]
-            grad = Bs.T @ (Nu @ Nu.T - eye + mu * Gi).ravel()
-            try:
-                step = np.linalg.solve(mu * kron_sym(Gi) - hessian(sol), grad)
-            except np.linalg.LinAlgError:
-                return Gam, sol, it
-            decrement = float(grad @ step)  # the Newton decrement squared of psi
-            centred = decrement <= 0.5 * mu  # ... of the self-concordant psi / mu
-            if centred and mu <= mu_end:
-                return Gam, sol, it
-            dG = symmetrize((Bs @ step).reshape(p, p))
-            # Start the line search at 0.99 of the step to the boundary of
-            # Gamma > 0 (after mu shrinks, the full step would send the
-            # small multipliers of the inactive directions negative).
-            Gh = (U / np.sqrt(w)) @ U.T
-            lo = float(np.linalg.eigvalsh(symmetrize(Gh @ dG @ Gh))[0])
-            alpha, moved = (min(1.0, 0.99 / -lo) if lo < 0 else 1.0), False
-            while alpha >= NEWTON_MIN_STEP ** 2:
-                trial = Gam + alpha * dG
-                w_t = np.linalg.eigvalsh(trial)
-                sol_t = minimizer(trial) if w_t[0] > 0 else None
-                if sol_t is not None:
-                    psi_t = (-float(np.sum(Gt.T * sol_t[2].T)) - float(np.sum(w_t))
-                             + mu * float(np.sum(np.log(w_t))))
-                    if psi_t >= psi + 1e-4 * alpha * decrement:
-                        moved = True
-                        break
-                alpha *= 0.5
-            if not moved:
-                return Gam, sol, it
-            Gam, sol, psi = trial, sol_t, psi_t
-            if centred:
-                mu *= BARRIER_SHRINK
-                psi = (-float(np.sum(Gt.T * sol[2].T)) - float(np.sum(w_t))
-                       + mu * float(np.sum(np.log(w_t))))
-        return Gam, sol, BARRIER_MAX_ITER
-
-    sol = minimizer(np.zeros((p, p)))
-    c0 = -float(np.linalg.eigvalsh(hessian(sol))[0])
-    c0 = 1.0 / c0 if np.isfinite(c0) and c0 > 0 else 1.0
-    Gam0 = _dual_start(A, b, Gt, sol[2])
-    sol0 = minimizer(Gam0)
+    dual = _DualNewton(A, b, Gt)
+    Gam0 = _dual_start(A, b, Gt, dual.sol0[2])
     # Newton on the natural map from the start converges in about ten steps
     # on well-conditioned metrics; when it does not, the barrier phase
     # brings Gamma close enough for it to converge.
-    Gam, sol, its, ok = natural(Gam0, sol0, NATURAL_FIRST_ITER)
+    Gam, sol, its, ok = dual.natural(Gam0, dual.minimizer(Gam0), NATURAL_FIRST_ITER)
     if ok:
         return sol[2] @ UB.T, its, True
-    g_norm = _sym_norm2(Gam0)
-    Gam = Gam0 + (1e-2 * g_norm if g_norm > 0 else 1e-3 * float(np.median(b) * np.mean(a))) * eye
-    Gam, sol, its_b = barrier(Gam, minimizer(Gam))
-    Gam, sol, its_n, ok = natural(Gam, sol, max_iter, c=max(c0, _sym_norm2(Gam)))
+    Gam = dual.barrier_start(Gam0)
+    Gam, sol, _, its_b = dual.barrier(Gam, dual.minimizer(Gam))
+    Gam, sol, its_n, ok = dual.natural(Gam, sol, max_iter, c=max(dual.c0, _sym_norm2(Gam)))
     return sol[2] @ UB.T, its + its_b + its_n, ok
 
 
