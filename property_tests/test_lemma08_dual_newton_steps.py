@@ -528,3 +528,97 @@ def test_newton_on_the_natural_map_is_its_recurrence_step_by_step(q, start):
         assert float(np.linalg.norm(F)) <= 1e3 * EPS * (1.0 + float(np.linalg.norm(Gam)))
     record(RESULT, LABEL, "Newton on the natural map is its recurrence, step by step", passed=True,
            instance=f"p={p} {start} {its} steps, {n} compared, {backtracked} cut, converged={ok}")
+
+
+# ---------------------------------------------------------------- the start and the whole
+
+def _start_by_docstring(A, b, Gt, N0, tol=1e-3):
+    """Gamma_0 of _dual_start's docstring: per direction u_i of N0 N0^T
+    outside the ball, Newton on its own secular equation from 0, all
+    directions stopped together at the first step with |step| <= 1e-3
+    gamma_i in every one (at most 30 steps)."""
+    s2, U0 = np.linalg.eigh(N0 @ N0.T)
+    gam = np.zeros(s2.size)
+    out = np.flatnonzero(s2 > 1.0)
+    for _ in range(30):
+        steps = []
+        for i in out:
+            k = (U0[:, i] @ A @ U0[:, i]) * b
+            n = (U0[:, i] @ Gt) / (k + gam[i])
+            nn = float(np.sqrt(n @ n))
+            steps.append(nn * nn * (nn - 1.0) / float(n @ (n / (k + gam[i]))))
+        gam[out] += steps
+        if all(abs(s) <= tol * gam[i] for s, i in zip(steps, out)):
+            break
+    return (U0 * gam) @ U0.T
+
+
+@given(duals(p_max=4, r_max=5))
+def test_the_dual_start_is_its_docstrings_secular_roots(q):
+    A, b, Gt = q
+    dual = proj._DualNewton(A, b, Gt)
+    N0 = dual.sol0[2]
+    G0 = proj._dual_start(A, b, Gt, N0)
+    want = _start_by_docstring(A, b, Gt, N0)
+    assert _close(G0, want, 1e-10), (G0, want)
+    # each direction outside is (to 1e-3) on its sphere; inside: gamma = 0
+    s2, U0 = np.linalg.eigh(N0 @ N0.T)
+    for i in range(s2.size):
+        gi = float(U0[:, i] @ G0 @ U0[:, i])
+        if s2[i] <= 1.0:
+            assert abs(gi) <= 1e-12 * max(float(np.linalg.norm(G0, 2)), 1e-300)
+        else:
+            k = (U0[:, i] @ A @ U0[:, i]) * b
+            n = (U0[:, i] @ Gt) / (k + gi)
+            assert gi > 0 and abs(float(np.sqrt(n @ n)) - 1.0) <= 2e-3
+    # broken: the roots to rounding (no early stop: 30 steps) are another
+    # point wherever the stop at 1e-3 came first, and the check rejects them
+    tight = _start_by_docstring(A, b, Gt, N0, tol=0.0)
+    early = not _close(tight, want, 1e-10)
+    if early:
+        assert not _close(G0, tight, 1e-10)
+    record(RESULT, LABEL, "the dual start is its secular roots", passed=True,
+           instance=f"p={A.shape[0]} outside={int(np.sum(s2 > 1.0))} stopped early={early}")
+
+
+@given(duals(p_max=3, r_max=4), st.booleans(), st.booleans())
+def test_the_dual_newton_composes_its_phases(q, diagonal, forced):
+    """_dual_newton = Newton on the natural map from the dual start; if it
+    does not converge, the barrier phase from barrier_start and Newton
+    again with the weight max(c0, ||Gamma||_2); iterations added.  A
+    diagonal B (the "gd" metric) is used as its own eigenbasis (no
+    eigendecomposition); another B is diagonalized once."""
+    A, b, Gt = q
+    p, r = Gt.shape
+    rng = np.random.default_rng(int(1e6 * b[0]) % 2**32)
+    UB = np.eye(r) if diagonal else np.linalg.qr(rng.standard_normal((r, r)))[0]
+    B = (UB * b) @ UB.T
+    if not diagonal:
+        B = 0.5 * (B + B.T)
+        b, UB = proj._eigh(B)
+    G = Gt @ UB.T
+    calls = []
+    real_eigh = proj._eigh
+    with mock.patch.object(proj, "_eigh", side_effect=lambda *a, **k: calls.append(1) or real_eigh(*a, **k)), \
+            mock.patch.object(proj, "NATURAL_FIRST_ITER", 0 if forced else proj.NATURAL_FIRST_ITER):
+        N, its, ok = proj._dual_newton(A, B, G, max_iter=proj.NEWTON_MAX_ITER)
+        assert len(calls) == (0 if diagonal else 1)
+        Gt_ = G @ UB
+        dual = proj._DualNewton(A, b, Gt_)
+        G0 = proj._dual_start(A, b, Gt_, dual.sol0[2])
+        Gam, sol, its1, ok1 = dual.natural(G0, dual.minimizer(G0), proj.NATURAL_FIRST_ITER)
+        if ok1:
+            want, its_w, ok_w = sol[2] @ UB.T, its1, True
+        else:
+            Gb = dual.barrier_start(G0)
+            Gb, solb, _, its_b = dual.barrier(Gb, dual.minimizer(Gb))
+            Gn, soln, its_n, ok_n = dual.natural(Gb, solb, proj.NEWTON_MAX_ITER,
+                                                 c=max(dual.c0, proj._sym_norm2(Gb)))
+            want, its_w, ok_w = soln[2] @ UB.T, its1 + its_b + its_n, ok_n
+    assert np.array_equal(N, want) and (its, ok) == (its_w, ok_w)
+    # the transpose: more rows than columns is the same problem transposed
+    if p < r:
+        NT, itsT, okT = proj._dual_newton(B, A, G.T, max_iter=proj.NEWTON_MAX_ITER)
+        assert _close(NT.T, N, 1e-8) and okT == ok
+    record(RESULT, LABEL, "the dual Newton composes its phases", passed=True,
+           instance=f"p={p} r={r} diagonal={diagonal} barrier={not ok1}")
