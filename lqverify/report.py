@@ -78,6 +78,7 @@ RESULTS: tuple[tuple[str, str, str], ...] = (
     ("Lemma 7 (DARE decisions)", "lemma:optim_of_KL", "test_lemma07_dare_decisions.py"),
     ("Lemma 7 (inner-bound twins)", "lemma:optim_of_KL", "test_lemma07_inner_bound_twins.py"),
     ("Lemma 7 (Newton polish)", "lemma:optim_of_KL", "test_lemma07_newton_polish_steps.py"),
+    ("Lemma 7 (DARE steps)", "lemma:optim_of_KL", "test_lemma07_dare_steps.py"),
     ("Lemma 8", "lemma:proj_prop", "test_lemma08_proj_prop.py"),
     ("Lemma 8 (solvers)", "lemma:proj_prop", "test_lemma08_proj_solvers.py"),
     ("Lemma 8 (numerics)", "lemma:proj_prop", "test_lemma08_proj_numerics.py"),

@@ -2,7 +2,8 @@
 problem, input conversion, the options a wrapper forwards, and the strict
 inequalities the code decides, constructed exactly at the boundary where
 floating point allows it (game.py, policy.py, validation.py,
-riccati/best_response.py, algorithms/_steps.py)."""
+riccati/best_response.py, algorithms/_steps.py; the doubling's are in
+test_riccati_contracts.py)."""
 
 from fractions import Fraction
 
@@ -222,64 +223,3 @@ def test_gauss_newton_preconditioner_definiteness_does_not_depend_on_its_scale(s
         np.testing.assert_array_equal(d, 2.0 * np.linalg.solve(W, ev.F))
     with pytest.raises(NotStabilizingError, match="preconditioner of player 2 is not positive"):
         L_direction(g, ev, "gn", W=-W)
-
-
-# -- riccati.dare: the doubling's non-finite check ---------------------------
-
-def test_doubling_reports_the_step_of_an_overflowing_iterate():
-    # Scalar data, G = B R^{-1} B^T = 1e-300, H_0 = Q = 1e-250: at step 1,
-    # I + G H = 1, so H_1 = H_0 + A^T H_0 A = 1e150 (finite) while
-    # A_1 = A^2 = 1e400 overflows: doubling must stop there and say so.
-    from lqverify.errors import NoStabilizingSolutionError
-    from lqverify.riccati.dare import solve_dare
-
-    A, B, Q, R = (np.array([[x]]) for x in (1e200, 1e-150, 1e-250, 1.0))
-    with pytest.raises(NoStabilizingSolutionError,
-                       match=r"^doubling failed: non-finite iterate at doubling step 1$"):
-        solve_dare(A, B, Q, R, method="sda")
-
-
-# -- riccati.dare: the doubling's stopping rule at equality ------------------
-#
-# Doubling stops at the first step k at which the relative change
-# ||H_k - H_{k-1}||_F / ||H_k||_F, or its prediction for the next step,
-# change * (||A_k||_F / ||A_{k-1}||_F)^2, is at most SDA_TOL.  With B = 0
-# (G = 0) step 1 is H_1 = Q + A^T Q A, A_1 = A^2: the data below put one of
-# the two quantities exactly at SDA_TOL and the other above it, so doubling
-# must stop at step 1 (max_newton=0: ``iterations`` counts doubling steps).
-
-def _fro(M):
-    return float(np.sqrt(np.sum(M * M)))
-
-
-def _first_doubling_step(A, Q):
-    dH = A.T @ (Q @ A)
-    change = _fro(dH) / _fro(Q + dH)
-    ratio = _fro(A @ A) / _fro(A)
-    return change, change * ratio * ratio
-
-
-@pytest.mark.parametrize("case", ["change at tol", "prediction at tol"])
-def test_doubling_stops_when_a_stopping_quantity_equals_the_tolerance(case):
-    from lqverify.riccati.dare import SDA_TOL, solve_dare
-
-    if case == "change at tol":
-        # mu^2 rounds to 2^-50 (1 + 2^-50), so change = 2^-50 = SDA_TOL
-        # exactly; the non-normal block [[3/4, 4], [0, 3/4]] (unseen by Q)
-        # makes ||A^2||_F > ||A||_F, so the prediction is above SDA_TOL.
-        mu = 2.0 ** -25 * (1.0 + 2.0 ** -51)
-        A = np.zeros((3, 3))
-        A[0, 0], A[1:, 1:] = mu, [[0.75, 4.0], [0.0, 0.75]]
-        Q = np.diag([1.0, 0.0, 0.0])
-    else:
-        # change = 2^-48 > SDA_TOL; lambda = 1/2 + 2^-48 puts
-        # change * ratio^2 at SDA_TOL exactly.
-        mu = 2.0 ** -24 * (1.0 + 2.0 ** -49)
-        A = np.diag([mu, 0.5 * (1.0 + 32 * 2.0 ** -52)])
-        Q = np.diag([1.0, 0.0])
-    change, predicted = _first_doubling_step(A, Q)
-    at, other = (change, predicted) if case == "change at tol" else (predicted, change)
-    assert at == SDA_TOL and other > SDA_TOL  # precondition: exactly at the boundary
-    B = np.zeros((A.shape[0], 1))
-    sol = solve_dare(A, B, Q, np.eye(1), method="sda", max_newton=0)
-    assert sol.method == "sda" and sol.iterations == 1

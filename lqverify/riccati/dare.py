@@ -78,9 +78,10 @@ NON_SOLUTION_RESIDUAL = 1e-8
 #: at the rate rho(A_cl)^(2^k): rho = 1 - 1e-6 needs about 25 steps; 60
 #: only fail near-unit-circle spectra, which QZ then judges.
 SDA_MAX_ITER = 60
-#: Doubling stops when the relative change of H_k is below this.
+#: Doubling stops when the relative change of H_k (or its prediction for
+#: the next step) is at most this.
 SDA_TOL = 4.0 * float(np.finfo(float).eps)
-#: Newton stops when the relative change of P falls below this.
+#: Newton stops when the relative change of P is at most this.
 NEWTON_STOP = 8.0 * float(np.finfo(float).eps)
 
 _EPS = float(np.finfo(float).eps)
@@ -253,8 +254,8 @@ def newton_polish(A, B, Q, R, P0, *, max_iter: int, residual: float | None = Non
 
     The steps (:func:`newton_step`) stop at the first that raises the
     residual (it is not kept), is undefined (a singular ``R + B^T P B``, an unstable
-    ``A - B F``, non-finite entries), changes ``P`` by less than
-    ``NEWTON_STOP`` relatively, or reaches a residual of machine epsilon.
+    ``A - B F``, non-finite entries), changes ``P`` by at most
+    ``NEWTON_STOP`` relatively, or reaches a residual of at most machine epsilon.
 
     Parameters
     ----------
