@@ -156,7 +156,9 @@ def dare_gains(A: np.ndarray, B: np.ndarray, R: np.ndarray, P: np.ndarray) -> np
     return np.linalg.solve(R + B.T @ PB, PB.T @ A)
 
 
-def _residual_terms(A, B, Q, R, P):
+def _residual_terms(A, B, R, P):
+    # A^T P A, the correction A^T P B (R + B^T P B)^{-1} B^T P A and the gain
+    # (Q enters the residual outside: A^T P A - corr + Q - P).
     PB = P @ B
     H = R + B.T @ PB
     BPA = PB.T @ A
@@ -198,7 +200,7 @@ def dare_residual(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
     numpy.linalg.LinAlgError
         ``R + B^T P B`` is singular.
     """
-    AtPA, corr, _ = _residual_terms(A, B, Q, R, P)
+    AtPA, corr, _ = _residual_terms(A, B, R, P)
     return relative_residual(AtPA + Q - corr - P, AtPA, Q, corr, P)
 
 
@@ -438,7 +440,7 @@ def solve_dare(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, *,
         P = _qz(A, B, Q, R)
         used = "qz"
     try:
-        AtPA, corr, F = _residual_terms(A, B, Q, R, P)
+        AtPA, corr, F = _residual_terms(A, B, R, P)
     except np.linalg.LinAlgError:
         raise NoStabilizingSolutionError(
             "R + B^T P B is singular at the computed solution: the gains are not defined"
