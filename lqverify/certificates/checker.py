@@ -769,9 +769,11 @@ def verify(cert: Any, *, method: str = "auto", limits: CheckerLimits | None = No
 
     Parameters
     ----------
-    cert : dict, str, bytes, os.PathLike or Certified
-        The certificate object, its JSON text, a path to the file, or a
-        producer's result (its ``certificate`` is verified afresh).
+    cert : dict, str, bytes, os.PathLike, Certificate or Certified
+        The certificate object, its JSON text, a path to the file, a
+        parsed :class:`~lqverify.certificates.format.Certificate` (the
+        same report as its JSON object), or a producer's result (its
+        ``certificate`` is verified afresh).
     method : {"auto", "bound", "ldl"}, default "auto"
         (Keyword-only.)  How the definiteness tests are decided
         (:func:`~lqverify.certificates.exact.definiteness`): ``"auto"``

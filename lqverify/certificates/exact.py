@@ -222,8 +222,8 @@ def to_float(q: "fmpq | Fraction | int") -> float:
 
 
 def sqrt_upper(q: "fmpq | Fraction | int") -> float:
-    """A float ``x`` with ``x >= sqrt(q)`` exactly, at most one ulp above
-    the correctly rounded square root.
+    """The smallest float ``x`` with ``x >= sqrt(q)`` exactly (the square
+    root rounded up; so at most one ulp above the correctly rounded root).
 
     Proved, not estimated: an integer square root gives a dyadic ``u =
     s / 2^k >= sqrt(q)`` (``s = isqrt(floor(q 4^k)) + 1``, so ``s^2 >= q 4^k``; an exact root is
