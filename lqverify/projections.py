@@ -629,6 +629,12 @@ def kkt_residual(
     divided by ``||Q||_2 + ||L^T Rv L||_2 + zeta``; and
     ``max(0, -lambda_min(Lam)) / ||Lam||_2``.
 
+    When ``Q - zeta I`` has a kernel (``zeta = lambda_min(Q)``; its
+    eigenvectors ``V0``, the rest ``V1``), ``Omega`` also asks ``L V0 = 0``,
+    whose multiplier absorbs stationarity along ``V0``: stationarity is
+    measured on the columns ``V1`` only (each term times ``V1``), and the
+    infeasibility is at least ``||L V0||_F / ||L||_F``.
+
     Parameters
     ----------
     game : ZeroSumLQGame

@@ -95,6 +95,7 @@ RESULTS: tuple[tuple[str, str, str], ...] = (
     ("Lemma 8 (dual Newton steps)", "lemma:proj_prop", "test_lemma08_dual_newton_steps.py"),
     ("Lemma 8 (polish recurrences)", "lemma:proj_prop", "test_lemma08_polish_recurrences.py"),
     ("Lemma 8 (ball Jacobian)", "lemma:proj_prop", "test_lemma08_ball_jacobian.py"),
+    ("Lemma 8 (projection helpers)", "lemma:proj_prop", "test_lemma08_proj_helpers.py"),
     ("Lemma 9", "lemma:conti_PLs", "test_lemma09_conti_PLs.py"),
     ("Lemma 10", "lemma:conti_Sigma", "test_lemma10_conti_Sigma.py"),
     ("Lemma 11", "lemma:bound_P_L_Sigma_L", "test_lemma11_bound_P_L_Sigma_L.py"),
