@@ -64,6 +64,9 @@ _ASFLOAT = ("the constructor converts every matrix with np.array(..., dtype=floa
             "(game._as_matrix), so the game of a real system is the same")
 _DISCARDED = ("np.where(close, ...) discards the divided difference wherever `close` holds, and "
               "only there is the denominator changed")
+_FITMAX = ("the line runs only for 2 <= k <= m2 = Y.shape[0] (k = 1 takes the `continue`; "
+           "Y = Rv L X_k has m2 rows), where k (k + 1) / 2 <= m2 k, and so is each mutated "
+           "second argument: max(...) is m2 k either way")
 EQUIVALENT: dict[str, str] = {
     "lqverify.game.xǁZeroSumLQGameǁfrom_statespace__mutmut_23":
         _DT + "`dt is False and dt == 0` is dt is False, already the first clause's case",
@@ -195,6 +198,94 @@ EQUIVALENT: dict[str, str] = {
         "the bisection always ends by its break before 60 halvings: its bracket is hi 2^j eps "
         "(the ladder's last delta, j <= 51, delta < 1) with lo >= hi / 2, i.e. at most "
         "2^(j+2) <= 2^53 ulps of lo, so adjacent floats are reached within 54 halvings",
+    "lqverify.game.x__as_matrix__mutmut_42":
+        "numpy treats any negative reshape dimension as the unknown one, so reshape(-2, 1) is "
+        "reshape(-1, 1) for every size",
+    "lqverify.game.x_validate_game__mutmut_49":
+        "_as_matrix reads `name` only in its error messages and in the 1-D branch of B and C; "
+        "np.eye(d) is a 2-D float array that raises no error, so the name is never read",
+    "lqverify.policy.x__stable_solver__mutmut_9":
+        "abs(rho - 1.0) == _BOUNDARY never holds: for rho in [0.5, 2) rho - 1.0 is exact and a "
+        "multiple of 2^-53, and fl(1e-8) * 2^53 is not an integer; elsewhere |rho - 1| >= 0.5 "
+        "(NaN fails both)",
+    "lqverify.policy.x__stable_solver__mutmut_12":
+        "_require_stable reads A_cl only when rho is None, and rho is a float on every path of "
+        "_stable_solver",
+    "lqverify.validation.x__definiteness_floor__mutmut_7":
+        "eigvalsh returns ascending eigenvalues, so max(-eig[0], eig[-1]) >= 0 and the trailing "
+        "0.0 (kept only when first maximal) never changes the maximum, -0.0 included, for the "
+        "finite matrices every caller passes",
+    "lqverify.riccati.stein.xǁSteinSolverǁ__init____mutmut_50":
+        "scipy.linalg.schur only tests `if check_finite:`, and None and False are both falsy",
+    "lqverify.riccati.stein.xǁSteinSolverǁ_solve__mutmut_4":
+        "the only caller, _refined, passes the result through symmetrize, where (1, 0) + (0, 1) "
+        "broadcasts to the (0, 0) zeros of the original; at n = 0 no refinement runs "
+        "(relative_residual of empty terms is 0)",
+    "lqverify.riccati.stein.xǁSteinSolverǁ_solve__mutmut_5":
+        "the only caller, _refined, passes the result through symmetrize, where (0, 1) + (1, 0) "
+        "broadcasts to the (0, 0) zeros of the original; at n = 0 no refinement runs "
+        "(relative_residual of empty terms is 0)",
+    "lqverify.projections.x__into_ball__mutmut_20":
+        "at ||N||_2 = 1 exactly the mutant returns N / 1.0, which is N entry for entry (a copy, "
+        "equal bit for bit)",
+    "lqverify.projections.x__ball__mutmut_4":
+        "numpy.linalg.svd only tests `if full_matrices:`, and None and False are both falsy",
+    "lqverify.projections.x__into_ball__mutmut_12":
+        "numpy.linalg.svd only tests `if compute_uv:`, and None and False are both falsy",
+    "lqverify.projections.x__ball__mutmut_21":
+        "at tau == 0, clipped[s >= 1.0] = 1.0 rewrites entries np.minimum(s, 1.0) already set to "
+        "1 (NaN fails >= both ways; tau < 0 skips the branch both ways)",
+    "lqverify.projections.x__newton__mutmut_69":
+        "at tau == 0.0 the mutant recomputes residual(N, 0.0)[2] from the same N that produced R,"
+        " deterministically: the same array bit for bit",
+    "lqverify.projections.x__newton__mutmut_72":
+        "tau is min(ACTIVE_FACTOR * rn, ACTIVE_TAU_MAX) <= 0.01 or 0.0, never 1.0, so the mutant "
+        "always recomputes R_tau, which is mutant 69 (the same array)",
+    "lqverify.certificates.exact.x__ldl_scan__mutmut_22":
+        "at pivot == min_pivot the mutant rebinds min_pivot to an equal fmpq (flint compares by "
+        "value), so the margin returned is the same rational",
+    "lqverify.certificates.exact.x__ldl_scan__mutmut_61":
+        "the extra j < i iterations only write entries below the diagonal of row i, which "
+        "_ldl_scan never reads (it reads rk[k], rk[j] for j > k, rk[i] for i > k and ai[j] for j "
+        ">= i), and // by prev >= 1 cannot raise",
+    "lqverify.certificates.exact.x__ldl_scan__mutmut_68":
+        "the extra j < i iterations only write entries below the diagonal of row i, which "
+        "_ldl_scan never reads (it reads rk[k], rk[j] for j > k, rk[i] for i > k and ai[j] for j "
+        ">= i), and // by prev >= 1 cannot raise",
+    "lqverify.certificates.exact.x__ldl_scan__mutmut_64":
+        "the entries are fmpz (N.tolist() of an fmpz_mat), and flint's fmpz / fmpz is exact "
+        "division returning an fmpz; every division here is exact (Sylvester's identity, as the "
+        "docstring states), so / and // agree",
+    "lqverify.certificates.exact.x__ldl_scan__mutmut_71":
+        "the entries are fmpz (N.tolist() of an fmpz_mat), and flint's fmpz / fmpz is exact "
+        "division returning an fmpz; every division here is exact (Sylvester's identity, as the "
+        "docstring states), so / and // agree",
+    "lqverify.certificates.exact.x__bound_test__mutmut_56":
+        "the only shifts with `shift > 0` false and `shift >= 0` true are +-0.0, where the "
+        "mutant's _float_cholesky(a, 0.0) has already succeeded as `unshifted` and "
+        "_exact_bound(..., 0.0) returns None (floor(ldexp(0.0, 124)) == 0), so it returns None as"
+        " the break does",
+    "lqverify.certificates.exact.x_sqrt_upper__mutmut_18":
+        "it only makes k larger; with the original k, s >= 2^69, so the float F = (sqrt(q) "
+        "rounded up) is a multiple of 2^-k, the dyadic u lies in [sqrt(q), F] and rounds up to F,"
+        " which a larger k keeps (subnormals and inf included)",
+    "lqverify.certificates.exact.x_sqrt_upper__mutmut_21":
+        "it only makes k larger; with the original k, s >= 2^69, so the float F = (sqrt(q) "
+        "rounded up) is a multiple of 2^-k, the dyadic u lies in [sqrt(q), F] and rounds up to F,"
+        " which a larger k keeps (subnormals and inf included)",
+    "lqverify.certificates.checker.x__no_attenuation_blocks__mutmut_5":
+        "starts gains a sixth element, sum(sizes), which blk never indexes (a and b range over "
+        "range(5))",
+    "lqverify.projections.x__eigh__mutmut_15":
+        "scipy.linalg.eigh uses check_finite only as `np.asarray_chkfinite if check_finite else "
+        "np.asarray` (_asarray_validated): None is falsy, as False",
+    "lqverify.projections.x__eigh__mutmut_26":
+        "scipy.linalg.eigh uses check_finite only as `np.asarray_chkfinite if check_finite else "
+        "np.asarray` (_asarray_validated): None is falsy, as False",
+    "lqverify.projections.x__fit_multipliers__mutmut_58":
+        "numpy.linalg.svd only tests `if full_matrices:`, and None and False are both falsy",
+    **{f"lqverify.projections.x__fit_multipliers__mutmut_{i}": _FITMAX
+       for i in (78, 79, 80, 81, 82)},
 }
 
 
