@@ -13,8 +13,11 @@ class's pieces: the coordinates ``Bs``, ``minimizer`` (and the margin
 ``-b_min/2`` below which it refuses), ``hessian`` (also against central
 differences of the gradient), ``kron_sym``, ``natural_map``,
 ``psd_jacobian`` (the Daleckii-Krein element its docstring names, exact
-zero eigenvalues and near-ties included, and central differences of the
-PSD projection away from ties), ``psi``, ``c0`` and ``barrier_start``.
+zero eigenvalues, near-ties and a pair exactly at the coincidence
+threshold included, and central differences of the PSD projection away
+from ties), ``psi``, ``c0`` and ``barrier_start``; the start
+``_dual_start``; ``_dual_newton`` as the composition of the phases, and for
+one row the secular Newton itself.
 
 Then both phases are run with a cut (``max_iter = j`` of the barrier
 phase, ``n_iter = j`` of Newton on the natural map) for each ``j`` and
@@ -257,9 +260,11 @@ def test_the_minimizer_refuses_below_half_of_b_min(p, b_min, seed):
 
 
 @given(st.integers(2, 4), st.integers(0, 2**32 - 1),
-       st.sampled_from(["separated", "zeros", "ties"]))
+       st.sampled_from(["separated", "zeros", "ties", "tie"]))
 def test_the_psd_jacobian_is_the_daleckii_krein_element(p, seed, shape):
     rng = np.random.default_rng(seed)
+    if shape == "tie":
+        p = max(p, 3)  # the largest |lam| (1) is not one of the pair
     U, _ = np.linalg.qr(rng.standard_normal((p, p)))
     if shape == "separated":
         lam = np.sort(rng.uniform(0.2, 3.0, p) * rng.choice([-1.0, 1.0], p))
@@ -267,6 +272,10 @@ def test_the_psd_jacobian_is_the_daleckii_krein_element(p, seed, shape):
     elif shape == "zeros":
         lam = np.sort(np.concatenate([[0.0, 0.0], rng.uniform(0.5, 3.0, p - 2)]))
         lam[-1] = max(lam[-1], 1.0)
+    elif shape == "tie":  # |lam_1 - lam_0| exactly at the coincidence threshold
+        # sqrt(eps) max|lam| = 2^-26: a pair across 0 that far apart takes
+        # the mean of the derivatives (1/2), not the quotient (3/4)
+        lam = np.array([-2.0**-28, 3 * 2.0**-28] + [1.0] * (p - 2))
     else:  # a near-tie across 0 and one among the positive values
         big = float(rng.uniform(2.0, 1e3))
         lam = np.array([-2e-9 * big, 5e-9 * big] + [big, big * (1 + 1e-10)][:p - 2])
@@ -283,6 +292,10 @@ def test_the_psd_jacobian_is_the_daleckii_krein_element(p, seed, shape):
         hs = 1e-6
         fd = (_proj_psd(Y + hs * D) - _proj_psd(Y - hs * D)) / (2 * hs)
         assert np.allclose(want, fd, atol=1e-6 * np.abs(D).max())
+    if shape == "tie":
+        assert lam[1] - lam[0] == np.sqrt(EPS) * 1.0  # exactly at the threshold
+        Hd01 = float((U.T @ _dk(lam, U, U[:, [0]] @ U[:, [1]].T + U[:, [1]] @ U[:, [0]].T) @ U)[0, 1])
+        assert abs(Hd01 - 0.5) <= 1e-12  # the mean, not the quotient 3/4
     if shape == "zeros":
         # broken: h'(0) = 1 (the active side) is another element, not this one
         other = _dk(lam, U, D, h1_zero=1.0)
@@ -318,8 +331,8 @@ class _Decisions:
     def __init__(self):
         self.decided, self._clear, self._all = 0, True, True
 
-    def near(self, x, y, rtol):
-        if abs(x - y) <= rtol * max(abs(x), abs(y), 1e-300):
+    def near(self, x, y, rtol, atol=0.0):
+        if abs(x - y) <= max(rtol * max(abs(x), abs(y), 1e-300), atol):
             self._clear = False
 
     def end_iteration(self):
@@ -473,10 +486,11 @@ def _natural_path(A, b, Gt, Gam, c0, n_iter, c=None):
             if lo > -0.5 * b_min:
                 r_t = float(np.linalg.norm(_natural(A, b, Gt, trial, cw)[0]))
                 need = (1.0 - 1e-4 * alpha) * rn
-                if rn > 1e6 * EPS * (np.linalg.norm(Gam) + cw):  # else: rounding noise
-                    dn.near(r_t, need, 1e-6)
-                else:
-                    dn.near(0.0, 0.0, 1.0)
+                # ||F|| is computed to about eps (||Gamma|| + ||Y|| + c): a
+                # comparison within 1e3 times that is rounding's to decide
+                noise = 1e3 * EPS * (np.linalg.norm(trial) + np.linalg.norm(Y) + cw * np.sqrt(p))
+                if not at_tol:  # (the extra step's search: either way the same return)
+                    dn.near(r_t, need, 1e-6, noise)
                 if r_t < need:
                     moved = True
                     break
@@ -485,7 +499,8 @@ def _natural_path(A, b, Gt, Gam, c0, n_iter, c=None):
         if not moved:
             return path, it, at_tol, dn.decided
         Gam = trial
-        path.append(Gam)
+        if not at_tol:  # the extra step's point is rounding's: not compared
+            path.append(Gam)
     return path, n_iter, False, dn.decided
 
 
@@ -622,3 +637,25 @@ def test_the_dual_newton_composes_its_phases(q, diagonal, forced):
         assert _close(NT.T, N, 1e-8) and okT == ok
     record(RESULT, LABEL, "the dual Newton composes its phases", passed=True,
            instance=f"p={p} r={r} diagonal={diagonal} barrier={not ok1}")
+
+
+@given(st.integers(1, 5), st.integers(0, 2**32 - 1), st.booleans())
+def test_one_row_is_the_secular_equation(r, seed, transposed):
+    """p = 1 (one row, or one column): the dual is the secular equation of a
+    trust-region step, solved by _secular_newton in B's eigenbasis."""
+    rng = np.random.default_rng(seed)
+    a = float(rng.uniform(0.1, 10.0))
+    X = rng.standard_normal((r, r))
+    B = X @ X.T + 0.1 * np.eye(r)
+    G = rng.standard_normal((1, r)) * float(rng.choice([0.1, 3.0, 30.0]))
+    b, UB = proj._eigh(B) if r > 1 else (np.diagonal(B).copy(), np.eye(1))
+    n, its_s, ok_s = proj._secular_newton(a * b, (G @ UB)[0], max_iter=proj.NEWTON_MAX_ITER)
+    want = (n @ UB.T)[None, :]
+    if transposed:
+        N, its, ok = proj._dual_newton(B, np.array([[a]]), G.T, max_iter=proj.NEWTON_MAX_ITER)
+        N = N.T
+    else:
+        N, its, ok = proj._dual_newton(np.array([[a]]), B, G, max_iter=proj.NEWTON_MAX_ITER)
+    assert np.array_equal(N, want) and (its, ok) == (its_s, ok_s)
+    record(RESULT, LABEL, "one row is the secular equation", passed=True,
+           instance=f"r={r} transposed={transposed} {its} steps")

@@ -135,7 +135,6 @@ EQUIVALENT: dict[str, str] = {
        "sum from the int 0 instead of fmpz(0), fmpq(total) for fmpq(total, 1): the same "
        "rational (an empty sum is 0 either way)"
        for i in (11, 23)},
-    "lqverify.projections.x__ball_jacobian__mutmut_89": _DISCARDED,
     "lqverify.projections.x__ball_jacobian__mutmut_95": _DISCARDED,
     "lqverify.projections.x__eigh__mutmut_2": "X is square (a symmetric matrix): shape[0] == shape[1]",
     "lqverify.projections.x__eigh__mutmut_6":
