@@ -110,8 +110,8 @@ EQUIVALENT: dict[str, str] = {
     **{f"lqverify.riccati.dare.x_solve_dare__mutmut_{i}":
        "newton_polish recomputes the residual when it is not given: dare_residual(P) is the "
        "same _residual_terms and relative_residual on the same arrays"
-       for i in (86, 93)},
-    "lqverify.riccati.dare.x_solve_dare__mutmut_77":
+       for i in (84, 91)},
+    "lqverify.riccati.dare.x_solve_dare__mutmut_75":
         "with max_newton = 0, newton_polish(max_iter=0) takes no step and returns (P, residual, "
         "0): the solution, residual, method and iterations are unchanged",
     "lqverify.riccati.dare.x__sda_steps__mutmut_58":
@@ -120,6 +120,9 @@ EQUIVALENT: dict[str, str] = {
     **{f"lqverify.projections.x__dual_newton__mutmut_{i}":
        "A and B are square (the symmetric matrices of _quadratic): shape[0] == shape[1]"
        for i in (1, 3, 14, 24)},
+    "lqverify.projections.xǁ_DualNewtonǁ__init____mutmut_2":
+        "A is square (a symmetric matrix of _quadratic): shape[1] == shape[0]",
+    "lqverify.projections.xǁ_DualNewtonǁpsd_jacobian__mutmut_44": _DISCARDED,
     "lqverify.game.xǁZeroSumLQGameǁundetectable_modes__mutmut_39":
         "Q.astype(None) is a float64 copy, and np.vstack with the complex A - lambda I makes "
         "it complex: the same matrix",
@@ -188,7 +191,7 @@ EQUIVALENT: dict[str, str] = {
        "the Gram matrix is square, so the 1 x 1 shortcut is missed only for a 1 x 1 gram, whose "
        "eigvalsh (LAPACK syevd sets w = a11 for n = 1) of symmetrize(g) = (g + g)/2 = g is g"
        for i in (8, 9)},
-    "lqverify.projections.x__dual_newton__mutmut_155":
+    "lqverify.projections.xǁ_DualNewtonǁpsd_jacobian__mutmut_9":
         "ndarray.astype(None) is astype(float64), numpy's default dtype: the same array",
     "lqverify.projections.x__into_omega__mutmut_33":
         "at ||N||_2 = 1 exactly the factor is 1/1 = 1.0, and margin(1.0) is the m1 < 0 already "
@@ -487,6 +490,14 @@ def table(workdir: Path, docs: Path, note: str = "") -> None:
     tests = verdicts(tests_dir) if (tests_dir / "mutants").exists() else {}
     pb, tb = budgets(workdir, "property"), budgets(workdir, "tests")
     caught = ("killed", "timeout")
+    # An entry of EQUIVALENT is a mutant's number: an edit above it in the
+    # same function renumbers the mutants, and the entry then names another
+    # one (seen: three of solve_dare after an argument was dropped).  A
+    # killed or missing "equivalent" mutant is such a stale entry.
+    for k in sorted(EQUIVALENT):
+        if prop.get(k, "missing") in ("killed", "missing"):
+            print(f"warning: EQUIVALENT lists {k}, which the property run has "
+                  f"{prop.get(k, 'missing')}: renumbered by an edit?", file=sys.stderr)
     rows = defaultdict(Counter)
     survivors = []
     for key, s in sorted(prop.items()):
