@@ -47,7 +47,7 @@ from unittest import mock
 
 import numpy as np
 import scipy.linalg
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 import lqverify.projections as proj
@@ -261,6 +261,11 @@ def test_the_minimizer_refuses_below_half_of_b_min(p, b_min, seed):
 
 @given(st.integers(2, 4), st.integers(0, 2**32 - 1),
        st.sampled_from(["separated", "zeros", "ties", "tie"]))
+@example(2, 1, "zeros")  # every shape whatever the draws (ci draws 15)
+@example(4, 2, "zeros")
+@example(3, 3, "ties")
+@example(3, 4, "tie")
+@example(3, 5, "separated")
 def test_the_psd_jacobian_is_the_daleckii_krein_element(p, seed, shape):
     rng = np.random.default_rng(seed)
     if shape == "tie":
