@@ -453,9 +453,107 @@ _STRING = re.compile(r'f?"(?:[^"\\\\]|\\\\.)*"')
 _LABEL_CALLS = ("out.add(", "out.definite(", "out.symmetric(", "out.not_evaluated(", "_derive(")
 
 
+_TIE = ("an exact tie between a computed float and its bound (the one input where < and <= "
+        "differ), not constructed")
+_RULE = ("a constant of a stopping or acceptance rule: the drawn problems never come near enough "
+         "to it for the path to change (Newton's steps cross such thresholds by orders of "
+         "magnitude), and the step-by-step tests compare only the iterations decided by more than"
+         " rounding")
+_DRIVER = ("only the LAPACK driver changes (evr for evd): both are backward stable and agree to "
+           "rounding; no contract prefers one")
+_GUARD = ("the barrier's line search starts at 0.99 of the step to the boundary of Gamma > 0, so "
+          "every trial has lambda_min(Gamma^-1/2 trial Gamma^-1/2) >= 0.01: the guard w_t[0] > 0 "
+          "fails only by rounding, for Gamma with condition near 1e14")
+_NEVER = ("the line search's lower bound is reached only at the end of a few ill-conditioned "
+          "paths (2 of 400 drawn with condition 1e6 of A and b), where psi's increments are at "
+          "rounding level and the step-by-step test does not compare")
+
 #: Surviving mutants that inputs could tell apart but that are accepted, with
 #: why (they stay in the counts, as not killed).
 ACCEPTED: dict[str, str] = {
+    "lqverify.certificates.checker.x__verify_projection__mutmut_108":
+        "a negative row count makes FLINT abort the test process ('Unable to allocate memory'): "
+        "caught, but as a crash, which mutmut calls suspicious, not killed",
+    "lqverify.policy.x__stable_solver__mutmut_13":
+        "_require_stable recomputes rho from eigvals(A_cl): for d <= 9 the Stein solver's rho is "
+        "that same number, beyond, the Cayley/Schur radius agrees with it to rounding, so they "
+        "decide rho < 1 apart only within rounding of 1",
+    "lqverify.policy.x__stable_solver__mutmut_15":
+        "_require_stable recomputes rho from eigvals(A_cl): for d <= 9 the Stein solver's rho is "
+        "that same number, beyond, the Cayley/Schur radius agrees with it to rounding, so they "
+        "decide rho < 1 apart only within rounding of 1",
+    "lqverify.projections.x__dual_start__mutmut_13":
+        "needs an eigenvalue of N0 N0^T exactly 1.0 in a direction where A is not a multiple of I"
+        " (otherwise gamma_i = 0 either way); not constructed",
+    "lqverify.projections.x__dual_start__mutmut_22":
+        "the per-direction Newton meets its 1e-3 stop within a few steps: the 30th is never "
+        "reached",
+    "lqverify.projections.x__dual_start__mutmut_52": _TIE,
+    "lqverify.projections.x__eigh__mutmut_25": _DRIVER,
+    "lqverify.projections.x__eigh__mutmut_28": _DRIVER,
+    "lqverify.projections.x__fit_multipliers__mutmut_12":
+        "all eigenvectors instead of the kmax smallest: the same vectors up to rounding (evd for "
+        "evr; see _eigh)",
+    "lqverify.projections.x__fit_multipliers__mutmut_14":
+        "all eigenvectors instead of the kmax smallest: the same vectors up to rounding (evd for "
+        "evr; see _eigh)",
+    "lqverify.projections.x__fit_multipliers__mutmut_99":
+        "out=None leaves the entries where den = 0 uninitialized: what they hold is the "
+        "allocator's, and on the inputs tried they were zeros, so no deterministic test",
+    "lqverify.projections.x__gram_norm2__mutmut_5":
+        "for square X, X X^T instead of X^T X: the same eigenvalues, computed to rounding",
+    "lqverify.projections.x__newton__mutmut_107": _TIE,
+    "lqverify.projections.x__secular_newton__mutmut_43": _TIE,
+    "lqverify.projections.xǁ_DualNewtonǁbarrier__mutmut_47": _TIE,
+    "lqverify.projections.xǁ_DualNewtonǁbarrier__mutmut_51":
+        "mu reaches mu_end after 8 shrinks by 0.1, where rounding makes mu and mu_end differ by "
+        "an ulp or so either way; < and <= differ only at equality",
+    "lqverify.projections.xǁ_DualNewtonǁbarrier__mutmut_77":
+        _TIE + " (lo exactly 0)",
+    "lqverify.projections.xǁ_DualNewtonǁbarrier__mutmut_80":
+        "moved starts True: different only when the line search finds no step; " + _NEVER,
+    "lqverify.projections.xǁ_DualNewtonǁbarrier__mutmut_81": _NEVER,
+    "lqverify.projections.xǁ_DualNewtonǁbarrier__mutmut_83": _NEVER,
+    "lqverify.projections.xǁ_DualNewtonǁbarrier__mutmut_91": _GUARD,
+    "lqverify.projections.xǁ_DualNewtonǁbarrier__mutmut_93": _GUARD,
+    "lqverify.projections.xǁ_DualNewtonǁbarrier__mutmut_94": _GUARD,
+    "lqverify.projections.xǁ_DualNewtonǁbarrier__mutmut_106": _RULE,
+    "lqverify.projections.xǁ_DualNewtonǁbarrier__mutmut_108": _RULE,
+    "lqverify.projections.xǁ_DualNewtonǁnatural__mutmut_2": _RULE,
+    "lqverify.projections.xǁ_DualNewtonǁnatural__mutmut_3": _RULE,
+    "lqverify.projections.xǁ_DualNewtonǁnatural__mutmut_8": _RULE,
+    "lqverify.projections.xǁ_DualNewtonǁnatural__mutmut_12": _TIE,
+    "lqverify.projections.xǁ_DualNewtonǁnatural__mutmut_122": _TIE,
+    "lqverify.projections.xǁ_DualNewtonǁnatural__mutmut_124": _RULE,
+    "lqverify.projections.xǁ_DualNewtonǁnatural__mutmut_50": _TIE,
+    "lqverify.projections.xǁ_DualNewtonǁnatural__mutmut_51":
+        "which weight the stopping test is made with changes only in a first step whose weight c0"
+        " is below half of ||Gamma||_2 (tiny A and B); there the next steps decide alike",
+    "lqverify.projections.xǁ_DualNewtonǁnatural__mutmut_52":
+        "for c_it = max(c0, ||Gamma||_2) = ||Gamma||_2 the recomputed map is the same map; it "
+        "differs only for c0 between ||Gamma||_2 and 1.5 ||Gamma||_2, where both weights decide "
+        "alike on the drawn problems",
+    "lqverify.riccati.dare.x_newton_polish__mutmut_66":
+        "needs res_new == res with P_new != P, an exact tie of residuals of different matrices",
+    "lqverify.riccati.dare.x_newton_polish__mutmut_70":
+        _TIE + " (a change of exactly 8 eps)",
+    "lqverify.riccati.dare.x_newton_polish__mutmut_72":
+        _TIE + " (a residual of exactly eps)",
+    "lqverify.riccati.dare.x_solve_dare__mutmut_1":
+        "the default cap of 50 Newton steps is never reached: the polish converges quadratically "
+        "from the doubling's or QZ's answer",
+    "lqverify.riccati.stein.xǁSteinSolverǁ__init____mutmut_7":
+        "n read from F's columns: the same for the square F every caller passes (a closed-loop "
+        "matrix); SteinSolver does not validate F's shape itself",
+    "lqverify.riccati.stein.xǁSteinSolverǁ_refined__mutmut_25":
+        "needs a Stein residual between the scales with and without ||W|| around STEIN_REFINE, "
+        "not constructed",
+    "lqverify.riccati.stein.xǁSteinSolverǁ_refined__mutmut_27":
+        _TIE + " (a residual of exactly STEIN_REFINE)",
+    "lqverify.projections.xǁ_DualNewtonǁnatural__mutmut_68":
+        "the re-weighted stopping test runs only in a first step whose weight c0 is below half of"
+        " ||Gamma||_2, and a first step is never at rounding level on the drawn problems: its "
+        "test is false either way",
     "lqverify.riccati.stein.xǁSteinSolverǁ_cayley__mutmut_44":
         "trsyl's scale is its overflow guard, 1.0 unless the solution would overflow; no "
         "test makes the Stein solution overflow",
@@ -481,6 +579,10 @@ def reason(key: str, diff: str) -> str:
         if labelled and minus[:m.start()] + "None" + minus[m.end():] == plus:
             return ("accepted: a string argument (a check's name or stated condition, a message, "
                     "a key) replaced by None; no decision changes")
+    if part(key) == "interface":
+        return ("not killed: a gap of the interface's tests (file I/O, command line, text and "
+                "JSON output, interop), outside the mathematical core that issue 14 scores; "
+                "left for their own issue")
     return "not killed: a gap (not classified)"
 
 
