@@ -60,7 +60,7 @@ def test_newton_step_is_defined_exactly_on_stabilizing_gains(A, what):
         stein = np.linalg.norm(A.T @ P_F @ A + Q - P_F) / np.linalg.norm(P_F)
         assert stein <= 1e-9, stein
     record(RESULT, LABEL, "the Newton step is defined exactly where rho(A - B F) < 1",
-           passed=True, broken=rho_def < 1.0, instance=f"{what}: rho = {rho_def!r}")
+           passed=P_F is None, broken=rho_def < 1.0, instance=f"{what}: rho = {rho_def!r}")
 
 
 def _absolute_rule_steps(A, B, Q, R, P0, max_iter):

@@ -290,6 +290,7 @@ def test_newton_and_fista_stop_by_their_rules_at_the_start(fraction):
     rn, level = float(np.linalg.norm(N0 - Z)), c * (np.linalg.norm(Z) + np.linalg.norm(N0))
     assert abs(rn / level - fraction) <= 0.05 * fraction  # the start is what it is meant to be
     P, its, ok = proj._newton(A, B, G, N0, max_iter=0)
+    at_start = ok
     assert its == 0 and ok is (fraction <= 1.0) and np.array_equal(P, Z)
     P, its, ok = proj._newton(A, B, G, N0, max_iter=proj.NEWTON_MAX_ITER)
     assert ok is True and (its == 0) is (fraction <= 1.0)
@@ -298,7 +299,7 @@ def test_newton_and_fista_stop_by_their_rules_at_the_start(fraction):
     want = _fista_recurrence(A, B, G, N0, 1)
     assert its == 1 and ok is want[2] is (fraction <= 1.0) and _same(x, want[0])
     # broken: twice the stopping level is not converged (fraction = 2)
-    record(RESULT, LABEL, "Newton and FISTA stop by their rules at the start", passed=True,
+    record(RESULT, LABEL, "Newton and FISTA stop by their rules at the start", passed=at_start,
            instance=f"residual {fraction} of the stopping level", broken=fraction > 1.0)
 
 
