@@ -619,7 +619,11 @@ def test_the_dual_newton_composes_its_phases(q, diagonal, forced):
     G = Gt @ UB.T
     calls = []
     real_eigh = proj._eigh
-    with mock.patch.object(proj, "_eigh", side_effect=lambda *a, **k: calls.append(1) or real_eigh(*a, **k)), \
+    def counted(*a, **k):
+        calls.append(1)
+        return real_eigh(*a, **k)
+
+    with mock.patch.object(proj, "_eigh", side_effect=counted), \
             mock.patch.object(proj, "NATURAL_FIRST_ITER", 0 if forced else proj.NATURAL_FIRST_ITER):
         N, its, ok = proj._dual_newton(A, B, G, max_iter=proj.NEWTON_MAX_ITER)
         assert len(calls) == (0 if diagonal else 1)

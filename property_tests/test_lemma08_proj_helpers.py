@@ -42,6 +42,7 @@ from lqverify import ZeroSumLQGame
 from lqverify.projections import in_omega, kkt_residual, omega_margin
 
 from ._record import record
+from .test_lemma08_proj_multipliers import _lstsq_fit, _psd_part
 from .test_lemma08_proj_paths import _prob
 from .test_lemma08_proj_solvers import projection_problems
 
@@ -55,25 +56,6 @@ def _game(Q, Rv):
                          Ru=np.eye(1), Rv=Rv)
 
 
-def _sym_lstsq(Y, C, rcond):
-    """argmin over symmetric G of ||Y G - C||_F, minimum norm (lstsq)."""
-    k = Y.shape[1]
-    basis = []
-    for i in range(k):
-        for j in range(i, k):
-            E = np.zeros((k, k))
-            E[i, j] = E[j, i] = 1.0 if i == j else np.sqrt(0.5)
-            basis.append(E)
-    A = np.stack([(Y @ E).ravel() for E in basis], axis=1)
-    coef = np.linalg.lstsq(A, C.ravel(), rcond=rcond)[0]
-    return sum(c * E for c, E in zip(coef, basis))
-
-
-def _psd(G):
-    w, U = np.linalg.eigh((G + G.T) / 2)
-    return (U * np.maximum(w, 0.0)) @ U.T
-
-
 def _expected_candidate(Y, C, Xk, cut):
     """The documented fit: singular values of Y <= cut count as 0."""
     U, s, Vt = np.linalg.svd(Y, full_matrices=False)
@@ -83,7 +65,8 @@ def _expected_candidate(Y, C, Xk, cut):
     # the system's nonzero singular values are >= min(kept) / sqrt(2): a
     # relative cutoff far below them and far above rounding of exact zeros
     rcond = 1e-3 * kept.min() / (2.0 * kept.max()) if kept.size else None
-    return Xk @ _psd(_sym_lstsq(Y_eff, C, rcond)) @ Xk.T, Xk @ _psd(_sym_lstsq(Y, C, 1e-30)) @ Xk.T
+    return (Xk @ _psd_part(_lstsq_fit(Y_eff, C, rcond)) @ Xk.T,
+            Xk @ _psd_part(_lstsq_fit(Y, C, 1e-30)) @ Xk.T)
 
 
 @given(st.sampled_from([2, 3]), st.sampled_from([2.0, 0.5, 1.0]),

@@ -32,8 +32,9 @@ from ._record import record
 RESULT, LABEL = "Lemma 8", "lemma:proj_prop"
 
 
-def _lstsq_fit(Y, C):
-    """argmin over symmetric G of ||Y G - C||_F, minimum norm (lstsq)."""
+def _lstsq_fit(Y, C, rcond=None):
+    """argmin over symmetric G of ||Y G - C||_F, minimum norm (lstsq, its
+    singular values cut at ``rcond`` times the largest)."""
     k = Y.shape[1]
     basis = []
     for i in range(k):
@@ -42,7 +43,7 @@ def _lstsq_fit(Y, C):
             E[i, j] = E[j, i] = 1.0 if i == j else np.sqrt(0.5)  # orthonormal coordinates
             basis.append(E)
     Mat = np.stack([(Y @ E).ravel() for E in basis], axis=1)
-    coef = np.linalg.lstsq(Mat, C.ravel(), rcond=None)[0]
+    coef = np.linalg.lstsq(Mat, C.ravel(), rcond=rcond)[0]
     return sum(c * E for c, E in zip(coef, basis))
 
 
