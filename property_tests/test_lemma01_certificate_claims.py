@@ -183,10 +183,13 @@ def test_the_no_attenuation_blocks_are_the_lmi_rows(d, m1, m2, data):
     for (a, b), blk in blocks.items():
         want = [r[starts[b]:starts[b] + sizes[b]] for r in rows[starts[a]:starts[a] + sizes[a]]]
         assert blk.tolist() == want, (a, b)
-    # broken: the order (d, m1, d, d, m2) gives other blocks when m1 != m2
+    # broken: the blocks of the order (d, m1, d, d, m2) are not these when
+    # m1 != m2 (the comparison above rejects them)
     if m1 != m2:
         wrong = (d, m1, d, d, m2)
-        assert blocks[1, 1].nrows() != wrong[1]
+        ws = [sum(wrong[:k]) for k in range(5)]
+        other = [r[ws[1]:ws[1] + wrong[1]] for r in rows[ws[1]:ws[1] + wrong[1]]]
+        assert blocks[1, 1].tolist() != other
     record(RESULT, LABEL, "the no-attenuation blocks are the LMI rows", passed=True,
            instance=f"d={d} m1={m1} m2={m2}")
 

@@ -206,6 +206,11 @@ def test_the_inverse_iteration_on_degenerate_factors(kind, which, j):
         est = exact._lambda_min_estimate(L, steps=steps)
         assert isinstance(est, float)
         assert est == 0.0 or _not_below_lambda_min(M, est * (1 + 1e-12)), (kind, L, steps, est)
+        if kind == "cancelling" or (kind == "underflow" and which == 0 and j >= 300):
+            # the breakdown the inputs were found for: x^T z = 0, or z = 0,
+            # is the docstring's "no estimate" (an ordinary factor of the
+            # same shape gives a positive estimate)
+            assert est == 0.0, (kind, L, est)
     record(RESULT, LABEL, "the inverse iteration on degenerate factors", passed=True,
            instance=f"{kind} j={j}")
 

@@ -17,9 +17,12 @@ scales exactly) scales the iterates by ``c`` bit for bit and keeps the
 residuals and the steps; at ``c = 2^-60`` and ``c = 2^60`` the polish is
 also the docstring's iteration step by step (as in
 ``test_lemma07_newton_polish_steps``).  Broken rule, rejected: the change
-measured absolutely (``||P_new - P||_F``) at ``c = 2^-60`` stops after one
-step, where the relative rule has not yet been met.
+measured absolutely (``||P_new - P||_F``) at a scale ``c <= 2^-60`` that puts
+``||c P0||_F`` below ``2^-60`` stops after one step, where the relative rule
+has not yet been met.
 """
+
+import math
 
 import numpy as np
 import pytest
@@ -101,9 +104,10 @@ def test_the_newton_polish_stopping_rule_is_relative(data, seed):
         for j, (P_j, res_j, _) in enumerate(path, start=1):
             got_P, got_res, got_steps = newton_polish(A, B, Qc, Rc, P0c, max_iter=j)
             assert got_steps == j and got_res == res_j and np.array_equal(got_P, P_j), (c, j)
-    # broken: an absolute change rule stops at once at c = 2^-60
+    # broken: an absolute change rule stops at once at a scale c <= 2^-60
+    # that puts ||c P0||_F below 2^-60 (its first change is then below 8 eps)
     if steps >= 2:
-        c = 2.0**-60
+        c = 2.0 ** (-60 - max(0, math.ceil(math.log2(float(np.linalg.norm(P0))))))
         assert _absolute_rule_steps(A, B, c * Q, c * R, c * P0, 50) == 1 < steps
     record(RESULT, LABEL, "the Newton polish's stopping rule is relative", passed=True,
            instance=f"n={A.shape[0]} m={B.shape[1]} {steps} steps")
