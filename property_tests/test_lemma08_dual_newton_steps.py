@@ -520,7 +520,7 @@ def _natural_path(A, b, Gt, Gam, c0, n_iter, c=None):
     return path, n_iter, False, dn.decided
 
 
-@given(duals(p_max=3, r_max=4), st.sampled_from(["start", "shrunk", "weighted"]))
+@given(duals(p_max=3, r_max=4), st.sampled_from(["start", "shrunk", "weighted", "far"]))
 def test_newton_on_the_natural_map_is_its_recurrence_step_by_step(q, start):
     A, b, Gt = q
     p = A.shape[0]
@@ -529,6 +529,8 @@ def test_newton_on_the_natural_map_is_its_recurrence_step_by_step(q, start):
     c = None
     if start == "shrunk":  # a third of the start's multiplier: a longer path
         G0 = G0 / 3.0
+    elif start == "far":  # far off: the line search may find no step at once
+        G0 = 10.0 * G0 + float(np.linalg.norm(G0, 2)) * np.eye(p)
     elif start == "weighted":
         c = max(dual.c0, float(np.linalg.norm(G0, 2)))
     n_iter = 40
