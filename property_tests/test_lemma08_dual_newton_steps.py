@@ -338,7 +338,10 @@ class _Decisions:
 
     def near(self, x, y, rtol, atol=0.0):
         if abs(x - y) <= max(rtol * max(abs(x), abs(y), 1e-300), atol):
-            self._clear = False
+            self.unclear()
+
+    def unclear(self):
+        self._clear = False
 
     def end_iteration(self):
         self._all = self._all and self._clear
@@ -378,7 +381,8 @@ def _barrier_path(A, b, Gt, Gam, steps, start_fraction=0.99):
             return path, it, dn.decided
         dG = _from(s, E)
         lo = _gen_min(dG, Gam)
-        dn.near(lo, 0.0, 0.0)
+        if lo == 0.0:
+            dn.unclear()
         if lo < 0:
             dn.near(start_fraction / -lo, 1.0, 1e-9)
         alpha = min(1.0, start_fraction / -lo) if lo < 0 else 1.0
@@ -387,12 +391,12 @@ def _barrier_path(A, b, Gt, Gam, steps, start_fraction=0.99):
             trial = Gam + alpha * dG
             w_t = np.linalg.eigvalsh(trial)
             if abs(w_t[0]) <= 1e-9 * abs(w_t[-1]):
-                dn.near(0.0, 0.0, 1.0)
+                dn.unclear()
             if w_t[0] > 0:
                 psi_t = psi_of(trial, mu)
                 gain, need = psi_t - psi, 1e-4 * alpha * dec
                 if abs(gain - need) <= 1e-10 * (abs(psi) + abs(psi_t)):
-                    dn.near(0.0, 0.0, 1.0)
+                    dn.unclear()
                 if gain >= need:
                     moved = True
                     break
