@@ -488,7 +488,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     from .certificates.checker import verify
     from .certificates.format import CheckerLimits
 
-    given = {name: getattr(args, name) for name in ("max_bytes", "max_dim", "max_digits")}
+    given = {name: getattr(args, name) for name in ("max_bytes", "max_dim", "max_digits", "max_exact_work")}
     limits = CheckerLimits(**{name: value for name, value in given.items() if value is not None})
     report = verify(Path(args.certificate), limits=limits)
     if args.json:
@@ -571,7 +571,7 @@ def _cmd_gamma(args: argparse.Namespace) -> int:
               f"gamma = 1 is the game as given)")
         print(f"upper end (K achieves gamma_hi): {result.upper_status}"
               + (f"; wrote {upper_path}" if upper_path else ""))
-        print(f"lower end (no static feedback achieves gamma_lo): {result.lower_status}"
+        print(f"lower end (no static feedback achieves less than gamma_lo): {result.lower_status}"
               + (f"; wrote {lower_path}" if lower_path else ""))
         print("K =")
         print(_fmt_matrix(result.K))
@@ -789,6 +789,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="largest d, m1, m2 and Z_factor width (default 2000)")
     p.add_argument("--max-digits", dest="max_digits", type=_positive_int, default=None, metavar="N",
                    help="longest number, in characters (default 1000000)")
+    p.add_argument("--max-exact-work", dest="max_exact_work", type=_positive_int, default=None, metavar="N",
+                   help="most estimated word operations of one exact definiteness decision "
+                        "(default 2000000000)")
     p.set_defaults(func=_cmd_verify)
 
     p = sub.add_parser("report", help="run the property checks and write theorem-checks.md")

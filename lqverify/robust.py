@@ -20,7 +20,7 @@ tolerance, and certifies both ends:
   bounded-real LMI ``<= 0``; docs/certificates.md gives the dissipation
   argument);
 * ``gamma_lo`` (no value): the **no-attenuation** claim, "no static state
-  feedback achieves attenuation ``gamma_lo``", a Farkas multiplier of the
+  feedback achieves an attenuation below ``gamma_lo``", a Farkas multiplier of the
   synthesis LMI's infeasibility, rounded and projected exactly.  When that
   multiplier cannot be made exactly feasible, the lower end is reported as
   numerical with the reason (``lower_status``), never as certified.

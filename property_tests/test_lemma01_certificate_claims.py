@@ -154,7 +154,7 @@ def test_no_attenuation_farkas_certificates_at_the_sign_boundary(ws):
     cert = _cert("no-attenuation", game, {"gamma": Fraction(2, 3)}, {"Z": _farkas(ws, d)})
     report = verify(cert)
     names = assert_checks_named(report)
-    assert names == ["gamma_positive", "game_Q_pd", "game_Ru_pd", "Z_symmetric", "Z_psd",
+    assert names == ["gamma_positive", "game_Q_pd", "game_Ru_pd", "game_Rv_pd", "Z_symmetric", "Z_psd",
                      "Z_nonzero", "adjoint_X_zero", "adjoint_Y_zero", "sign"]
     checks = _checks(report)
     value = sum(_value(w2) for w2 in ws)

@@ -146,10 +146,29 @@ def test_each_field_of_definiteness_is_its_definition(args):
             assert m > 0 and _psd_minus(target, m), (kind, m)  # 0 < margin <= lambda_min
             assert not _psd_minus(target, m + Fraction(1, 1000) + min(diag))  # broken: above it
             event("decided by the rounding-error bound")
+        elif a.method == "vector":
+            # refuted by a vector: the margin is a Rayleigh quotient's upper bound, so
+            # lambda_min <= margin < 0, i.e. target - margin I is not positive definite
+            m = Fraction(int(a.margin.p), int(a.margin.q))
+            assert not truth and m < 0 and a.detail.startswith("y^T M y < 0"), (kind, a)
+            assert not _pivots([[target[i][j] - (m if i == j else 0) for j in range(n)]
+                                for i in range(n)], strict=True)[0]
+            event("refuted by a vector")
+        elif a.method == "rank":
+            # singular and positive semidefinite: psd holds, pd fails, margin lambda_min = 0
+            assert a.margin == 0 and truth is (not strict), (kind, a)
+            assert _pivots(target, strict=False)[0] and not _pivots(target, strict=True)[0]
+            event("decided by the rank split")
+        elif a.method == "diagonal" and not strict and not truth:
+            # a zero diagonal entry with a non-zero entry in its row
+            i = a.index
+            assert diag[i] == 0 and a.margin == 0 and any(target[i][j] != 0 for j in range(n))
+            assert a.detail.startswith(f"diagonal entry [{i}][{i}] is zero but entry [{i}][")
         else:
             # the bound is inconclusive: not definite (singular, or indefinite)
             assert a.method == "ldl" and (not truth or not strict), (kind, a.method, truth)
-            assert (a.margin, a.index, a.detail) == (r.margin, r.index, r.detail)
+            if all(diag):  # no zero row was dropped before the elimination
+                assert (a.margin, a.index, a.detail) == (r.margin, r.index, r.detail)
         if a.margin is not None:
             assert a.margin_float == to_float(a.margin)
         assert (a.index is None) is truth and (a.detail == "") is truth

@@ -333,7 +333,12 @@ def test_singular_psd_is_psd_not_pd():
 
 
 def test_tiny_negative_is_rejected():
-    res = definiteness(matrix([[1, 1], [1, 1 - Fraction(1, 2**60)]]), "psd")
+    M = matrix([[1, 1], [1, 1 - Fraction(1, 2**60)]])
+    res = definiteness(M, "psd")
+    # refuted by the vector y = (1, -1): y^T M y = -2^-60, Rayleigh quotient -2^-61 >= lambda_min
+    assert not res.holds and res.method == "vector" and res.index == 1
+    assert res.margin_exact == f"-1/{2**61}" and res.margin < 0
+    res = definiteness(M, "psd", method="ldl")
     assert not res.holds
     assert res.margin_exact == f"-1/{2**60}" and res.margin < 0 and res.index == 1
 
@@ -427,7 +432,9 @@ def test_diagonal_matrices_are_decided_by_their_entries():
     assert res.holds and res.margin == 1  # the margin of -M
     # one off-diagonal entry and it is not diagonal any more
     res = definiteness(matrix([[1, 2], [2, 1]]), "psd")
-    assert not res.holds and res.method == "ldl"
+    assert not res.holds and res.method == "vector"   # refuted by the breakdown's vector (1, -1)
+    assert res.margin < 0 and res.index == 1
+    assert definiteness(matrix([[1, 2], [2, 1]]), "psd", method="ldl").method == "ldl"
 
 
 def test_nearly_singular_matrices_fall_back_and_are_decided_correctly():
@@ -1037,7 +1044,8 @@ def test_certificate_modules_import_only_the_allowed_modules():
     import ast
 
     allowed = set(sys.stdlib_module_names) | {"flint"}
-    closure = ("__init__", "exact", "format", "checker", "_errors", "_numbers", "_canonical", "_schema")
+    closure = ("__init__", "exact", "_definite", "format", "checker", "_errors", "_numbers", "_canonical",
+               "_schema")
     for name in (f"{stem}.py" for stem in closure):
         tree = ast.parse((CERT_DIR / name).read_text())
         for node in ast.walk(tree):
@@ -1101,8 +1109,8 @@ def test_lmi_matrices_match_their_definitions():
     A_L, A_K = A - C * L, A - B * K
     lower = block(T(A_L) * P * A_L - P + Q - T(L) * Rv * L, T(A_L) * P * B, T(B) * P * A_L, Ru + T(B) * P * B)
     upper = block(T(A_K) * P * A_K - P + Q + T(K) * Ru * K, T(A_K) * P * C, T(C) * P * A_K, T(C) * P * C - Rv)
-    assert _m_lower(game, P, L) == lower
-    assert _m_upper(game, P, K) == upper
+    assert _m_lower(A, B, C, Q, Ru, Rv, P, L) == lower
+    assert _m_upper(A, B, C, Q, Ru, Rv, P, K) == upper
 
 
 def test_report_json_keeps_finite_floats_and_nulls_only_the_non_finite(nash_cert):

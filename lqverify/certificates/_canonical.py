@@ -131,8 +131,39 @@ def canonical_json(obj: Any) -> str:
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False)
 
 
+class Fragment(str):
+    """Canonical JSON text already rendered (a matrix's ``{"entries": [...],
+    "shape": [r, c]}``), spliced in as is by :func:`_sha256`: the parser
+    renders each matrix once and keeps one string, not a list of ``r c``
+    number strings.  ``short`` (set by the parser) says whether the matrix's
+    entries have a short common denominator (:mod:`._definite`)."""
+
+    __slots__ = ("short",)
+
+
+def matrix_fragment(texts: list[str], shape: list[int]) -> Fragment:
+    """The canonical JSON of ``{"shape": shape, "entries": texts}`` (each text
+    a canonical number: ASCII, nothing to escape), as :func:`canonical_json`
+    writes it."""
+    body = '","'.join(texts)
+    entries = f'["{body}"]' if texts else "[]"
+    return Fragment('{"entries":' + entries + ',"shape":' + json.dumps(shape, separators=(",", ":")) + "}")
+
+
+def _render(obj: Any) -> str:
+    """:func:`canonical_json` of ``obj``, with :class:`Fragment` values
+    spliced in unchanged."""
+    if isinstance(obj, Fragment):
+        return str(obj)
+    if isinstance(obj, Mapping):
+        return "{" + ",".join(canonical_json(str(k)) + ":" + _render(obj[k]) for k in sorted(obj)) + "}"
+    if isinstance(obj, (list, tuple)):
+        return "[" + ",".join(_render(x) for x in obj) + "]"
+    return canonical_json(obj)
+
+
 def _sha256(obj: Any) -> str:
-    return hashlib.sha256(canonical_json(obj).encode("ascii")).hexdigest()
+    return hashlib.sha256(_render(obj).encode("ascii")).hexdigest()
 
 
 def game_fingerprint(game: Mapping[str, Any]) -> str:

@@ -101,7 +101,7 @@ class CertificateLimitError(CertificateFormatError):
     Attributes
     ----------
     limit : str
-        ``"max_bytes"``, ``"max_dim"`` or ``"max_digits"``.
+        ``"max_bytes"``, ``"max_dim"``, ``"max_digits"`` or ``"max_exact_work"``.
     path : str or None
         The field path, if known.
     """
@@ -111,7 +111,7 @@ class CertificateLimitError(CertificateFormatError):
         self.limit = limit
 
 
-RAISE_LIMITS_HINT = "raise with --max-bytes / --max-dim / --max-digits"
+RAISE_LIMITS_HINT = "raise with --max-bytes / --max-dim / --max-digits / --max-exact-work"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -142,14 +142,22 @@ class CheckerLimits:
         canonical ``"p/q"`` text (default 1,000,000).  JSON float literals
         are not limited: whatever their length, one is read in linear time
         as a binary64 value.
+    max_exact_work : int
+        The most word operations (estimated before it starts) of one exact
+        definiteness decision that neither the rounding-error bound nor a
+        refuting vector settles: the rank split of a singular matrix or the
+        elimination (default 2,000,000,000, about two seconds of exact
+        arithmetic on this project's 2-core machine).  Beyond it the
+        certificate is refused (exit 2) naming the check, not judged.
     """
 
     max_bytes: int = 64 * 1024 * 1024
     max_dim: int = 2000
     max_digits: int = 1_000_000
+    max_exact_work: int = 2_000_000_000
 
     def __post_init__(self) -> None:
-        for name in ("max_bytes", "max_dim", "max_digits"):
+        for name in ("max_bytes", "max_dim", "max_digits", "max_exact_work"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"CheckerLimits.{name} must be a positive integer; got {value!r}")

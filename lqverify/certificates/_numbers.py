@@ -117,12 +117,15 @@ def _parse_hex(text: str, m: re.Match) -> tuple[fmpq, str]:
         return fmpq(0), "0"
     if exp is None:
         exponent = 0
-    elif len(exp.lstrip("+-").lstrip("0")) > 18:
-        # |p| >= 10^18: no mantissa that fits in memory brings it into range
-        side = "smaller than any non-zero" if exp.startswith("-") else "larger than any finite"
-        raise _Reject(f"hex float {_shown(text)} is {side} binary64 value")
     else:
-        exponent = int(exp)
+        # Leading zeros are dropped before int() (which refuses more than
+        # 4,300 digits): the exponent's digits may be any number.
+        digits = exp.lstrip("+-").lstrip("0") or "0"
+        if len(digits) > 18:
+            # |p| >= 10^18: no mantissa that fits in memory brings it into range
+            side = "smaller than any non-zero" if exp.startswith("-") else "larger than any finite"
+            raise _Reject(f"hex float {_shown(text)} is {side} binary64 value")
+        exponent = -int(digits) if exp.startswith("-") else int(digits)
     exponent -= 4 * len(frac)
     top = exponent + mantissa.bit_length()  # the value lies in [2^(top-1), 2^top)
     if top > 1024:

@@ -68,8 +68,9 @@ def certify_attenuation(game: ZeroSumLQGame, K: np.ndarray, gamma: float) -> Cer
     def build(tau: float) -> dict:
         return _finish(
             game, "attenuation",
-            "u = -K x stabilizes A - B K and achieves attenuation gamma: sum (x'Qx + u'Ru u) <= "
-            "gamma^2 sum v'Rv v + x0'P x0 for every disturbance v (Rv the certificate's Rv).",
+            "u = -K x stabilizes A - B K and achieves attenuation gamma (closed-loop H-infinity "
+            "norm at most gamma, so gamma* <= gamma): sum (x'Qx + u'Ru u) <= gamma^2 sum v'Rv v "
+            "+ x0'P x0 for every disturbance v (Rv the certificate's Rv).",
             {"K": _hex(K), "gamma": _gamma_str(gamma)}, {"P": _hex(witness(tau))},
             {"method": "player 2's Riccati solution against K backed off along its Stein "
                        "direction", "value_float": float(np.trace(witness(tau) @ game.Sigma0))})
@@ -217,8 +218,9 @@ def certify_no_attenuation(game: ZeroSumLQGame, gamma: float) -> Certified:
     def build(tau: float) -> dict:
         return _finish(
             game, "no-attenuation",
-            "No static state feedback u = -K x achieves attenuation gamma (relative to the "
-            "certificate's Rv): the synthesis LMI in X = P^-1, Y = K X is infeasible.",
+            "No static state feedback u = -K x achieves an attenuation strictly below gamma "
+            "(relative to the certificate's Rv), so gamma <= gamma*: the strict synthesis LMI in "
+            "X = P^-1, Y = K X is infeasible.",
             {"gamma": _gamma_str(gamma)}, witness,
             {"method": "Farkas multiplier: dual SDP (Clarabel), analytic center, rounded and "
                        "projected exactly", "dual_value_float": best,

@@ -95,7 +95,8 @@ nash claim's upper LMI ``M_upper(P, K) <= 0``.  For ``V = x'Px`` and ``u =
 summing, ``sum x'Q_K x <= gamma^2 sum v'Rv0 v + V(x0)`` (``V >= 0``); with
 ``v = 0``, ``P - A_K'P A_K >= Q_K > 0`` makes ``P`` a Lyapunov matrix of
 ``A_K``: if ``A_K w = lambda w`` then ``(1 - |lambda|^2) w*Pw >= w*Q_K w >
-0``, so ``|lambda| < 1``.
+0``, so ``|lambda| < 1``.  ``Rv0 > 0`` is checked so that the bound is an
+H-infinity norm bound (every disturbance direction is weighted).
 
 **no-attenuation** (``gamma``; ``Z``).  ``F(X, Y) = [[-X, 0, (AX-BY)', X, Y'],
 [0, -gamma^2 Rv0, C', 0, 0], [AX-BY, C, -X, 0, 0], [X, 0, 0, -Q^-1, 0], [Y, 0,
@@ -105,7 +106,12 @@ bounded-real lemma for ``u = -Kx`` (congruence by ``diag(X, I, I, I, I)``,
 checked equalities say ``tr(Z F(X, Y)) = tr(Z F0)`` for all ``(X, Y)``, and
 ``tr(Z F0) >= 0``; but ``tr(Z F) < 0`` for ``F < 0``, ``Z >= 0``, ``Z != 0``:
 so ``F(X, Y) < 0`` has no solution, and no static state feedback achieves
-attenuation ``gamma`` with a strict bounded-real storage.
+an attenuation strictly below ``gamma`` (``gamma <= gamma*``).  The strict
+bounded-real lemma is an equivalence only when ``Rv0 > 0`` (checked): a
+disturbance direction ``v0`` with ``Rv0 v0 = 0`` and ``C v0 = 0`` would make
+``F`` singular whatever the controller.  Where the same game has an
+attenuation certificate at the same ``gamma``, ``gamma = gamma*``: the
+attenuation claim is non-strict (``<= gamma``), this one strict.
 """
 
 # Run as a plain script (``python path/to/checker.py``): load this directory
@@ -151,6 +157,7 @@ from .exact import (  # noqa: E402
     trace,
     block,
     asymmetry,
+    Lazy,
 )
 from .format import (  # noqa: E402
     DEFAULT_LIMITS,
@@ -363,9 +370,11 @@ def _printable(text: str) -> str:
 class _Checks:
     """Accumulates :class:`Check` objects."""
 
-    def __init__(self, method: str = "auto") -> None:
+    def __init__(self, method: str = "auto", max_work: int | None = None) -> None:
         self.items: list[Check] = []
         self.method = method
+        self.max_work = max_work
+        self.cheap: dict[int, bool] = {}  # id(leaf) -> short common denominator (the leaves outlive it)
 
     def add(self, name: str, description: str, passed: bool, margin: fmpq | None = None, *,
             informational: bool = False, detail: str = "", method: str = "") -> bool:
@@ -383,9 +392,12 @@ class _Checks:
         )
         return bool(passed)
 
-    def definite(self, name: str, description: str, M: fmpq_mat, kind: str, *,
+    def definite(self, name: str, description: str, M: "fmpq_mat | Lazy", kind: str, *,
                  informational: bool = False) -> bool:
-        result = definiteness(M, kind, method=self.method)
+        try:
+            result = definiteness(M, kind, method=self.method, max_work=self.max_work, cache=self.cheap)
+        except CertificateLimitError as exc:  # name the check in the one-line message
+            raise CertificateLimitError(f"{name}: {exc}", limit=exc.limit, path=name) from None
         return self.add(name, description, result.holds, result.margin,
                         informational=informational, detail=result.detail, method=result.method)
 
@@ -415,13 +427,17 @@ def _rows(M: fmpq_mat, start: int, stop: int) -> fmpq_mat:
     return fmpq_mat(stop - start, M.ncols(), [x for row in rows for x in row])
 
 
-def _m_lower(game: Mapping[str, fmpq_mat], P: fmpq_mat, L: fmpq_mat) -> fmpq_mat:
+_GAME6 = ("A", "B", "C", "Q", "Ru", "Rv")
+
+
+def _m_lower(A, B, C, Q, Ru, Rv, P, L):  # type: ignore[no-untyped-def]  (fmpq_mat or arb_mat)
     """``[[A_L'P A_L - P + Q_L, A_L'P B], [B'P A_L, Ru + B'P B]]``.
 
     Expanded around ``A`` (``A_L = A - C L``): the two ``d x d x d``
     products use the game's ``A``, whose entries are shorter than those of
-    ``A_L``; the terms in ``L`` are of rank ``m2``."""
-    A, B, C, Q, Ru, Rv = (game[k] for k in ("A", "B", "C", "Q", "Ru", "Rv"))
+    ``A_L``; the terms in ``L`` are of rank ``m2``.  Symmetric when ``P``,
+    ``Q``, ``Ru`` and ``Rv`` are (the off-diagonal blocks are each other's
+    transposes)."""
     At, Lt = _T(A), _T(L)
     PA, PB, PC = P * A, P * B, P * C
     # (no symmetry of P assumed: a non-symmetric witness fails its own check,
@@ -436,10 +452,10 @@ def _m_lower(game: Mapping[str, fmpq_mat], P: fmpq_mat, L: fmpq_mat) -> fmpq_mat
     )
 
 
-def _m_upper(game: Mapping[str, fmpq_mat], P: fmpq_mat, K: fmpq_mat) -> fmpq_mat:
+def _m_upper(A, B, C, Q, Ru, Rv, P, K):  # type: ignore[no-untyped-def]  (fmpq_mat or arb_mat)
     """``[[A_K'P A_K - P + Q + K'Ru K, A_K'P C], [C'P A_K, C'P C - Rv]]``,
-    expanded around ``A`` as :func:`_m_lower`."""
-    A, B, C, Q, Ru, Rv = (game[k] for k in ("A", "B", "C", "Q", "Ru", "Rv"))
+    expanded around ``A`` as :func:`_m_lower` (symmetric when ``P``, ``Q``,
+    ``Ru`` and ``Rv`` are)."""
     At, Kt = _T(A), _T(K)
     PA, PB, PC = P * A, P * B, P * C
     A_K_PC = At * PC - Kt * (_T(B) * PC)
@@ -452,6 +468,56 @@ def _m_upper(game: Mapping[str, fmpq_mat], P: fmpq_mat, K: fmpq_mat) -> fmpq_mat
     )
 
 
+def _lower_lmi(game: Mapping[str, fmpq_mat], P: fmpq_mat, L: fmpq_mat) -> Lazy:
+    """:func:`_m_lower` as a :class:`Lazy` matrix."""
+    leaves = [game[k] for k in _GAME6]
+    return Lazy(_m_lower, (*leaves, P, L), symmetric=(P, game["Q"], game["Ru"], game["Rv"]))
+
+
+def _upper_lmi(game: Mapping[str, fmpq_mat], P: fmpq_mat, K: fmpq_mat) -> Lazy:
+    """:func:`_m_upper` as a :class:`Lazy` matrix."""
+    leaves = [game[k] for k in _GAME6]
+    return Lazy(_m_upper, (*leaves, P, K), symmetric=(P, game["Q"], game["Ru"], game["Rv"]))
+
+
+def _q_minus(Q: fmpq_mat, L: fmpq_mat, Rv: fmpq_mat, zeta: fmpq | None = None) -> Lazy:
+    """``Q - L'Rv L`` (``- zeta I`` when given), symmetric when ``Q`` and ``Rv`` are."""
+    def formula(Q, L, Rv):  # type: ignore[no-untyped-def]
+        out = Q - _T(L) * Rv * L
+        return out if zeta is None else out - zeta * identity(Q.nrows())
+    return Lazy(formula, (Q, L, Rv), symmetric=(Q, Rv))
+
+
+def _is_zero(M) -> bool:  # type: ignore[no-untyped-def]
+    """Whether an exact matrix is zero (one comparison in FLINT; an enclosure
+    is never taken for zero)."""
+    return isinstance(M, fmpq_mat) and M == fmpq_mat(M.nrows(), M.ncols())
+
+
+def _closed_loop(A, B, C, K, L):  # type: ignore[no-untyped-def]
+    """``A - B K - C L``, skipping the product of a zero gain (the
+    ``d x m x d`` products are the cost at large ``d``)."""
+    out = A
+    if not _is_zero(K):
+        out = out - B * K
+    if not _is_zero(L):
+        out = out - C * L
+    return out
+
+
+def _stein(X: fmpq_mat, A: fmpq_mat, B: fmpq_mat, C: fmpq_mat, K: fmpq_mat, L: fmpq_mat) -> Lazy:
+    """``X - Acl X Acl'`` with ``Acl = A - B K - C L``, symmetric when ``X`` is."""
+    def formula(X, A, B, C, K, L):  # type: ignore[no-untyped-def]
+        Acl = _closed_loop(A, B, C, K, L)
+        return X - Acl * X * _T(Acl)
+    return Lazy(formula, (X, A, B, C, K, L), symmetric=(X,))
+
+
+def _difference(P: fmpq_mat, Q: fmpq_mat) -> Lazy:
+    """``P - Q``, symmetric when both are."""
+    return Lazy(lambda P, Q: P - Q, (P, Q), symmetric=(P, Q))
+
+
 # ---------------------------------------------------------------- the claims
 
 
@@ -459,10 +525,10 @@ def _verify_stabilizing(cert: Certificate, out: _Checks, derived: dict) -> str:
     """``X > 0`` and ``X - Acl X Acl' > 0`` imply ``rho(Acl) < 1``."""
     g, p, w = cert.game, cert.parameters, cert.witness
     K, L, X = p["K"], p["L"], w["X"]
-    Acl = g["A"] - g["B"] * K - g["C"] * L
     out.symmetric("X", X)
     out.definite("X_pd", "X > 0", X, "pd")
-    out.definite("stein_X", "X - Acl X Acl^T > 0 (Acl = A - B K - C L)", X - Acl * X * _T(Acl), "pd")
+    out.definite("stein_X", "X - Acl X Acl^T > 0 (Acl = A - B K - C L)",
+                 _stein(X, g["A"], g["B"], g["C"], K, L), "pd")
     return (
         "rho(A - B K - C L) < 1: the pair (K, L) is stabilizing "
         "(Stein: X > 0 and X - Acl X Acl^T > 0)."
@@ -480,17 +546,17 @@ def _verify_nash(cert: Certificate, out: _Checks, derived: dict) -> str:
     out.symmetric("P_lower", Pl)
     out.symmetric("P_upper", Pu)
     out.definite("L_in_Omega_underline", "Q - L^T Rv L > 0 (L in Omega_underline)",
-                 g["Q"] - _T(L) * g["Rv"] * L, "pd")
+                 _q_minus(g["Q"], L, g["Rv"]), "pd")
     out.definite(
         "lower_lmi",
         "[[A_L^T Pl A_L - Pl + Q - L^T Rv L, A_L^T Pl B], [B^T Pl A_L, Ru + B^T Pl B]] >= 0 (A_L = A - C L)",
-        _m_lower(g, Pl, L), "psd",
+        _lower_lmi(g, Pl, L), "psd",
     )
     out.definite("P_upper_psd", "P_upper >= 0", Pu, "psd")
     out.definite(
         "upper_lmi",
         "[[A_K^T Pu A_K - Pu + Q + K^T Ru K, A_K^T Pu C], [C^T Pu A_K, C^T Pu C - Rv]] <= 0 (A_K = A - B K)",
-        _m_upper(g, Pu, K), "nsd",
+        _upper_lmi(g, Pu, K), "nsd",
     )
     lower = trace_product(Pl, g["Sigma0"])
     upper = trace_product(Pu, g["Sigma0"])
@@ -510,7 +576,8 @@ def _verify_nash(cert: Certificate, out: _Checks, derived: dict) -> str:
         out.add("eps_bound", f"eps <= eps_bound = {to_float(bound):.6g}", eps <= bound, bound - eps)
     out.definite("Rv_minus_CPuC_pd",
                  "Rv - C^T P_upper C > 0 (then Rv - C^T P* C > 0 since P* <= P_upper)",
-                 g["Rv"] - _T(g["C"]) * Pu * g["C"], "pd", informational=True)
+                 Lazy(lambda Rv, C, Pu: Rv - _T(C) * Pu * C, (g["Rv"], g["C"], Pu), symmetric=(g["Rv"], Pu)),
+                 "pd", informational=True)
     bound_text = " <= eps_bound" if "eps_bound" in p else ""
     return (
         f"(K, L) is stabilizing and an eps-Nash equilibrium with eps = {to_float(eps):.6g}{bound_text} "
@@ -533,28 +600,33 @@ def _verify_inner_bound(cert: Certificate, out: _Checks, derived: dict) -> str:
         w[k] for k in ("K", "X", "P_hat", "P_L_lower", "nash_L", "P_star_lower")
     )
     Q, Ru, Rv = g["Q"], g["Ru"], g["Rv"]
-    Q_L = Q - _T(L) * Rv * L
-    Acl = g["A"] - g["B"] * K - g["C"] * L
+    A, B, C = g["A"], g["B"], g["C"]
     out.definite("game_Ru_pd", "Ru > 0 (the inner problem is an LQR)", Ru, "pd")
-    out.definite("L_in_Omega_underline", "Q - L^T Rv L > 0 (L in Omega_underline)", Q_L, "pd")
+    out.definite("L_in_Omega_underline", "Q - L^T Rv L > 0 (L in Omega_underline)", _q_minus(Q, L, Rv), "pd")
     out.symmetric("X", X)
     out.definite("X_pd", "X > 0", X, "pd")
-    out.definite("stein_X", "X - Acl X Acl^T > 0 (Acl = A - B K - C L: K stabilizes)", X - Acl * X * _T(Acl), "pd")
+    out.definite("stein_X", "X - Acl X Acl^T > 0 (Acl = A - B K - C L: K stabilizes)",
+                 _stein(X, A, B, C, K, L), "pd")
     out.symmetric("P_hat", P_hat)
-    Q_KL = Q + _T(K) * Ru * K - _T(L) * Rv * L
+
+    def lyapunov(P_hat, A, B, C, K, L, Q, Ru, Rv):  # type: ignore[no-untyped-def]
+        Acl = A - B * K - C * L
+        return P_hat - _T(Acl) * P_hat * Acl - (Q + _T(K) * Ru * K - _T(L) * Rv * L)
+
     out.definite("P_hat_lyapunov",
                  "P_hat - Acl^T P_hat Acl - (Q + K^T Ru K - L^T Rv L) >= 0 (so P_hat >= P_{K,L} >= P_L*)",
-                 P_hat - _T(Acl) * P_hat * Acl - Q_KL, "psd")
+                 Lazy(lyapunov, (P_hat, A, B, C, K, L, Q, Ru, Rv), symmetric=(P_hat, Q, Ru, Rv)), "psd")
     out.symmetric("P_L_lower", P_L_lower)
     out.definite("P_L_lower_lmi", "M_lower(P_L_lower; L) >= 0 (so P_L_lower <= P_L*)",
-                 _m_lower(g, P_L_lower, L), "psd")
-    out.definite("P_L_lower_above_Q_L", "P_L_lower - (Q - L^T Rv L) >= 0", P_L_lower - Q_L, "psd")
-    out.definite("nash_L_in_Omega_underline", "Q - nash_L^T Rv nash_L > 0",
-                 Q - _T(nash_L) * Rv * nash_L, "pd")
+                 _lower_lmi(g, P_L_lower, L), "psd")
+    out.definite("P_L_lower_above_Q_L", "P_L_lower - (Q - L^T Rv L) >= 0",
+                 Lazy(lambda P, Q, L, Rv: P - (Q - _T(L) * Rv * L), (P_L_lower, Q, L, Rv),
+                      symmetric=(P_L_lower, Q, Rv)), "psd")
+    out.definite("nash_L_in_Omega_underline", "Q - nash_L^T Rv nash_L > 0", _q_minus(Q, nash_L, Rv), "pd")
     out.symmetric("P_star_lower", P_star_lower)
     out.definite("P_star_lower_lmi", "M_lower(P_star_lower; nash_L) >= 0 (so P_star_lower <= P*)",
-                 _m_lower(g, P_star_lower, nash_L), "psd")
-    out.definite("P_star_lower_above_P_hat", "P_star_lower - P_hat >= 0", P_star_lower - P_hat, "psd")
+                 _lower_lmi(g, P_star_lower, nash_L), "psd")
+    out.definite("P_star_lower_above_P_hat", "P_star_lower - P_hat >= 0", _difference(P_star_lower, P_hat), "psd")
     return (
         "Q - L^T Rv L <= P_L_lower <= P_L* <= P_hat <= P_star_lower <= P* (Loewner order), where P_L* is "
         "the inner LQR solution for L (equ:Inner_Riccati) and P* the game's value matrix (under Assumption 1)."
@@ -581,7 +653,7 @@ def _verify_projection(cert: Certificate, out: _Checks, derived: dict) -> str:
         ok_inverses &= out.definite("W_pd", "W > 0 (metric M = W)", M, "pd")
     Q_zeta = Q - zeta * identity(d)
     out.definite("L_hat_in_Omega", "Q - zeta I - L_hat^T Rv L_hat >= 0 (L_hat in Omega)",
-                 Q_zeta - _T(L_hat) * Rv * L_hat, "psd")
+                 _q_minus(Q, L_hat, Rv, zeta), "psd")
     metric = {"gd": "M = I, S = I", "ng": "M = I, S = Sigma", "gn": "M = W, S = Sigma"}[kind]
     gap_text = "gap = f(L_hat) - g(Z) >= 0 (weak duality)"
     if not ok_inverses:
@@ -631,28 +703,26 @@ def _verify_nonconvexity(cert: Certificate, out: _Checks, derived: dict) -> str:
     Gm = (G1 + G2) * fmpq(1, 2)
     A, B, C = g["A"], g["B"], g["C"]
 
-    def closed(G: fmpq_mat) -> fmpq_mat:
-        return A - B * G - C * F if form == "K" else A - B * F - C * G
+    def stein(X: fmpq_mat, G: fmpq_mat) -> Lazy:
+        return _stein(X, A, B, C, G, F) if form == "K" else _stein(X, A, B, C, F, G)
 
     loop = "A - B G - C L" if form == "K" else "A - B K - C G"
     for i, (G, X) in enumerate(((G1, w["X1"]), (G2, w["X2"])), start=1):
-        Ai = closed(G)
         out.symmetric(f"X{i}", X)
         out.definite(f"X{i}_pd", f"X{i} > 0", X, "pd")
         out.definite(f"stein_X{i}", f"X{i} - A{i} X{i} A{i}^T > 0 (A{i} = {loop} with G = G{i}: G{i} stabilizes)",
-                     X - Ai * X * _T(Ai), "pd")
+                     stein(X, G), "pd")
     Y, z = w["Y"], w["z"]
-    Am = closed(Gm)
     out.symmetric("Y", Y)
     out.definite("stein_Y_midpoint", "Y - Am Y Am^T > 0 (Am with the midpoint G = (G1 + G2)/2)",
-                 Y - Am * Y * _T(Am), "pd")
+                 stein(Y, Gm), "pd")
     zYz = (_T(z) * Y * z)[0, 0]
     _derive(derived, "zYz", zYz)
     out.add("z_Y_negative", "z^T Y z < 0 (so Am is not stable)", zYz < 0, -zYz)
     Q, Rv = g["Q"], g["Rv"]
     if form == "L":
         for label, G in (("G1", G1), ("G2", G2), ("Gm", Gm)):
-            out.definite(f"{label}_in_Omega_underline", f"Q - {label}^T Rv {label} > 0", Q - _T(G) * Rv * G, "pd")
+            out.definite(f"{label}_in_Omega_underline", f"Q - {label}^T Rv {label} > 0", _q_minus(Q, G, Rv), "pd")
         return (
             "G1 and G2 are stabilizing maximizer gains in Omega_underline (for the fixed K) whose midpoint, "
             "also in Omega_underline, is not stabilizing: the set of stabilizing L in Omega_underline is not "
@@ -660,7 +730,7 @@ def _verify_nonconvexity(cert: Certificate, out: _Checks, derived: dict) -> str:
             "(lemma:nonconvex_nonconcave)."
         )
     out.definite("fixed_L_in_Omega_underline", "Q - L^T Rv L > 0 for the fixed L (as in Lemma 2)",
-                 Q - _T(F) * Rv * F, "pd", informational=True)
+                 _q_minus(Q, F, Rv), "pd", informational=True)
     return (
         "G1 and G2 are stabilizing minimizer gains (for the fixed L) whose midpoint is not stabilizing: the "
         "set of stabilizing K is not convex, so min over K of C(K, L) is a nonconvex minimization "
@@ -681,20 +751,22 @@ def _verify_attenuation(cert: Certificate, out: _Checks, derived: dict) -> str:
     out.add("gamma_positive", "gamma > 0", gamma > 0, gamma)
     out.definite("game_Q_pd", "Q > 0 (P is then a Lyapunov matrix of A - B K)", g["Q"], "pd")
     out.definite("game_Ru_psd", "Ru >= 0", g["Ru"], "psd")
+    out.definite("game_Rv_pd", "Rv0 > 0 (the disturbance weight is a norm: every v counts)", g["Rv"], "pd")
     out.symmetric("P", P)
     out.definite("P_psd", "P >= 0", P, "psd")
     out.definite(
         "bounded_real_lmi",
         "[[A_K^T P A_K - P + Q + K^T Ru K, A_K^T P C], [C^T P A_K, C^T P C - gamma^2 Rv0]] <= 0 "
         "(A_K = A - B K, Rv0 the certificate's Rv)",
-        _m_upper(_scaled_game(g, gamma), P, K), "nsd",
+        _upper_lmi(_scaled_game(g, gamma), P, K), "nsd",
     )
     _derive(derived, "gamma", gamma)
     return (
         "u = -K x makes A - B K stable and, for every disturbance sequence v and initial state x0, "
-        "sum_t (x_t'Q x_t + u_t'Ru u_t) <= gamma^2 sum_t v_t'Rv0 v_t + x0'P x0 (attenuation gamma; "
-        "Rv0 is the certificate's Rv).  So the game with Rv = gamma^2 Rv0 has upper value at most "
-        "tr(P Sigma0) against u = -K x."
+        "sum_t (x_t'Q x_t + u_t'Ru u_t) <= gamma^2 sum_t v_t'Rv0 v_t + x0'P x0 (attenuation gamma, "
+        "non-strict: the closed-loop H-infinity norm from Rv0^(1/2) v to (Q^(1/2) x, Ru^(1/2) u) is "
+        "at most gamma, so gamma* <= gamma; Rv0 is the certificate's Rv).  So the game with "
+        "Rv = gamma^2 Rv0 has upper value at most tr(P Sigma0) against u = -K x."
     )
 
 
@@ -720,8 +792,10 @@ def _verify_no_attenuation(cert: Certificate, out: _Checks, derived: dict) -> st
     A, B, C, Q, Ru, Rv0 = (g[k] for k in ("A", "B", "C", "Q", "Ru", "Rv"))
     d, m1, m2 = A.nrows(), B.ncols(), C.ncols()
     out.add("gamma_positive", "gamma > 0", gamma > 0, gamma)
-    out.definite("game_Q_pd", "Q > 0 (the LMI uses Q^-1)", Q, "pd")
-    out.definite("game_Ru_pd", "Ru > 0 (the LMI uses Ru^-1)", Ru, "pd")
+    inverses = out.definite("game_Q_pd", "Q > 0 (the LMI uses Q^-1)", Q, "pd")
+    inverses &= out.definite("game_Ru_pd", "Ru > 0 (the LMI uses Ru^-1)", Ru, "pd")
+    out.definite("game_Rv_pd", "Rv0 > 0 (the strict bounded-real lemma needs every disturbance "
+                 "direction weighted)", Rv0, "pd")
     out.symmetric("Z", Z)
     out.definite("Z_psd", "Z >= 0", Z, "psd")
     trace_Z = trace(Z)
@@ -735,21 +809,25 @@ def _verify_no_attenuation(cert: Certificate, out: _Checks, derived: dict) -> st
     N_Y = b[0, 4] - b[0, 2] * B
     out.add("adjoint_Y_zero", "Z15 - Z13 B = 0 (no dependence on Y)",
             all(x == 0 for x in N_Y.entries()))
-    Qinv, Ruinv = Q.inv(), Ru.inv()
-    value = (-(gamma * gamma) * trace_product(b[1, 1], Rv0) + 2 * trace_product(b[1, 2], C)
-             - trace_product(b[3, 3], Qinv) - trace_product(b[4, 4], Ruinv))
-    out.add("sign", "tr(Z F0) = -gamma^2 tr(Z22 Rv0) + 2 tr(Z23 C) - tr(Z44 Q^-1) - tr(Z55 Ru^-1) "
-            ">= 0", value >= 0, value)
+    sign_text = "tr(Z F0) = -gamma^2 tr(Z22 Rv0) + 2 tr(Z23 C) - tr(Z44 Q^-1) - tr(Z55 Ru^-1) >= 0"
     _derive(derived, "gamma", gamma)
-    _derive(derived, "dual_value", value)
+    if not inverses:  # no arithmetic on an object whose precondition failed
+        out.not_evaluated("sign", sign_text, "Q and Ru must be positive definite to form Q^-1 and Ru^-1")
+    else:
+        value = (-(gamma * gamma) * trace_product(b[1, 1], Rv0) + 2 * trace_product(b[1, 2], C)
+                 - trace_product(b[3, 3], Q.inv()) - trace_product(b[4, 4], Ru.inv()))
+        out.add("sign", sign_text, value >= 0, value)
+        _derive(derived, "dual_value", value)
     return (
         "No X > 0 and Y satisfy the synthesis LMI F_gamma(X, Y) < 0 (rows x, v, x+, Q, Ru: "
         "[[-X, 0, (AX - BY)', X, Y'], [0, -gamma^2 Rv0, C', 0, 0], [AX - BY, C, -X, 0, 0], "
         "[X, 0, 0, -Q^-1, 0], [Y, 0, 0, 0, -Ru^-1]]): Z >= 0, Z != 0 annihilates its linear part "
         "and tr(Z F_gamma) = tr(Z F0) >= 0, while tr(Z F) < 0 for every F < 0.  By the strict "
-        "bounded-real lemma (P = X^-1, K = Y X^-1) no static state feedback u = -K x makes "
-        "A - B K stable with sum (x'Qx + u'Ru u) <= (gamma^2 - e) sum v'Rv0 v for some e > 0 "
-        "(Rv0 the certificate's Rv): gamma is at most the optimal attenuation."
+        "bounded-real lemma (P = X^-1, K = Y X^-1; it needs Rv0 > 0, checked) no static state "
+        "feedback u = -K x makes A - B K stable with sum (x'Qx + u'Ru u) <= (gamma^2 - e) sum "
+        "v'Rv0 v for some e > 0 (Rv0 the certificate's Rv): no attenuation strictly below gamma is "
+        "achievable, so gamma <= gamma* (at gamma = gamma* an attenuation certificate at gamma "
+        "can hold too: it is non-strict)."
     )
 
 
@@ -812,7 +890,8 @@ def verify(cert: Any, *, method: str = "auto", limits: CheckerLimits | None = No
     if isinstance(inner, dict):                 # the checker does not import the producer)
         cert = inner
     parsed = cert if isinstance(cert, Certificate) else parse_certificate(cert, limits=limits)
-    out = _Checks(method)
+    out = _Checks(method, (limits or DEFAULT_LIMITS).max_exact_work)
+    out.cheap.update(parsed.short_denominators)
     derived: dict[str, Any] = {}
     conclusion = _CLAIM_CHECKERS[parsed.claim](parsed, out, derived)
     checks = tuple(out.items)
@@ -852,11 +931,16 @@ def add_limit_options(parser: argparse.ArgumentParser) -> None:
                         help=f"largest d, m1, m2 and Z_factor width (default {DEFAULT_LIMITS.max_dim})")
     parser.add_argument("--max-digits", type=_positive_int, default=DEFAULT_LIMITS.max_digits, metavar="N",
                         help=f"longest number, in characters (default {DEFAULT_LIMITS.max_digits})")
+    parser.add_argument("--max-exact-work", type=_positive_int, default=DEFAULT_LIMITS.max_exact_work,
+                        metavar="N",
+                        help="most estimated word operations of one exact definiteness decision "
+                             f"(default {DEFAULT_LIMITS.max_exact_work})")
 
 
 def limits_from_args(args: argparse.Namespace) -> CheckerLimits:
     """The :class:`CheckerLimits` of parsed :func:`add_limit_options`."""
-    return CheckerLimits(max_bytes=args.max_bytes, max_dim=args.max_dim, max_digits=args.max_digits)
+    return CheckerLimits(max_bytes=args.max_bytes, max_dim=args.max_dim, max_digits=args.max_digits,
+                         max_exact_work=args.max_exact_work)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -79,6 +79,9 @@ from typing import Iterable, Literal, Sequence
 
 import flint
 
+from . import _definite
+from ._errors import CertificateLimitError
+
 __all__ = [
     "fmpq",
     "fmpz",
@@ -100,6 +103,7 @@ __all__ = [
     "trace",
     "trace_product",
     "asymmetry",
+    "Lazy",
 ]
 
 fmpq = flint.fmpq
@@ -393,7 +397,9 @@ def block(M11: fmpq_mat, M12: fmpq_mat, M21: fmpq_mat, M22: fmpq_mat) -> fmpq_ma
     bottom = [a + b for a, b in zip(M21.tolist(), M22.tolist())]
     r = M11.nrows() + M21.nrows()
     c = M11.ncols() + M12.ncols()
-    return fmpq_mat(r, c, [x for row in top + bottom for x in row])
+    # an enclosure (arb_mat) in any block makes the result one (Lazy.ball)
+    kind = next((type(X) for X in (M11, M12, M21, M22) if not isinstance(X, fmpq_mat)), fmpq_mat)
+    return kind(r, c, [x for row in top + bottom for x in row])
 
 
 def trace(M: fmpq_mat) -> fmpq:
@@ -548,6 +554,10 @@ def _ldl_scan(M: fmpq_mat, strict: bool) -> tuple[bool, fmpq | None, int | None,
     n = M.nrows()
     if n == 0:
         return True, None, None, ""
+    if _definite.common_denominator(M) is None:
+        # long distinct denominators: over one denominator every minor would
+        # carry their product; reduced rationals keep the Schur complements short
+        return _ldl_rational(M, strict)
     N, delta = M.numer_denom()
     a = N.tolist()
     prev = fmpz(1)
@@ -582,6 +592,42 @@ def _ldl_scan(M: fmpq_mat, strict: bool) -> tuple[bool, fmpq | None, int | None,
                 for j in range(i, n):
                     ai[j] = (p * ai[j] - aik * rk[j]) // prev
         prev = p
+    return True, min_pivot, None, ""
+
+
+def _ldl_rational(M: fmpq_mat, strict: bool) -> tuple[bool, fmpq | None, int | None, str]:
+    """The elimination of :func:`_ldl_scan` in reduced rationals: the same
+    pivots (``a[k][k]`` is the LDL^T pivot itself), the same decisions and
+    messages, for matrices whose entries have long distinct denominators
+    (each Schur complement entry is a ratio of minors of ``M``, kept in
+    lowest terms)."""
+    n = M.nrows()
+    a = M.tolist()
+    min_pivot: fmpq | None = None
+    for k in range(n):
+        rk = a[k]
+        pivot = rk[k]
+        if min_pivot is None or pivot < min_pivot:
+            min_pivot = pivot
+        if pivot < 0 or (strict and pivot == 0):
+            word = "negative" if pivot < 0 else "zero"
+            return False, pivot, k, f"pivot {k} of the LDL^T elimination is {word} ({rational_str(pivot)})"
+        if pivot == 0:
+            for j in range(k + 1, n):
+                if rk[j] != 0:
+                    return (False, pivot, k,
+                            f"pivot {k} is zero but its column has a non-zero entry in row {j}, "
+                            f"so a 2x2 principal minor of the Schur complement is negative")
+            continue
+        for i in range(k + 1, n):
+            aik = rk[i]
+            if aik == 0:
+                continue
+            f = aik / pivot
+            ai = a[i]
+            for j in range(i, n):
+                if rk[j] != 0:
+                    ai[j] -= f * rk[j]
     return True, min_pivot, None, ""
 
 
@@ -677,24 +723,77 @@ def _lambda_min_estimate(L: list[list[float]], steps: int = 8) -> float:
     return lam
 
 
+class _Scaled:
+    """``M_s = T M T`` for the decisions: its floats ``a`` and exact
+    evaluators, over one common denominator (``N_s / den``, exact) when that
+    is short, else on the entry-wise grid (:class:`._definite.Grid`, with
+    its rounding term).  Built by :func:`_scaled_for`."""
+
+    def __init__(self, n: int, e: list[int], a: list[list[float]] | None, *,
+                 N_s: fmpz_mat | None = None, den: int = 1, grid: _definite.Grid | None = None) -> None:
+        self.n, self.e, self.a = n, e, a
+        self.N_s, self.den, self.grid = N_s, den, grid
+
+    def bound(self, L: list[list[float]], shift: float) -> fmpq | None:
+        if self.grid is not None:
+            return self.grid.bound(L, shift)
+        assert self.N_s is not None
+        return _exact_bound(self.N_s, self.den, L, shift)
+
+    def quad_upper(self, x: Sequence[int]) -> Fraction:
+        """An upper bound on ``x^T M_s x`` (exact on the common denominator)."""
+        if self.grid is not None:
+            return self.grid.quad_upper(x)
+        assert self.N_s is not None
+        X = fmpz_mat(self.n, 1, list(x))
+        return Fraction(int((X.transpose() * self.N_s * X)[0, 0]), self.den)
+
+    def scale_sq(self) -> fmpq:
+        """``min_i 4^(-e_i)``: ``lambda_min(M) >= lambda_min(M_s)`` times this."""
+        return fmpq(1, 4) ** max(self.e) if self.e else fmpq(1)
+
+
+def _scaled_for(M: fmpq_mat) -> _Scaled | None:
+    """:class:`_Scaled` of ``M`` (None when a diagonal entry is not positive):
+    the common denominator when :func:`._definite.common_denominator` finds a
+    short one, else the grid."""
+    n = M.nrows()
+    if _definite.common_denominator(M) is not None:
+        sc = _scaled(M)
+        if sc is None:
+            return None
+        N_s, ints, den, e = sc
+        try:
+            a: list[list[float]] | None = [[ints[i * n + j] / den for j in range(n)] for i in range(n)]
+        except OverflowError:
+            a = None
+        if a is not None and not all(math.isfinite(x) for row in a for x in row):
+            a = None
+        return _Scaled(n, e, a, N_s=N_s, den=den)
+    diag = [M[i, i] for i in range(n)]
+    if any(x <= 0 for x in diag):
+        return None
+    e = [(int(x.q.bit_length()) - int(x.p.bit_length())) // 2 for x in diag]
+    grid = _definite.Grid.from_exact(M, e)
+    return _Scaled(n, e, grid.floats(), grid=grid)
+
+
 def _bound_test(M: fmpq_mat) -> tuple[fmpq, float] | None:
     """The rounding-error bound of the module docstring: a proven lower bound
     on ``lambda_min(M)`` (positive) and the shift used, or None when it is
     inconclusive."""
-    n = M.nrows()
-    sc = _scaled(M)
-    if sc is None:
-        return None
-    N_s, ints, den, e = sc
-    try:
-        a = [[ints[i * n + j] / den for j in range(n)] for i in range(n)]
-    except OverflowError:
-        return None
-    if not all(math.isfinite(x) for row in a for x in row):
+    sc = _scaled_for(M)
+    return None if sc is None else _bound_scaled(sc)
+
+
+def _bound_scaled(sc: _Scaled) -> tuple[fmpq, float] | None:
+    """:func:`_bound_test` on a prepared :class:`_Scaled`."""
+    n, a = sc.n, sc.a
+    if a is None:
         return None
     shift = math.ldexp(n + 8, -44)
     first = _float_cholesky(a, shift)
-    margin = None if first is None else _exact_bound(N_s, den, first, shift)
+    margin = None if first is None else sc.bound(first, shift)
     if margin is None:
         unshifted = _float_cholesky(a, 0.0)
         if unshifted is None:
@@ -705,13 +804,67 @@ def _bound_test(M: fmpq_mat) -> tuple[fmpq, float] | None:
             if not shift > 0:
                 break
             L = _float_cholesky(a, shift)
-            margin = None if L is None else _exact_bound(N_s, den, L, shift)
+            margin = None if L is None else sc.bound(L, shift)
             if margin is not None:
                 break
     if margin is None:
         return None
     # lambda_min(M) >= lambda_min(M_s) min_i 2^(-2 e_i)
-    return margin * fmpq(1, 4) ** max(e), shift
+    return margin * sc.scale_sq(), shift
+
+
+def _refute(sc: _Scaled) -> tuple[fmpq, int, str] | None:
+    """A vector ``y = T x`` with ``y^T M y < 0``, proven (from the float
+    factorization's breakdown, :func:`._definite.negative_direction`): an
+    upper bound on ``lambda_min(M)`` (negative, the Rayleigh quotient's
+    bound) and a detail, or None."""
+    if sc.a is None:
+        return None
+    found = _definite.negative_direction(sc.a)
+    if found is None or not any(found[0]):
+        return None
+    x, row = found
+    upper = sc.quad_upper(x)
+    if not upper < 0:
+        return None
+    norm_sq = sum(Fraction(v * v) * (Fraction(4) ** e) for v, e in zip(x, sc.e) if v)
+    rayleigh = upper / norm_sq
+    return (fmpq(rayleigh.numerator, rayleigh.denominator), row,
+            f"y^T M y < 0 for the vector y = T x of the factorization's breakdown at row {row} "
+            f"(Rayleigh quotient <= {float(rayleigh):.3g}, so lambda_min < 0)")
+
+
+def _refuse(work: int, max_work: int | None, n: int, what: str) -> None:
+    """Raise :class:`CertificateLimitError` when ``work > max_work``."""
+    if max_work is not None and work > max_work:
+        raise CertificateLimitError(
+            f"beyond the checker's limits (an exact {what} of a matrix of order {n} is needed, about "
+            f"{work:.2g} word operations, more than max_exact_work = {max_work}); raise with "
+            f"--max-exact-work", limit="max_exact_work")
+
+
+def _rank_split(M: fmpq_mat, sc: _Scaled, max_work: int | None = None) -> tuple[int, int, int] | None:
+    """``(r, n, k)`` when ``M`` is proven positive semidefinite of rank
+    ``r < n`` (a positive definite principal block of order ``r`` with an
+    exactly zero Schur complement: :func:`._definite.schur_is_zero`; ``k``
+    the first row outside that block), else None (undecided: the
+    elimination decides)."""
+    n = M.nrows()
+    if sc.a is None or sc.N_s is None:  # long distinct denominators: the rational elimination decides
+        return None
+    J = _definite.modular_pivots(sc.N_s)
+    r = len(J)
+    if r == n:
+        return None
+    t = M.tolist()
+    first = min(set(range(n)) - set(J))
+    if r == 0:
+        return (0, n, first) if all(x == 0 for x in M.entries()) else None
+    MJJ = fmpq_mat(r, r, [t[i][j] for i in J for j in J])
+    if _bound_test(MJJ) is None:
+        return None
+    _refuse(_definite.schur_work(sc.N_s, J), max_work, n, f"rank split (rank {r})")
+    return (r, n, first) if _definite.schur_is_zero(sc.N_s, J) is True else None
 
 
 def _exact_bound(N_s: fmpz_mat, den: int, L: list[list[float]], shift: float) -> fmpq | None:
@@ -764,7 +917,151 @@ def _diagonal_verdict(M: fmpq_mat, strict: bool) -> tuple[fmpq, int, str] | None
     return None
 
 
-def definiteness(M: fmpq_mat, kind: Kind, *, method: Method = "auto") -> DefinitenessResult:
+class Lazy:
+    """A matrix given by a formula over exact leaves, evaluated only as far
+    as the decision needs: in rational arithmetic (:meth:`exact`), or as an
+    enclosure in ball arithmetic (:meth:`ball`, FLINT's ``arb_mat``: every
+    entry of the exact matrix lies in its ball).
+
+    :func:`definiteness` decides a ``Lazy`` from its enclosure when its
+    leaves have long distinct denominators (the exact product would cost
+    time and memory of the order of their product) and the enclosure
+    decides; otherwise it forms the exact matrix and decides as for an
+    ``fmpq_mat``.  The enclosure is used only when the matrix is symmetric
+    by construction: ``symmetric`` names the leaves whose exact symmetry
+    makes the formula's value symmetric (each formula is a sum of those
+    leaves, congruences ``F^T S F`` of them and blocks ``[[S1, G], [G^T,
+    S2]]``); if one of them is not symmetric, the exact matrix is formed and
+    its symmetry checked.
+
+    Parameters
+    ----------
+    formula : callable
+        ``formula(*leaves)`` with ``fmpq_mat`` leaves gives the matrix; with
+        ``arb_mat`` leaves, its enclosure (the formula uses only ``+``,
+        ``-``, ``*``, ``transpose``, :func:`block` and rational scalars).
+    leaves : sequence of fmpq_mat
+        The exact inputs.
+    symmetric : sequence of fmpq_mat, keyword-only
+        The leaves whose symmetry makes the value symmetric.
+    """
+
+    def __init__(self, formula, leaves: Sequence[fmpq_mat], *, symmetric: Sequence[fmpq_mat]) -> None:
+        self.formula = formula
+        self.leaves = tuple(leaves)
+        self.symmetric_leaves = tuple(symmetric)
+        self._exact: fmpq_mat | None = None
+
+    def exact(self) -> fmpq_mat:
+        """The matrix in rational arithmetic (computed once)."""
+        if self._exact is None:
+            self._exact = self.formula(*self.leaves)
+        return self._exact
+
+    def ball(self, prec: int) -> "flint.arb_mat":
+        """An enclosure computed at ``prec`` bits."""
+        old = flint.ctx.prec
+        try:
+            flint.ctx.prec = prec
+            return self.formula(*[flint.arb_mat(M) for M in self.leaves])
+        finally:
+            flint.ctx.prec = old
+
+    def cheap(self, cache: dict[int, bool] | None = None) -> bool:
+        """Whether every leaf has a short common denominator (then the exact
+        matrix is formed: products of such leaves stay short).  ``cache``
+        maps ``id(leaf)`` to the answer, for leaves that outlive it (the
+        checker keeps one per certificate)."""
+        for M in self.leaves:
+            key = id(M)
+            if cache is not None and key in cache:
+                short = cache[key]
+            else:
+                short = _definite.common_denominator(M) is not None
+                if cache is not None:
+                    cache[key] = short
+            if not short:
+                return False
+        return True
+
+    def symmetric_by_construction(self) -> bool:
+        """Whether every leaf named ``symmetric`` is exactly symmetric."""
+        return bool(self.symmetric_leaves) and all(asymmetry(M) is None for M in self.symmetric_leaves)
+
+
+#: Precision (bits) of the enclosures of :class:`Lazy` matrices.
+_BALL_PREC = 320
+
+
+def _ball_upper(x: "flint.arb") -> fmpq:
+    """The upper end ``mid + rad`` of a ball, exactly."""
+    m, e = (int(v) for v in x.mid().man_exp())
+    r, f = (int(v) for v in x.rad().mid().man_exp())
+    return to_fmpq(Fraction(m) * Fraction(2) ** e + Fraction(r) * Fraction(2) ** f)
+
+
+def _ball_decision(M: Lazy, kind: Kind) -> DefinitenessResult | None:
+    """Decide ``M`` from an enclosure, when the rounding-error bound proves it
+    definite or a vector refutes it (:class:`._definite.Grid.from_balls`);
+    None otherwise."""
+    negated = kind in ("nd", "nsd")
+    B = M.ball(_BALL_PREC)
+    if negated:
+        B = B * fmpq(-1)
+    strict = kind in ("pd", "nd")
+    cross_check = os.environ.get(CROSS_CHECK_ENV, "0") not in ("", "0")
+
+    def done(holds: bool, margin: fmpq, index: int | None, detail: str, how: str) -> DefinitenessResult:
+        if cross_check:
+            target = -M.exact() if negated else M.exact()
+            if _ldl_scan(target, strict=strict)[0] != holds:
+                raise AssertionError(f"definiteness: the enclosure's {how} test says {holds} but the exact "
+                                     f"elimination does not (n = {grid.n}): a bug in one of them")
+        if negated and detail:
+            detail += " (of the negated matrix)"
+        return DefinitenessResult(kind, holds, True, margin, to_float(margin), index, detail, how)
+
+    for i in range(B.nrows()):
+        x = B[i, i]
+        if x < 0:  # the whole ball: e_i^T M e_i < 0
+            upper = _ball_upper(x)
+            return done(False, upper, i, f"diagonal entry [{i}][{i}] is negative (at most "
+                        f"{to_float(upper):.6g}, from an enclosure), so e_{i}^T M e_{i} < 0", "diagonal")
+    grid = _definite.Grid.from_balls(B)
+    if grid is None:
+        return None
+    sc = _Scaled(grid.n, grid.e, grid.floats(), grid=grid)
+    bound = _bound_scaled(sc)
+    if bound is not None:
+        return done(True, bound[0], None, "", "bound")
+    refuted = _refute(sc)
+    if refuted is not None:
+        return done(False, refuted[0], refuted[1], refuted[2], "vector")
+    return None
+
+
+def _zero_diagonal_verdict(M: fmpq_mat) -> tuple | None:
+    """For ``M >= 0`` (no negative diagonal entry): a zero diagonal entry
+    with a non-zero entry in its row refutes it (the ``2 x 2`` principal
+    minor ``-m_ij^2 < 0``): ``(False, i, detail)``; zero rows and columns
+    are dropped (``M >= 0`` iff the rest is): ``(True, rest)``; None when no
+    diagonal entry is zero."""
+    n = M.nrows()
+    zeros = [i for i in range(n) if M[i, i] == 0]
+    if not zeros:
+        return None
+    rows = M.tolist()
+    for i in zeros:
+        for j in range(n):
+            if rows[i][j] != 0:
+                return (False, i, f"diagonal entry [{i}][{i}] is zero but entry [{i}][{j}] is not, so the "
+                                  f"2x2 principal minor on rows {min(i, j)}, {max(i, j)} is negative")
+    keep = [i for i in range(n) if M[i, i] != 0]
+    return (True, fmpq_mat(len(keep), len(keep), [rows[i][j] for i in keep for j in keep]))
+
+
+def definiteness(M: "fmpq_mat | Lazy", kind: Kind, *, method: Method = "auto",
+                 max_work: int | None = None, cache: dict[int, bool] | None = None) -> DefinitenessResult:
     r"""Decide exactly whether a rational matrix is PD, PSD, ND or NSD.
 
     Parameters
@@ -783,10 +1080,20 @@ def definiteness(M: fmpq_mat, kind: Kind, *, method: Method = "auto") -> Definit
         saying so, never a wrong "holds"); ``"ldl"``: the exact elimination
         alone.  Both are exact decisions (see the module docstring); they
         differ in cost and in what ``margin`` means.
+    max_work : int or None, keyword-only
+        Refuse an exact decision (the rank split or the elimination) whose
+        estimated word operations exceed this (``None``: no limit).
+    cache : dict or None, keyword-only
+        For a :class:`Lazy` ``M``: see :meth:`Lazy.cheap`.
 
     Returns
     -------
     DefinitenessResult
+
+    Raises
+    ------
+    CertificateLimitError
+        The exact decision would exceed ``max_work``.
 
     Examples
     --------
@@ -803,6 +1110,12 @@ def definiteness(M: fmpq_mat, kind: Kind, *, method: Method = "auto") -> Definit
         raise ValueError(f"kind must be one of {sorted(_KIND_TEXT)}; got {kind!r}")
     if method not in ("auto", "bound", "ldl"):
         raise ValueError(f"method must be 'auto', 'bound' or 'ldl'; got {method!r}")
+    if isinstance(M, Lazy):
+        if method != "ldl" and M.symmetric_by_construction() and not M.cheap(cache):
+            fast = _ball_decision(M, kind)
+            if fast is not None:
+                return fast
+        M = M.exact()
     if M.nrows() != M.ncols():
         return DefinitenessResult(
             kind, False, False, None, None, None,
@@ -848,7 +1161,18 @@ def definiteness(M: fmpq_mat, kind: Kind, *, method: Method = "auto") -> Definit
             smallest = min(target[i, i] for i in range(target.nrows()))
             confirm(True, "diagonal")
             return result(True, smallest, None, "", "diagonal")
-        bound = _bound_test(target)
+        if not strict:
+            zero = _zero_diagonal_verdict(target)
+            if zero is not None:
+                if zero[0] is False:
+                    confirm(False, "zero-diagonal")
+                    return result(False, fmpq(0), zero[1], zero[2], "diagonal")
+                target = zero[1]   # the zero rows and columns dropped: the same verdict
+                if target.nrows() == 0:
+                    confirm(True, "zero matrix")
+                    return result(True, fmpq(0), None, "", "diagonal")
+        sc = _scaled_for(target)
+        bound = None if sc is None else _bound_scaled(sc)
         if bound is not None:
             confirm(True, "rounding-error bound")
             return result(True, bound[0], None, "", "bound")
@@ -856,6 +1180,22 @@ def definiteness(M: fmpq_mat, kind: Kind, *, method: Method = "auto") -> Definit
             return result(False, None, None,
                           "the rounding-error bound is inconclusive (the matrix may be singular, "
                           "nearly singular or indefinite); the exact elimination decides", "bound")
+        refuted = None if sc is None else _refute(sc)
+        if refuted is not None:
+            confirm(False, "refuting vector")
+            return result(False, refuted[0], refuted[1], refuted[2], "vector")
+        split = None if sc is None else _rank_split(target, sc, max_work)
+        if split is not None:
+            r, n, first_dependent = split
+            confirm(not strict, "rank split")
+            if strict:
+                return result(False, fmpq(0), first_dependent,
+                              f"the matrix is singular: rank {r} < {n} (a positive definite principal "
+                              f"block of order {r} whose Schur complement is exactly zero)", "rank")
+            return result(True, fmpq(0), None, "", "rank")
+    if max_work is not None:
+        rational = _definite.common_denominator(target) is None
+        _refuse(_definite.elimination_work(target, rational), max_work, target.nrows(), "elimination")
     holds, margin, index, detail = _ldl_scan(target, strict=strict)
     return result(holds, margin, index, detail, "ldl")
 

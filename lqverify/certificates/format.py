@@ -124,13 +124,16 @@ from __future__ import annotations
 import copy
 import json
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
 
 from ._canonical import (
+    Fragment,
     _sha256,
+    matrix_fragment,
     canonical_json,
     canonical_value,
     content_fingerprint,
@@ -173,6 +176,7 @@ from ._schema import (
     _parse_choice,
     _row_width,
 )
+from ._definite import lcm_within_budget
 from .exact import fmpq, fmpq_mat, fmpz
 
 __all__ = [
@@ -231,6 +235,10 @@ class Certificate:
         State and input dimensions.
     raw : mapping
         The JSON object as read.
+    short_denominators : mapping of int to bool
+        For each matrix (by ``id``; the matrices are held here), whether its
+        entries have a short common denominator, as found while parsing
+        (a hint to the checker of how to form derived matrices).
     """
 
     claim: str
@@ -245,6 +253,10 @@ class Certificate:
     m1: int
     m2: int
     raw: Mapping[str, Any] = field(repr=False, compare=False)
+    short_denominators: Mapping[int, bool] = field(default_factory=dict, repr=False, compare=False)
+
+
+_SMALL_INT = 1 << 62  # JSON integers below this in magnitude take the fast path of _parse_matrix
 
 
 def _reject_constant(name: str) -> Any:
@@ -293,9 +305,14 @@ def _parse_json_text(text: str | bytes, origin: str, limits: CheckerLimits) -> A
                           "max_bytes")
         if text.startswith("\ufeff"):
             text = text[1:]  # as for bytes: one leading BOM is ignored
+    # Python's own integer reading (in C) when no run of digits is long enough
+    # to need the hook (a literal beyond max_digits, or beyond int()'s 4,300
+    # digits); the scan is linear and runs in C.
+    run = min(limits.max_digits, _SMALL_TEXT)
+    hook = _json_int_hook(limits.max_digits) if re.search(f"[0-9]{{{run + 1},}}", text) else None
     try:
         return json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_no_duplicate_keys,
-                          parse_int=_json_int_hook(limits.max_digits))
+                          parse_int=hook)
     except CertificateFormatError as exc:
         raise _prefixed(exc, origin) from None
     except RecursionError:
@@ -369,17 +386,35 @@ def _parse_matrix(
             f"[{shape_text}] but found ({nrows}, {ncols})",
             path,
         )
-    entries, texts = [], []
+    entries: list = []
+    texts: list[str] = []
+    dens: set = set()  # the denominators other than 1
     max_digits = limits.max_digits
+    small = max_digits >= 20  # any |n| < 2^62 has at most 19 digits and a sign
     for i, row in enumerate(value):
+        if small and all(type(x) is int for x in row) and (
+                not row or (max(row) < _SMALL_INT and min(row) > -_SMALL_INT)):
+            entries.extend(row)            # JSON integers: exact as they are
+            texts.extend(map(str, row))
+            continue
         for j, x in enumerate(row):
+            if small and type(x) is int and -_SMALL_INT < x < _SMALL_INT:
+                entries.append(x)
+                texts.append(str(x))
+                continue
             try:
                 q, text = _exact(x, max_digits)
             except _Reject as exc:
                 raise exc.error(f"{path}[{i}][{j}]") from None
             entries.append(q)
             texts.append(text)
-    return fmpq_mat(nrows, ncols, entries), {"shape": [nrows, ncols], "entries": texts}
+            if q.q != 1:
+                dens.add(q.q)
+    out = fmpq_mat(nrows, ncols, entries)
+    del entries
+    fragment = matrix_fragment(texts, [nrows, ncols])
+    fragment.short = lcm_within_budget(dens) is not None
+    return out, fragment
 
 
 def _parse_vector(value: Any, path: str, n: int, shape_text: str, limits: CheckerLimits) -> tuple[fmpq_mat, dict]:
@@ -484,6 +519,7 @@ def _validate(obj: Any, origin: str, limits: CheckerLimits) -> Certificate:
     game = {name: parsed_game[name][0] for name in GAME_KEYS}
 
     sections, canon = {}, {}
+    parsed_fields: dict[str, list] = {}
     for key in ("parameters", "witness"):
         if not isinstance(obj[key], Mapping):
             raise _fail(f"{origin}: {key} must be an object; found {_describe(obj[key])}", key)
@@ -493,6 +529,7 @@ def _validate(obj: Any, origin: str, limits: CheckerLimits) -> Certificate:
         _check_keys(raw, key, required=tuple(required), optional=tuple(optional), context=context)
         specs = {**required, **optional}
         parsed = {name: _parse_field(raw[name], f"{key}.{name}", specs[name], limits) for name in raw}
+        parsed_fields[key] = list(parsed.values())
         sections[key] = MappingProxyType({name: value for name, (value, _) in parsed.items()})
         canon[key] = {name: form for name, (_, form) in parsed.items()}
 
@@ -514,7 +551,11 @@ def _validate(obj: Any, origin: str, limits: CheckerLimits) -> Certificate:
             f"its claim, parameters and witness hash to {content_hash} (changed after sealing)",
             "content_sha256",
         )
+    short = {id(value): form.short for value, form in
+             [*parsed_game.values(), *(p for key in ("parameters", "witness") for p in parsed_fields[key])]
+             if isinstance(form, Fragment)}
     return Certificate(
+        short_denominators=short,
         claim=claim,
         statement=obj["statement"],
         game=MappingProxyType(game),
