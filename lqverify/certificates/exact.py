@@ -450,6 +450,14 @@ def trace_product(A: fmpq_mat, B: fmpq_mat) -> fmpq:
     """
     if A.nrows() != B.ncols() or A.ncols() != B.nrows():
         raise ValueError("trace_product needs A (r x c) and B (c x r)")
+    if _definite.common_denominator(A) is None or _definite.common_denominator(B) is None:
+        # long distinct denominators: no common denominator over the whole
+        # matrix (its length would be their product); entry by entry instead
+        total_q = fmpq(0)
+        for a, b in zip(A.entries(), B.transpose().entries()):
+            if a != 0 and b != 0:
+                total_q += a * b
+        return total_q
     NA, dA = A.numer_denom()
     NB, dB = B.transpose().numer_denom()
     total = sum((a * b for a, b in zip(NA.entries(), NB.entries())), fmpz(0))
