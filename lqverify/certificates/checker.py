@@ -375,6 +375,7 @@ class _Checks:
         self.method = method
         self.max_work = max_work
         self.cheap: dict[int, bool] = {}  # id(leaf) -> short common denominator (the leaves outlive it)
+        self.refused: list[CertificateLimitError] = []  # checks beyond max_exact_work
 
     def add(self, name: str, description: str, passed: bool, margin: fmpq | None = None, *,
             informational: bool = False, detail: str = "", method: str = "") -> bool:
@@ -396,8 +397,15 @@ class _Checks:
                  informational: bool = False) -> bool:
         try:
             result = definiteness(M, kind, method=self.method, max_work=self.max_work, cache=self.cheap)
-        except CertificateLimitError as exc:  # name the check in the one-line message
-            raise CertificateLimitError(f"{name}: {exc}", limit=exc.limit, path=name) from None
+        except CertificateLimitError as exc:
+            # not decided: the certificate is refused at once (exit 2), unless
+            # a check before this one has failed, which decides it (exit 1)
+            refused = CertificateLimitError(f"{name}: {exc}", limit=exc.limit, path=name)
+            if not any(not c.passed and not c.informational for c in self.items):
+                raise refused from None
+            self.refused.append(refused)
+            return self.add(name, description, False, informational=informational,
+                            detail=f"not evaluated: {exc}")
         return self.add(name, description, result.holds, result.margin,
                         informational=informational, detail=result.detail, method=result.method)
 
@@ -895,6 +903,10 @@ def verify(cert: Any, *, method: str = "auto", limits: CheckerLimits | None = No
     derived: dict[str, Any] = {}
     conclusion = _CLAIM_CHECKERS[parsed.claim](parsed, out, derived)
     checks = tuple(out.items)
+    refused = {str(exc).split(":", 1)[0] for exc in out.refused}
+    if out.refused and not any(not c.passed and not c.informational and c.name not in refused
+                               for c in checks):
+        raise out.refused[0]  # nothing else decides the certificate: not checked (exit 2)
     valid = all(c.passed for c in checks if not c.informational)
     if not valid:
         failed = ", ".join(c.name for c in checks if not c.passed and not c.informational)

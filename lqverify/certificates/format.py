@@ -257,6 +257,8 @@ class Certificate:
 
 
 _SMALL_INT = 1 << 62  # JSON integers below this in magnitude take the fast path of _parse_matrix
+_SEEN_MAX = 1 << 16   # distinct number strings remembered per matrix
+_INT_ONLY = {int}
 
 
 def _reject_constant(name: str) -> Any:
@@ -389,23 +391,30 @@ def _parse_matrix(
     entries: list = []
     texts: list[str] = []
     dens: set = set()  # the denominators other than 1
+    seen: dict[str, tuple] = {}
     max_digits = limits.max_digits
     small = max_digits >= 20  # any |n| < 2^62 has at most 19 digits and a sign
     for i, row in enumerate(value):
-        if small and all(type(x) is int for x in row) and (
+        if small and set(map(type, row)) == _INT_ONLY and (
                 not row or (max(row) < _SMALL_INT and min(row) > -_SMALL_INT)):
             entries.extend(row)            # JSON integers: exact as they are
             texts.extend(map(str, row))
             continue
         for j, x in enumerate(row):
-            if small and type(x) is int and -_SMALL_INT < x < _SMALL_INT:
+            kind = type(x)
+            if small and kind is int and -_SMALL_INT < x < _SMALL_INT:
                 entries.append(x)
                 texts.append(str(x))
                 continue
-            try:
-                q, text = _exact(x, max_digits)
-            except _Reject as exc:
-                raise exc.error(f"{path}[{i}][{j}]") from None
+            if kind is str and x in seen:   # a repeated number string: converted once
+                q, text = seen[x]
+            else:
+                try:
+                    q, text = _exact(x, max_digits)
+                except _Reject as exc:
+                    raise exc.error(f"{path}[{i}][{j}]") from None
+                if kind is str and len(seen) < _SEEN_MAX:
+                    seen[x] = (q, text)
             entries.append(q)
             texts.append(text)
             if q.q != 1:
