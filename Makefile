@@ -33,8 +33,10 @@ reproduce: $(VENV)/.installed
 # pytest-xdist on every core (PYTEST_N=0 runs serially); the ci hypothesis
 # profile is derandomized, so the examples are the same either way.
 PYTEST_N ?= auto
+# The heavy tests (time and memory bounds of the checker) run after, alone.
 test: $(VENV)/.installed-test
-	$(BIN)/python -m pytest -q -n $(PYTEST_N) --doctest-modules lqverify tests property_tests
+	$(BIN)/python -m pytest -q -n $(PYTEST_N) -m "not heavy" --doctest-modules lqverify tests property_tests
+	$(BIN)/python -m pytest -q -m heavy tests/test_certificate_hard_cases.py
 
 # Times lqverify against scipy / python-control in one process and writes
 # docs/performance.md (benchmarks are not tests; see benchmarks/run.py).

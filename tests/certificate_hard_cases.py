@@ -654,3 +654,25 @@ def diagonal_stabilizing(n: int = 2000) -> dict:
     twin = {"game": {**game, "A": A_fast, "Q": I_fast, "Sigma0": I_fast}, "witness": {"X": I_fast}}
     return _cert("stabilizing", game, {"K": _zeros(1, n), "L": _zeros(1, n)}, {"X": I},
                  f"hard case: diagonal, d = {n}", twin=twin)
+
+
+def dense_stabilizing(n: int = 840, seed: int = 0) -> dict:
+    """A *stabilizing* certificate of JSON floats at the byte limit: ``d = n``
+    (``840``: a 63 MB file), ``m1 = m2 = 1``, ``A`` with ``||A||_2 < 1/2``
+    (normal entries over ``4 sqrt(n)``, a bound that holds with
+    overwhelming probability and is checked here in floats), ``K = L = 0``,
+    ``X = I + E`` with ``||E||_2 < 1/4`` (symmetric normal entries over
+    ``20 sqrt(n)``), ``Q = Sigma0 = X``.  So ``X - A X A^T >= (3/4 - (5/4)(1/4)) I > 0``:
+    the claim is true (exit 0); the checker proves it by the rounding-error
+    bound on dense ``840 x 840`` matrices.  Numbers are binary64 values, read
+    exactly."""
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    A = rng.standard_normal((n, n)) / (4 * np.sqrt(n))
+    G = rng.standard_normal((n, n)) / (20 * np.sqrt(n))
+    X = np.eye(n) + (G + G.T) / 2
+    assert np.linalg.norm(A, 2) < 0.5 and np.linalg.norm(X - np.eye(n), 2) < 0.25
+    game = _game(A.tolist(), [[0.0]] * n, [[0.0]] * n, X.tolist(), [[1.0]], [[1.0]], X.tolist())
+    return _cert("stabilizing", game, {"K": [[0.0] * n], "L": [[0.0] * n]}, {"X": X.tolist()},
+                 f"hard case: dense binary64 stabilizing at the byte limit, n = {n}")

@@ -45,7 +45,7 @@ from tests._time_scale import TIME_SCALE
 
 REPO = Path(__file__).resolve().parents[1]
 SECONDS = 20.0 * TIME_SCALE
-TIMEOUT = 60.0 * TIME_SCALE
+TIMEOUT = 180.0 * TIME_SCALE
 MAX_RSS_KIB = 1024 * 1024  # 1 GiB
 BUILD_SECONDS = 30.0 * TIME_SCALE
 CROSS_CHECK_ENV = "LQVERIFY_DEFINITENESS_CROSS_CHECK"
@@ -67,6 +67,10 @@ class Row:
         Required in the last line of the output.
     why : str
         Why that is the right outcome.
+    seconds : float
+        The wall-time bound (default ``SECONDS``, the issue's 20 s; larger
+        only for the files at the checker's limits, whose time docs/certificates.md
+        states).
     """
 
     id: str
@@ -74,6 +78,7 @@ class Row:
     code: int
     fragment: str
     why: str
+    seconds: float = 20.0
 
 
 def _pair(key: str) -> Callable[[], dict]:
@@ -140,6 +145,11 @@ ROWS = [
     # -- the largest default dimension
     Row("diagonal-stabilizing-2000", hard.diagonal_stabilizing, 0, "VALID: all",
         "A = I/2, X = I: X - A X A^T = 3/4 I"),
+    # -- at max_bytes: the peak memory docs/certificates.md states
+    Row("dense-stabilizing-at-max-bytes", hard.dense_stabilizing, 0, "VALID: all",
+        "63 MB of JSON floats (d = 840): the documented peak memory at the byte limit", seconds=90.0),
+    Row("big-rational-stabilizing-at-max-bytes", lambda: hard.big_rational_stabilizing(300), 0, "VALID: all",
+        "59 MB of 40-digit rationals (d = 300): the enclosures decide", seconds=60.0),
 ]
 
 
@@ -256,8 +266,8 @@ def _problems(row: Row, m: Measurement) -> list[str]:
         problems.append("internal error (exit 3)")
     if row.fragment not in m.last_line:
         problems.append(f"{row.fragment!r} not in the last line")
-    if m.seconds > SECONDS:
-        problems.append(f"{m.seconds:.1f} s > {SECONDS:.0f} s")
+    if m.seconds > row.seconds * TIME_SCALE:
+        problems.append(f"{m.seconds:.1f} s > {row.seconds * TIME_SCALE:.0f} s")
     if m.rss_mib * 1024 > MAX_RSS_KIB:
         problems.append(f"peak RSS {m.rss_mib:.0f} MiB > {MAX_RSS_KIB // 1024} MiB")
     if m.build_seconds > BUILD_SECONDS:
@@ -271,7 +281,17 @@ def _summary(row: Row, m: Measurement) -> str:
             f"{m.size_bytes / 1e6:.2f} MB built in {m.build_seconds:.2f} s; last line: {m.last_line[:200]}")
 
 
-@pytest.mark.parametrize("row", ROWS, ids=[r.id for r in ROWS])
+#: Rows of many megabytes or seconds: marked ``heavy``, so that ``make test``
+#: runs them one at a time after the parallel suite (their times are bounds
+#: on the checker, not on the other tests sharing its cores).
+HEAVY = {"singular-psd-nash-40-rational-factor", "singular-psd-nash-600-dyadic",
+         "singular-psd-nash-600-dyadic-rank-2", "singular-psd-nash-600-dyadic-false",
+         "singular-psd-nash-600-dyadic-false-tiny", "diagonal-stabilizing-2000",
+         "dense-stabilizing-at-max-bytes", "big-rational-stabilizing-at-max-bytes"}
+
+
+@pytest.mark.parametrize("row", [pytest.param(r, marks=pytest.mark.heavy) if r.id in HEAVY else r for r in ROWS],
+                         ids=[r.id for r in ROWS])
 def test_hard_certificate(row: Row, tmp_path, record_property):
     m = measure(row, tmp_path)
     for key in ("code", "seconds", "rss_mib", "size_bytes", "build_seconds", "last_line"):

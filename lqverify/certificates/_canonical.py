@@ -141,24 +141,27 @@ class Fragment(str):
     __slots__ = ("short",)
 
 
-def matrix_fragment(texts: list[str], shape: list[int]) -> Fragment:
-    """The canonical JSON of ``{"shape": shape, "entries": texts}`` (each text
-    a canonical number: ASCII, nothing to escape), as :func:`canonical_json`
-    writes it."""
-    body = '","'.join(texts)
-    entries = f'["{body}"]' if texts else "[]"
+def matrix_fragment(pieces: list[str], shape: list[int]) -> Fragment:
+    """The canonical JSON of ``{"shape": shape, "entries": texts}``, as
+    :func:`canonical_json` writes it, from ``pieces``: the texts (canonical
+    numbers: ASCII, nothing to escape) of consecutive rows, each row's
+    quoted and joined by commas (``'"1","1/2"'``; empty rows left out)."""
+    entries = "[" + ",".join(pieces) + "]"
     return Fragment('{"entries":' + entries + ',"shape":' + json.dumps(shape, separators=(",", ":")) + "}")
 
 
+def _has_fragment(obj: Any) -> bool:
+    return isinstance(obj, Fragment) or (isinstance(obj, Mapping) and any(map(_has_fragment, obj.values())))
+
+
 def _render(obj: Any) -> str:
-    """:func:`canonical_json` of ``obj``, with :class:`Fragment` values
-    spliced in unchanged."""
+    """:func:`canonical_json` of ``obj``, with :class:`Fragment` values of
+    its objects spliced in unchanged (everything else in one ``json.dumps``
+    call each)."""
     if isinstance(obj, Fragment):
         return str(obj)
-    if isinstance(obj, Mapping):
+    if isinstance(obj, Mapping) and _has_fragment(obj):
         return "{" + ",".join(canonical_json(str(k)) + ":" + _render(obj[k]) for k in sorted(obj)) + "}"
-    if isinstance(obj, (list, tuple)):
-        return "[" + ",".join(_render(x) for x in obj) + "]"
     return canonical_json(obj)
 
 

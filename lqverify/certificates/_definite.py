@@ -256,7 +256,9 @@ class Grid:
 
 
 def _sqrt_upper_int(n: int) -> float:
-    """The smallest float ``>= sqrt(n)`` for a non-negative integer ``n``."""
+    """A float upper bound on ``sqrt(n)`` for a non-negative integer ``n``:
+    ``ceil(sqrt(n))`` rounded up to a float (exact roots stay exact; else
+    within one unit of the root, which the bound's margin absorbs)."""
     if n == 0:
         return 0.0
     t = math.isqrt(n)

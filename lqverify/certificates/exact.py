@@ -961,13 +961,32 @@ class Lazy:
         self._exact: fmpq_mat | None = None
 
     def exact(self) -> fmpq_mat:
-        """The matrix in rational arithmetic (computed once)."""
+        """The matrix in rational arithmetic (computed once).
+
+        Returns
+        -------
+        fmpq_mat
+            ``formula(*leaves)``.
+        """
         if self._exact is None:
             self._exact = self.formula(*self.leaves)
         return self._exact
 
     def ball(self, prec: int) -> "flint.arb_mat":
-        """An enclosure computed at ``prec`` bits."""
+        """An enclosure computed in ball arithmetic.
+
+        Parameters
+        ----------
+        prec : int
+            The working precision in bits (FLINT's ``ctx.prec``, restored
+            afterwards).
+
+        Returns
+        -------
+        arb_mat
+            ``formula`` of the leaves as balls: every exact entry lies in
+            its ball.
+        """
         old = flint.ctx.prec
         try:
             flint.ctx.prec = prec
@@ -977,9 +996,20 @@ class Lazy:
 
     def cheap(self, cache: dict[int, bool] | None = None) -> bool:
         """Whether every leaf has a short common denominator (then the exact
-        matrix is formed: products of such leaves stay short).  ``cache``
-        maps ``id(leaf)`` to the answer, for leaves that outlive it (the
-        checker keeps one per certificate)."""
+        matrix is formed: products of such leaves stay short).
+
+        Parameters
+        ----------
+        cache : dict or None, default None
+            Maps ``id(leaf)`` to the answer, for leaves that outlive it (the
+            checker keeps one per certificate, filled while parsing).
+
+        Returns
+        -------
+        bool
+            True when every leaf's common denominator is short
+            (:func:`._definite.common_denominator`).
+        """
         for M in self.leaves:
             key = id(M)
             if cache is not None and key in cache:
@@ -993,7 +1023,14 @@ class Lazy:
         return True
 
     def symmetric_by_construction(self) -> bool:
-        """Whether every leaf named ``symmetric`` is exactly symmetric."""
+        """Whether the value is symmetric by construction.
+
+        Returns
+        -------
+        bool
+            True when at least one leaf is named ``symmetric`` and every
+            leaf so named is exactly symmetric.
+        """
         return bool(self.symmetric_leaves) and all(asymmetry(M) is None for M in self.symmetric_leaves)
 
 
@@ -1052,8 +1089,8 @@ def _zero_diagonal_verdict(M: fmpq_mat) -> tuple | None:
     """For ``M >= 0`` (no negative diagonal entry): a zero diagonal entry
     with a non-zero entry in its row refutes it (the ``2 x 2`` principal
     minor ``-m_ij^2 < 0``): ``(False, i, detail)``; zero rows and columns
-    are dropped (``M >= 0`` iff the rest is): ``(True, rest)``; None when no
-    diagonal entry is zero."""
+    are dropped (``M >= 0`` iff the rest is): ``(True, rest, kept rows)``;
+    None when no diagonal entry is zero."""
     n = M.nrows()
     zeros = [i for i in range(n) if M[i, i] == 0]
     if not zeros:
@@ -1065,7 +1102,7 @@ def _zero_diagonal_verdict(M: fmpq_mat) -> tuple | None:
                 return (False, i, f"diagonal entry [{i}][{i}] is zero but entry [{i}][{j}] is not, so the "
                                   f"2x2 principal minor on rows {min(i, j)}, {max(i, j)} is negative")
     keep = [i for i in range(n) if M[i, i] != 0]
-    return (True, fmpq_mat(len(keep), len(keep), [rows[i][j] for i in keep for j in keep]))
+    return (True, fmpq_mat(len(keep), len(keep), [rows[i][j] for i in keep for j in keep]), keep)
 
 
 def definiteness(M: "fmpq_mat | Lazy", kind: Kind, *, method: Method = "auto",
@@ -1088,11 +1125,12 @@ def definiteness(M: "fmpq_mat | Lazy", kind: Kind, *, method: Method = "auto",
         saying so, never a wrong "holds"); ``"ldl"``: the exact elimination
         alone.  Both are exact decisions (see the module docstring); they
         differ in cost and in what ``margin`` means.
-    max_work : int or None, keyword-only
-        Refuse an exact decision (the rank split or the elimination) whose
-        estimated word operations exceed this (``None``: no limit).
-    cache : dict or None, keyword-only
-        For a :class:`Lazy` ``M``: see :meth:`Lazy.cheap`.
+    max_work : int or None, default None
+        (Keyword-only.)  Refuse an exact decision (the rank split or the
+        elimination) whose estimated word operations exceed this (``None``:
+        no limit).
+    cache : dict or None, default None
+        (Keyword-only.)  For a :class:`Lazy` ``M``: see :meth:`Lazy.cheap`.
 
     Returns
     -------
@@ -1144,8 +1182,20 @@ def definiteness(M: "fmpq_mat | Lazy", kind: Kind, *, method: Method = "auto",
     target = -M if negated else M
     suffix = " (elimination of the negated matrix)" if negated else ""
 
+    kept: list[int] | None = None  # rows kept when zero rows and columns were dropped
+
     def result(holds: bool, margin: fmpq | None, index: int | None, detail: str,
                how: str) -> DefinitenessResult:
+        if kept is not None:
+            # M is the kept block plus zero rows and columns: lambda_min(M) =
+            # min(lambda_min(block), 0), so a verdict of >= 0 has margin 0
+            # exactly; indices are mapped back to the rows of M
+            if holds:
+                margin = fmpq(0)
+            if index is not None:
+                index = kept[index]
+            if detail:
+                detail += " (in the matrix without its zero rows and columns)"
         if negated and detail:
             detail += suffix if how == "ldl" else " (of the negated matrix)"
         return DefinitenessResult(kind, holds, True, margin,
@@ -1175,7 +1225,7 @@ def definiteness(M: "fmpq_mat | Lazy", kind: Kind, *, method: Method = "auto",
                 if zero[0] is False:
                     confirm(False, "zero-diagonal")
                     return result(False, fmpq(0), zero[1], zero[2], "diagonal")
-                target = zero[1]   # the zero rows and columns dropped: the same verdict
+                target, kept = zero[1], zero[2]   # the zero rows and columns dropped: the same verdict
                 if target.nrows() == 0:
                     confirm(True, "zero matrix")
                     return result(True, fmpq(0), None, "", "diagonal")

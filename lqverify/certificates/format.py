@@ -125,6 +125,8 @@ import copy
 import json
 import os
 import re
+from itertools import compress, repeat
+from operator import eq, ne
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -178,6 +180,7 @@ from ._schema import (
 )
 from ._definite import lcm_within_budget
 from .exact import fmpq, fmpq_mat, fmpz
+from .exact import fmpz_mat
 
 __all__ = [
     "FORMAT_NAME",
@@ -389,17 +392,47 @@ def _parse_matrix(
             path,
         )
     entries: list = []
-    texts: list[str] = []
+    pieces: list[str] = []  # each row's canonical texts, quoted and joined by ","
     dens: set = set()  # the denominators other than 1
     seen: dict[str, tuple] = {}
     max_digits = limits.max_digits
     small = max_digits >= 20  # any |n| < 2^62 has at most 19 digits and a sign
+    all_int = True
     for i, row in enumerate(value):
-        if small and set(map(type, row)) == _INT_ONLY and (
-                not row or (max(row) < _SMALL_INT and min(row) > -_SMALL_INT)):
-            entries.extend(row)            # JSON integers: exact as they are
-            texts.extend(map(str, row))
+        if small and row and set(map(type, row)) == _INT_ONLY and (
+                max(row) < _SMALL_INT and min(row) > -_SMALL_INT):
+            # JSON integers: exact as they are; their canonical texts are
+            # their decimal texts (json.dumps writes them as str() does)
+            entries.extend(row)
+            pieces.append('"' + json.dumps(row, separators=(",", ":"))[1:-1].replace(",", '","') + '"')
             continue
+        all_int = False
+        types = list(map(type, row))
+        if small and int in types:
+            # the small JSON integers of a mixed row in bulk (C-level loops),
+            # then the other entries one by one
+            others = list(compress(range(ncols), map(ne, types, repeat(int))))
+            ints = [row[j] for j in compress(range(ncols), map(eq, types, repeat(int)))]
+            if max(ints) < _SMALL_INT and min(ints) > -_SMALL_INT:
+                row_entries, texts = list(row), list(map(str, row))
+                for j in others:
+                    x = row[j]
+                    if type(x) is str and x in seen:
+                        q, text = seen[x]
+                    else:
+                        try:
+                            q, text = _exact(x, max_digits)
+                        except _Reject as exc:
+                            raise exc.error(f"{path}[{i}][{j}]") from None
+                        if type(x) is str and len(seen) < _SEEN_MAX:
+                            seen[x] = (q, text)
+                    row_entries[j], texts[j] = q, text
+                    if q.q != 1:
+                        dens.add(q.q)
+                entries.extend(row_entries)
+                pieces.append('"' + '","'.join(texts) + '"')
+                continue
+        texts = []
         for j, x in enumerate(row):
             kind = type(x)
             if small and kind is int and -_SMALL_INT < x < _SMALL_INT:
@@ -419,9 +452,23 @@ def _parse_matrix(
             texts.append(text)
             if q.q != 1:
                 dens.add(q.q)
-    out = fmpq_mat(nrows, ncols, entries)
+        if texts:
+            pieces.append('"' + '","'.join(texts) + '"')
+    if all_int:  # FLINT converts integers to fmpz_mat faster than to fmpq_mat
+        zeros = sum(row.count(0) for row in value)
+        if 8 * zeros > 7 * nrows * ncols:  # mostly zero: set only the others
+            Z = fmpz_mat(nrows, ncols)
+            for i, row in enumerate(value):
+                if row.count(0) < ncols:
+                    for j in compress(range(ncols), row):
+                        Z[i, j] = row[j]
+            out = fmpq_mat(Z)
+        else:
+            out = fmpq_mat(fmpz_mat(nrows, ncols, entries))
+    else:
+        out = fmpq_mat(nrows, ncols, entries)
     del entries
-    fragment = matrix_fragment(texts, [nrows, ncols])
+    fragment = matrix_fragment(pieces, [nrows, ncols])
     fragment.short = lcm_within_budget(dens) is not None
     return out, fragment
 
