@@ -616,7 +616,7 @@ def singular_psd_nash(n: int, big_denominators: bool = True, rank: int | None = 
 # ---------------------------------------------------------------- size
 
 
-def diagonal_stabilizing(n: int = 2000) -> dict:
+def diagonal_stabilizing(n: int = 2000, wide: bool = False) -> dict:
     """*stabilizing* at the largest default dimension, every matrix diagonal.
 
     ``d = n`` (default 2000 = the default ``max_dim``), ``m1 = m2 = 1``:
@@ -635,6 +635,9 @@ def diagonal_stabilizing(n: int = 2000) -> dict:
     ----------
     n : int, default 2000
         ``d``.
+    wide : bool, default False
+        Also ``m1 = n``: ``B = Ru = I`` and ``K = 0`` square (56 MB, the
+        most square matrices of one-digit entries the byte limit admits).
 
     Returns
     -------
@@ -650,6 +653,15 @@ def diagonal_stabilizing(n: int = 2000) -> dict:
     (A, A_fast), (I, I_fast) = diagonal("1/2", 0.5), diagonal(1, 1.0)
     e0 = _zeros(n, 1)
     e0[0][0] = 1
+    if wide:
+        # m1 = n: B = Ru = I and K = 0 are n x n too (seven square matrices,
+        # 56 MB: as many as the byte limit admits)
+        K, K_fast = _zeros(n, n), [[0.0] * n for _ in range(n)]
+        game = _game(A, I, e0, I, I, [[1]], I)
+        twin = {"game": {**game, "A": A_fast, "B": I_fast, "Q": I_fast, "Ru": I_fast, "Sigma0": I_fast},
+                "parameters": {"K": K_fast, "L": [[0.0] * n]}, "witness": {"X": I_fast}}
+        return _cert("stabilizing", game, {"K": K, "L": _zeros(1, n)}, {"X": I},
+                     f"hard case: diagonal, d = m1 = {n}", twin=twin)
     game = _game(A, e0, e0, I, [[1]], [[1]], I)
     twin = {"game": {**game, "A": A_fast, "Q": I_fast, "Sigma0": I_fast}, "witness": {"X": I_fast}}
     return _cert("stabilizing", game, {"K": _zeros(1, n), "L": _zeros(1, n)}, {"X": I},

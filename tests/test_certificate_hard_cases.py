@@ -150,6 +150,9 @@ ROWS = [
         "63 MB of JSON floats (d = 840): the documented peak memory at the byte limit", seconds=90.0),
     Row("big-rational-stabilizing-at-max-bytes", lambda: hard.big_rational_stabilizing(300), 0, "VALID: all",
         "59 MB of 40-digit rationals (d = 300): the enclosures decide", seconds=60.0),
+    Row("wide-diagonal-stabilizing-at-max-bytes", lambda: hard.diagonal_stabilizing(wide=True), 0,
+        "VALID: all", "d = m1 = 2000, seven square matrices (56 MB): the most exact matrices per byte",
+        seconds=60.0),
 ]
 
 
@@ -287,7 +290,8 @@ def _summary(row: Row, m: Measurement) -> str:
 HEAVY = {"singular-psd-nash-40-rational-factor", "singular-psd-nash-600-dyadic",
          "singular-psd-nash-600-dyadic-rank-2", "singular-psd-nash-600-dyadic-false",
          "singular-psd-nash-600-dyadic-false-tiny", "diagonal-stabilizing-2000",
-         "dense-stabilizing-at-max-bytes", "big-rational-stabilizing-at-max-bytes"}
+         "dense-stabilizing-at-max-bytes", "big-rational-stabilizing-at-max-bytes",
+         "wide-diagonal-stabilizing-at-max-bytes"}
 
 
 @pytest.mark.parametrize("row", [pytest.param(r, marks=pytest.mark.heavy) if r.id in HEAVY else r for r in ROWS],

@@ -165,7 +165,7 @@ from .format import (  # noqa: E402
     CertificateFormatError,
     CertificateLimitError,
     CheckerLimits,
-    parse_certificate,
+    _parse_and_drop,
 )
 
 __all__ = ["Check", "VerificationReport", "verify", "main"]
@@ -897,7 +897,9 @@ def verify(cert: Any, *, method: str = "auto", limits: CheckerLimits | None = No
     inner = getattr(cert, "certificate", None)  # a producer's Certified (duck-typed:
     if isinstance(inner, dict):                 # the checker does not import the producer)
         cert = inner
-    parsed = cert if isinstance(cert, Certificate) else parse_certificate(cert, limits=limits)
+    # the JSON tree is not needed by the checks: dropped while parsing (not
+    # a caller's mapping), it does not add to the peak memory
+    parsed = cert if isinstance(cert, Certificate) else _parse_and_drop(cert, limits=limits)
     out = _Checks(method, (limits or DEFAULT_LIMITS).max_exact_work)
     out.cheap.update(parsed.short_denominators)
     derived: dict[str, Any] = {}

@@ -122,6 +122,7 @@ local stand-in class.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import os
 import re
@@ -517,7 +518,7 @@ def _parse_field(value: Any, path: str, spec: tuple, limits: CheckerLimits) -> t
     raise AssertionError(tag)  # pragma: no cover
 
 
-def _validate(obj: Any, origin: str, limits: CheckerLimits) -> Certificate:
+def _validate(obj: Any, origin: str, limits: CheckerLimits, *, consume: bool = False) -> Certificate:
     if not isinstance(obj, Mapping):
         raise _fail(f"{origin}: a certificate must be a JSON object; found {_describe(obj)}")
     if "format" not in obj:
@@ -572,6 +573,8 @@ def _validate(obj: Any, origin: str, limits: CheckerLimits) -> Certificate:
     for name, shape, text in (("Q", (d, d), "d x d"), ("Ru", (m1, m1), "m1 x m1"),
                               ("Rv", (m2, m2), "m2 x m2"), ("Sigma0", (d, d), "d x d")):
         parsed_game[name] = _parse_matrix(raw_game[name], f"game.{name}", shape, text, limits)
+        if consume:  # the JSON rows of a parsed matrix are not needed again
+            raw_game[name] = None
     game = {name: parsed_game[name][0] for name in GAME_KEYS}
 
     sections, canon = {}, {}
@@ -584,7 +587,11 @@ def _validate(obj: Any, origin: str, limits: CheckerLimits) -> Certificate:
         raw = obj[key]
         _check_keys(raw, key, required=tuple(required), optional=tuple(optional), context=context)
         specs = {**required, **optional}
-        parsed = {name: _parse_field(raw[name], f"{key}.{name}", specs[name], limits) for name in raw}
+        parsed = {}
+        for name in list(raw):
+            parsed[name] = _parse_field(raw[name], f"{key}.{name}", specs[name], limits)
+            if consume:
+                raw[name] = None
         parsed_fields[key] = list(parsed.values())
         sections[key] = MappingProxyType({name: value for name, (value, _) in parsed.items()})
         canon[key] = {name: form for name, (_, form) in parsed.items()}
@@ -661,6 +668,20 @@ def parse_certificate(source: Any, *, limits: CheckerLimits | None = None) -> Ce
         raise TypeError(f"limits must be a CheckerLimits; found {type(limits).__name__}")
     obj, origin = _read_source(source, limits)
     return _validate(obj, origin, limits)
+
+
+def _parse_and_drop(source: Any, *, limits: CheckerLimits | None = None) -> Certificate:
+    """:func:`parse_certificate` for the checker alone: each matrix's JSON
+    rows are dropped once it is parsed, when the JSON tree was read here
+    (never a caller's mapping), and the result's ``raw`` is empty, so that
+    the tree does not add to the peak memory."""
+    if limits is None:
+        limits = DEFAULT_LIMITS
+    elif not isinstance(limits, CheckerLimits):
+        raise TypeError(f"limits must be a CheckerLimits; found {type(limits).__name__}")
+    obj, origin = _read_source(source, limits)
+    owned = not isinstance(source, Mapping)
+    return dataclasses.replace(_validate(obj, origin, limits, consume=owned), raw={})
 
 
 def load_certificate(source: Any, *, limits: CheckerLimits | None = None) -> dict[str, Any]:
