@@ -151,7 +151,13 @@ def matrix_fragment(pieces: list[str], shape: list[int]) -> Fragment:
 
 
 def _has_fragment(obj: Any) -> bool:
-    return isinstance(obj, Fragment) or (isinstance(obj, Mapping) and any(map(_has_fragment, obj.values())))
+    if isinstance(obj, Fragment):
+        return True
+    if isinstance(obj, Mapping):
+        return any(map(_has_fragment, obj.values()))
+    if isinstance(obj, (list, tuple)):
+        return any(map(_has_fragment, obj))
+    return False
 
 
 def _render(obj: Any) -> str:
@@ -162,6 +168,8 @@ def _render(obj: Any) -> str:
         return str(obj)
     if isinstance(obj, Mapping) and _has_fragment(obj):
         return "{" + ",".join(canonical_json(str(k)) + ":" + _render(obj[k]) for k in sorted(obj)) + "}"
+    if isinstance(obj, (list, tuple)) and _has_fragment(obj):
+        return "[" + ",".join(map(_render, obj)) + "]"
     return canonical_json(obj)
 
 

@@ -1061,7 +1061,7 @@ def _ball_decision(M: Lazy, kind: Kind) -> DefinitenessResult | None:
             target = -M.exact() if negated else M.exact()
             if _ldl_scan(target, strict=strict)[0] != holds:
                 raise AssertionError(f"definiteness: the enclosure's {how} test says {holds} but the exact "
-                                     f"elimination does not (n = {grid.n}): a bug in one of them")
+                                     f"elimination does not (n = {B.nrows()}): a bug in one of them")
         if negated and detail:
             detail += " (of the negated matrix)"
         return DefinitenessResult(kind, holds, True, margin, to_float(margin), index, detail, how)
