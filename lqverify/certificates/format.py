@@ -399,6 +399,22 @@ def _parse_matrix(
     max_digits = limits.max_digits
     small = max_digits >= 20  # any |n| < 2^62 has at most 19 digits and a sign
     all_int = True
+
+    def convert(x: Any, i: int, j: int) -> tuple[fmpq, str]:
+        """One entry's value and canonical text (a repeated number string
+        converted once), its denominator noted."""
+        if type(x) is str and x in seen:
+            return seen[x]
+        try:
+            q, text = _exact(x, max_digits)
+        except _Reject as exc:
+            raise exc.error(f"{path}[{i}][{j}]") from None
+        if type(x) is str and len(seen) < _SEEN_MAX:
+            seen[x] = (q, text)
+        if q.q != 1:
+            dens.add(q.q)
+        return q, text
+
     for i, row in enumerate(value):
         if small and row and set(map(type, row)) == _INT_ONLY and (
                 max(row) < _SMALL_INT and min(row) > -_SMALL_INT):
@@ -417,19 +433,7 @@ def _parse_matrix(
             if max(ints) < _SMALL_INT and min(ints) > -_SMALL_INT:
                 row_entries, texts = list(row), list(map(str, row))
                 for j in others:
-                    x = row[j]
-                    if type(x) is str and x in seen:
-                        q, text = seen[x]
-                    else:
-                        try:
-                            q, text = _exact(x, max_digits)
-                        except _Reject as exc:
-                            raise exc.error(f"{path}[{i}][{j}]") from None
-                        if type(x) is str and len(seen) < _SEEN_MAX:
-                            seen[x] = (q, text)
-                    row_entries[j], texts[j] = q, text
-                    if q.q != 1:
-                        dens.add(q.q)
+                    row_entries[j], texts[j] = convert(row[j], i, j)
                 entries.extend(row_entries)
                 pieces.append('"' + '","'.join(texts) + '"')
                 continue
@@ -440,19 +444,9 @@ def _parse_matrix(
                 entries.append(x)
                 texts.append(str(x))
                 continue
-            if kind is str and x in seen:   # a repeated number string: converted once
-                q, text = seen[x]
-            else:
-                try:
-                    q, text = _exact(x, max_digits)
-                except _Reject as exc:
-                    raise exc.error(f"{path}[{i}][{j}]") from None
-                if kind is str and len(seen) < _SEEN_MAX:
-                    seen[x] = (q, text)
+            q, text = convert(x, i, j)
             entries.append(q)
             texts.append(text)
-            if q.q != 1:
-                dens.add(q.q)
         if texts:
             pieces.append('"' + '","'.join(texts) + '"')
     if all_int:  # FLINT converts integers to fmpz_mat faster than to fmpq_mat
