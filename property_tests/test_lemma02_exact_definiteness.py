@@ -140,6 +140,12 @@ def test_each_field_of_definiteness_is_its_definition(args):
         elif all(target[i][j] == 0 for i in range(n) for j in range(n) if i != j):
             assert a.method == "diagonal" and a.holds and a.index is None and a.detail == ""
             assert a.margin == fmpq(min(diag).numerator, min(diag).denominator)
+        elif a.method == "bound" and not all(diag):
+            # zero rows and columns dropped, the rest proven positive definite:
+            # lambda_min = 0 exactly, and the margin says so
+            assert a.holds and not strict and a.index is None and a.detail == "" and a.margin == 0
+            assert _psd_minus(target, Fraction(0)) and not _psd_minus(target, Fraction(1, 2**60))
+            event("zero rows dropped, the rest decided by the bound")
         elif a.method == "bound":
             assert a.holds and a.index is None and a.detail == ""
             m = Fraction(int(a.margin.p), int(a.margin.q))

@@ -1194,7 +1194,7 @@ def definiteness(M: "fmpq_mat | Lazy", kind: Kind, *, method: Method = "auto",
                 margin = fmpq(0)
             if index is not None:
                 index = kept[index]
-            if detail:
+            if detail and how in ("ldl", "vector", "rank"):  # their details name rows of the block
                 detail += " (in the matrix without its zero rows and columns)"
         if negated and detail:
             detail += suffix if how == "ldl" else " (of the negated matrix)"
