@@ -47,7 +47,7 @@ REPO = Path(__file__).resolve().parents[1]
 SECONDS = 20.0 * TIME_SCALE
 TIMEOUT = 180.0 * TIME_SCALE
 MAX_RSS_KIB = 1024 * 1024  # 1 GiB
-BUILD_SECONDS = 30.0 * TIME_SCALE
+BUILD_SECONDS = 120.0 * TIME_SCALE  # a bound on the builders (not the checker), against a runaway
 CROSS_CHECK_ENV = "LQVERIFY_DEFINITENESS_CROSS_CHECK"
 
 
