@@ -64,6 +64,17 @@ refutes ``M >= 0`` (``e_i^T M e_i < 0``), ``m_ii = 0`` refutes ``M > 0``,
 and a diagonal matrix (``Sigma0 = I``, ``Ru``, ...) is decided by its entries,
 its eigenvalues (``method = "diagonal"``, margin the smallest entry).
 
+Between the bound and the elimination (see :mod:`._definite` for the
+parts): over long distinct denominators the bound works on an entry-wise
+grid instead of one common denominator; a vector from the float
+factorization's breakdown, checked exactly, refutes (``method =
+"vector"``); a singular matrix with a short common denominator is proven
+positive semidefinite by the rank split (``method = "rank"``); the
+elimination runs in reduced rationals when the common denominator is long;
+and a :class:`Lazy` matrix (a formula over exact leaves) is first decided
+from a ball enclosure.  An exact decision beyond ``max_work`` estimated word
+operations is refused (:class:`CertificateLimitError`).
+
 This module imports only the standard library and ``flint`` (see
 :mod:`lqverify.certificates`).
 """
