@@ -56,6 +56,13 @@ __all__ = ["AttenuationResult", "attenuation", "has_value", "stabilizable_modes"
 RETRY_STEPS = (0.0, 0.125, 0.25, 0.375)
 
 
+def _mode_text(lam: complex) -> str:
+    """An eigenvalue for a message: ``1.5`` for a real one (not ``1.5+0j``),
+    ``0.5+0.866j`` otherwise."""
+    lam = complex(lam)
+    return f"{lam.real:.6g}" if lam.imag == 0 else f"{lam:.6g}"
+
+
 def stabilizable_modes(game: ZeroSumLQGame) -> np.ndarray:
     """The eigenvalues ``lambda`` of ``A`` with ``|lambda| >= 1`` that ``B``
     cannot move (PBH: ``[A - lambda I, B]`` rank deficient); ``(A, B)`` is
@@ -224,7 +231,7 @@ def attenuation(game: ZeroSumLQGame, *, rtol: float = 1e-6, certify: bool = True
     modes = stabilizable_modes(game)
     if modes.size:
         raise AssumptionError(
-            f"(A, B) is not stabilizable: the mode {complex(modes[0]):.6g} of A (|lambda| = "
+            f"(A, B) is not stabilizable: the mode {_mode_text(modes[0])} of A (|lambda| = "
             f"{abs(modes[0]):.6g} >= 1) cannot be moved by u, so no controller achieves any "
             "attenuation")
     if not game.Q_positive_definite:

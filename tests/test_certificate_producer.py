@@ -99,10 +99,14 @@ def test_margin_from_float_slack_and_raised_only_when_rejected(monkeypatch):
     methods = {c.name: c.method for c in res.report.checks if c.method}
     assert methods["lower_lmi"] == "bound" and methods["upper_lmi"] == "bound"
     monkeypatch.setattr(producer, "_first_margin", lambda slack: res.margin / 1e8)
-    with pytest.raises(NotCertifiedError, match="margins"):
+    with pytest.raises(NotCertifiedError, match="margins") as err:
         # a margin 10^8 times too small is rejected by the exact check at
         # every retry (x10, x100): the producer does not return a false claim
         certify_nash(game, solution=sol)
+    # ... and does not call the claim false either: a rounded witness proves nothing (issue 26, item 7)
+    text = str(err.value)
+    assert "could not certify at this precision" in text and "does not hold" not in text
+    assert "the witness at margins" in text and "at its witness" not in text
 
 
 def test_retries_raise_the_margin_when_the_exact_check_rejects(monkeypatch, case1, sol1):

@@ -146,7 +146,8 @@ def test_not_stabilizable_exits_1_naming_it(tmp_path, capsys):
     (tmp_path / "g.json").write_text(json.dumps(game))
     assert cli.main(["gamma", str(tmp_path / "g.json"), "-o", str(tmp_path / "out")]) == 1
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "(A, B) is not stabilizable" in err[0] and "1.5" in err[0]
+    assert len(err) == 1 and "(A, B) is not stabilizable" in err[0] and "the mode 1.5 of A" in err[0]
+    assert "+0j" not in err[0]   # a real mode is printed as a real number (issue 26, item 7)
     assert not (tmp_path / "out").exists()
     with pytest.raises(AssumptionError, match="not stabilizable"):
         attenuation(ZeroSumLQGame(**game))
@@ -169,3 +170,10 @@ def test_cli_gamma_json_and_files(tmp_path, capsys):
     g = paper_case(1)
     sol = solve_gare(g.replace(Rv=out["gamma_hi"] ** 2 * g.Rv))
     np.testing.assert_allclose(out["K"], sol.K, rtol=1e-9)
+
+
+def test_mode_text_is_real_for_real_modes_and_complex_otherwise():
+    from lqverify.robust import _mode_text
+
+    assert _mode_text(1.5 + 0j) == "1.5" and _mode_text(-2.0) == "-2"
+    assert _mode_text(0.5 + 0.866j) == "0.5+0.866j"   # a complex mode keeps its imaginary part

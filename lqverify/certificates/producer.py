@@ -231,10 +231,12 @@ def _certified(build: Callable[[float], dict], what: str, *,
             return Certified(cert, report, tau if uses_margin else None, count, sdp_check)
         last = report
     failed = ", ".join(c.name for c in last.failed_checks()) if last is not None else "?"
-    tried = f"margins {', '.join(f'{t:g}' for t in taus)}" if uses_margin else "its witness"
+    tried = (f"the witness at margins {', '.join(f'{t:g}' for t in taus)}" if uses_margin
+             else "its witness")
+    # a rejected rounded witness proves nothing false about the claim itself
     raise NotCertifiedError(
-        f"{what}: the exact checker rejects the witness at {tried} (failing: {failed}); the "
-        "claim does not hold with a margin that survives rounding"
+        f"{what}: the exact checker rejects {tried} (failing: {failed}); could not certify at "
+        "this precision (binary64 witnesses; more digits, where the claim offers them, may)"
     )
 
 
