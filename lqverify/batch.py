@@ -50,6 +50,7 @@ import os
 import re
 import sys
 import tempfile
+import textwrap
 import time
 import traceback
 from dataclasses import dataclass, field
@@ -389,7 +390,8 @@ def _condition(failure: str) -> str:
                           ("not stabilizing", "(K*, L*) not stabilizing")):
         if needle in failure:
             return label
-    return failure[:60]
+    # at a word boundary, marked as cut ("Rv is lar" read as a word)
+    return textwrap.shorten(failure, width=60, placeholder=" ...")
 
 
 def _certify(item: BatchItem, options: dict) -> tuple[dict, str | None]:

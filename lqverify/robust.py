@@ -63,6 +63,17 @@ def _mode_text(lam: complex) -> str:
     return f"{lam.real:.6g}" if lam.imag == 0 else f"{lam:.6g}"
 
 
+def _bracket_text(lo: float, hi: float) -> str:
+    """``[lo, hi]`` with as many significant digits (6 to 17) as it takes
+    for the two ends to read differently (a tight bracket printed at 6 digits
+    showed two equal ends)."""
+    for digits in range(6, 18):
+        a, b = f"{lo:.{digits}g}", f"{hi:.{digits}g}"
+        if a != b:
+            return f"[{a}, {b}]"
+    return f"[{lo:.17g}, {hi:.17g}]"
+
+
 def stabilizable_modes(game: ZeroSumLQGame) -> np.ndarray:
     """The eigenvalues ``lambda`` of ``A`` with ``|lambda| >= 1`` that ``B``
     cannot move (PBH: ``[A - lambda I, B]`` rank deficient); ``(A, B)`` is
@@ -373,7 +384,8 @@ def sweep_plot(game: ZeroSumLQGame, result: AttenuationResult, path: str | os.Pa
         ax.axvline(result.gamma_hi, color="tab:blue", ls=":", lw=1,
                    label=r"$\gamma_{hi}$" if ax is ax2 else None)
     ax2.legend(fontsize=8)
-    ax1.set_title(f"{game.name or 'game'}: gamma* in [{result.gamma_lo:.6g}, {result.gamma_hi:.6g}]")
+    ax1.set_title(f"{game.name or 'game'}: gamma* in {_bracket_text(result.gamma_lo, result.gamma_hi)}"
+                  f" (relative width {result.residual:.2g})")
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return Path(path)

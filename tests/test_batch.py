@@ -316,3 +316,17 @@ def test_an_existing_cluster_by_its_scheduler_address(tmp_path):
             assert len(client.scheduler_info()["workers"]) == 1  # still running
     finally:
         cluster.close()
+
+
+def test_condition_labels_are_cut_at_a_word_boundary():
+    """summary.md showed 'Rv is lar': a long failure is cut between words and
+    marked as cut (issue 26, item 7)."""
+    from lqverify.batch import _condition
+
+    long = ("Rv is large enough for the inner problem but the outer maximization has no "
+            "stabilizing saddle point at this weight")
+    label = _condition(long)
+    assert len(label) <= 60 and label.endswith(" ...") and long.startswith(label[:-4])
+    assert long[len(label) - 4] == " "   # the cut is at a word boundary
+    assert _condition("short reason") == "short reason"
+    assert _condition("P* is not positive definite (mode 2)") == "P* not > 0"

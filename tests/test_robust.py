@@ -177,3 +177,15 @@ def test_mode_text_is_real_for_real_modes_and_complex_otherwise():
 
     assert _mode_text(1.5 + 0j) == "1.5" and _mode_text(-2.0) == "-2"
     assert _mode_text(0.5 + 0.866j) == "0.5+0.866j"   # a complex mode keeps its imaginary part
+
+
+def test_bracket_text_shows_two_different_ends():
+    """A tight bracket printed at 6 digits showed two equal ends (issue 26, item 7)."""
+    from lqverify.robust import _bracket_text
+
+    assert _bracket_text(1.5, 2.0) == "[1.5, 2]"
+    lo, hi = 1.234567891, 1.234567899
+    text = _bracket_text(lo, hi)
+    a, b = text.strip("[]").split(", ")
+    assert a != b and float(a) <= hi and float(b) >= lo, text
+    assert f"{lo:.6g}" == f"{hi:.6g}"   # broken twin: the old 6-digit title had equal ends
