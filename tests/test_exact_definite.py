@@ -1603,7 +1603,6 @@ def test_ball_cross_check_disagreement_is_an_assertion_error(monkeypatch):
     against an elimination that (deliberately, here) disagrees: the bug is
     named by an AssertionError, not a NameError."""
     import lqverify.certificates.exact as ex
-    from lqverify.certificates._definite import common_denominator  # noqa: F401
 
     monkeypatch.setenv(ex.CROSS_CHECK_ENV, "1")
     big = Fraction(1, 10**40 + 3)

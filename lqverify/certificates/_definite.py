@@ -25,8 +25,8 @@ vector ``x = (-L_11^-T l, 1, 0, ...)`` (``l`` the row computed so far) has
 is checked exactly (or, on the grid, bounded from above): ``x^T M_s x < 0``
 refutes ``M >= 0`` and ``M > 0`` (``y = T x`` gives ``y^T M y = x^T M_s x``).
 
-**The rank split** (:func:`numerical_pivots`, :func:`schur_is_zero`).  For a
-singular ``M``: choose ``J`` by a pivoted float Cholesky factorization
+**The rank split** (:func:`modular_pivots`, :func:`schur_is_zero`).  For a
+singular ``M``: choose ``J`` as the pivot columns modulo one prime
 (untrusted: a wrong ``J`` only sends the decision on to the elimination),
 prove ``M_JJ > 0`` by the rounding-error bound, and prove that the Schur
 complement ``S = M_KK - M_KJ M_JJ^-1 M_JK`` is exactly zero.  Then (Haynsworth
@@ -299,41 +299,6 @@ def negative_direction(a: list[list[float]]) -> tuple[list[int], int] | None:
         scale = 52 - math.frexp(top)[1]
         return [round(math.ldexp(v, scale)) for v in x], i
     return None
-
-
-def numerical_pivots(a: list[list[float]], rel: float = 2.0 ** -40) -> list[int]:
-    """The pivots of a float Cholesky factorization with diagonal pivoting,
-    stopped when the largest remaining diagonal entry is at most ``rel``
-    times the largest diagonal entry of ``a``: a numerically independent
-    set of rows (untrusted; sorted)."""
-    n = len(a)
-    if n == 0:
-        return []
-    diag = [a[i][i] for i in range(n)]
-    top = max(diag)
-    if not top > 0:
-        return []
-    cols: list[list[float]] = []     # columns of L, over all n rows
-    chosen: list[int] = []
-    free = set(range(n))
-    while free:
-        p = max(free, key=lambda i: diag[i])
-        if not diag[p] > rel * top:
-            break
-        lpp = math.sqrt(diag[p])
-        col = [0.0] * n
-        lp = [c[p] for c in cols]
-        for i in free:
-            if i == p:
-                continue
-            li = [c[i] for c in cols]
-            col[i] = (a[i][p] - sum(map(mul, li, lp))) / lpp
-            diag[i] -= col[i] * col[i]
-        col[p] = lpp
-        cols.append(col)
-        chosen.append(p)
-        free.discard(p)
-    return sorted(chosen)
 
 
 def _primes(count_bits: int) -> list[int]:
