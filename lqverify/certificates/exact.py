@@ -560,6 +560,25 @@ class DefinitenessResult:
         return self.holds
 
 
+def _pivot_failure(k: int, p: "fmpz | fmpq", pivot: fmpq, row: list, strict: bool
+                   ) -> tuple[bool, fmpq, int, str] | None:
+    """The elimination's verdict at pivot ``k`` (``p`` its sign-carrying
+    numerator or itself, ``pivot`` the LDL^T pivot, ``row`` its row): a
+    negative pivot (or a zero one, when ``strict``) fails; a zero pivot
+    with a non-zero entry to its right fails (a negative 2x2 principal
+    minor); else None."""
+    if p < 0 or (strict and p == 0):
+        word = "negative" if p < 0 else "zero"
+        return False, pivot, k, f"pivot {k} of the LDL^T elimination is {word} ({rational_str(pivot)})"
+    if p == 0:
+        for j in range(k + 1, len(row)):
+            if row[j] != 0:
+                return (False, pivot, k,
+                        f"pivot {k} is zero but its column has a non-zero entry in row {j}, "
+                        f"so a 2x2 principal minor of the Schur complement is negative")
+    return None
+
+
 def _ldl_scan(M: fmpq_mat, strict: bool) -> tuple[bool, fmpq | None, int | None, str]:
     """Symmetric fraction-free elimination of ``M``; see the module docstring.
 
@@ -587,19 +606,10 @@ def _ldl_scan(M: fmpq_mat, strict: bool) -> tuple[bool, fmpq | None, int | None,
         pivot = fmpq(p, prev * delta)
         if min_pivot is None or pivot < min_pivot:
             min_pivot = pivot
-        if p < 0 or (strict and p == 0):
-            word = "negative" if p < 0 else "zero"
-            return False, pivot, k, f"pivot {k} of the LDL^T elimination is {word} ({rational_str(pivot)})"
+        failure = _pivot_failure(k, p, pivot, rk, strict)
+        if failure is not None:
+            return failure
         if p == 0:
-            for j in range(k + 1, n):
-                if rk[j] != 0:
-                    return (
-                        False,
-                        pivot,
-                        k,
-                        f"pivot {k} is zero but its column has a non-zero entry in row {j}, "
-                        f"so a 2x2 principal minor of the Schur complement is negative",
-                    )
             continue
         for i in range(k + 1, n):
             ai = a[i]
@@ -628,15 +638,10 @@ def _ldl_rational(M: fmpq_mat, strict: bool) -> tuple[bool, fmpq | None, int | N
         pivot = rk[k]
         if min_pivot is None or pivot < min_pivot:
             min_pivot = pivot
-        if pivot < 0 or (strict and pivot == 0):
-            word = "negative" if pivot < 0 else "zero"
-            return False, pivot, k, f"pivot {k} of the LDL^T elimination is {word} ({rational_str(pivot)})"
+        failure = _pivot_failure(k, pivot, pivot, rk, strict)
+        if failure is not None:
+            return failure
         if pivot == 0:
-            for j in range(k + 1, n):
-                if rk[j] != 0:
-                    return (False, pivot, k,
-                            f"pivot {k} is zero but its column has a non-zero entry in row {j}, "
-                            f"so a 2x2 principal minor of the Schur complement is negative")
             continue
         for i in range(k + 1, n):
             aik = rk[i]
