@@ -28,6 +28,12 @@ both ends:
   synthesis LMI (``Q > 0``) is the fallback.  An end that does not certify is
   reported with the reason (``upper_status``, ``lower_status``), never as
   certified.
+
+Where the binary64 test misjudges ``gamma*`` (it can call a ``gamma``
+attainable that no controller attains; the F-16 plant by ``1e-7``), the
+upper end steps out (:data:`WIDER_STEPS`) and the bracket is then bisected
+with the certificates as the test (:func:`_tighten`): every end kept is a
+verified certificate, whatever the floats said.
 """
 
 from __future__ import annotations
@@ -365,9 +371,20 @@ def attenuation(game: ZeroSumLQGame, *, rtol: float = 1e-6, certify: bool = True
     K_hi = sol.K
     upper = lower = None
     upper_status = lower_status = "not requested"
+    tightened = 0
     if certify:
         upper, hi, upper_status, K_hi = _certify_upper(game, sol.K, hi, rtol)
         lower, lo, lower_status = _certify_lower(game, lo, rtol)
+        if upper is not None and lower is not None and hi / lo - 1.0 > rtol:
+            # the binary64 test misjudged gamma* (the upper end had to step
+            # out): bisect on the certificates themselves
+            upper, hi, K_hi, lower, lo, tightened = _tighten(game, upper, hi, K_hi, lower, lo,
+                                                             rtol)
+            if tightened:
+                try:
+                    sol = solve_gare(game.replace(Rv=hi * hi * game.Rv))
+                except LQVerifyError:
+                    pass  # P stays the bisection's (the certified K is K_hi)
     K_at, at_cert, at_status = None, None, "not requested"
     if at is not None:
         g_at = at * hi
@@ -388,7 +405,11 @@ def attenuation(game: ZeroSumLQGame, *, rtol: float = 1e-6, certify: bool = True
     elif certify and hi / lo - 1.0 > rtol:
         note = (f"; wider than rtol = {rtol:.2g}: no controller could be certified at the "
                 "bisection's gamma_hi (the binary64 GARE test is not reliable this close to "
-                "gamma* here), the upper end is certified further out")
+                "gamma* here), and the bisection on the certificates stopped at this width "
+                "(neither end certifies between them)")
+    elif tightened:
+        note = (f"; the binary64 GARE test misjudged gamma* here, so the last {tightened} "
+                "bisection steps were decided by the certificates")
     return AttenuationResult(
         lo, hi, K_hi, sol.P, upper, lower, upper_status, lower_status, count, float(rtol),
         hi / lo - 1.0 <= rtol, "bracketed",
@@ -404,9 +425,6 @@ def _certify_upper(game: ZeroSumLQGame, K: np.ndarray, hi: float, rtol: float
     about ``1e-10`` of ``gamma*`` the binary64 ``K*`` may itself miss
     ``gamma_hi``).  Returns the certificate, its ``gamma``, the status and
     the certified ``K``."""
-    from .certificates._numbers import to_fraction
-    from .certificates._robust import certify_attenuation, certify_attenuation_central
-
     status = "not certified"
     # within rtol first; then outwards in factors of 4 of rtol (the bracket is then
     # wider than asked, and says so): this close to gamma* the binary64 GARE
@@ -414,17 +432,71 @@ def _certify_upper(game: ZeroSumLQGame, K: np.ndarray, hi: float, rtol: float
     for step in RETRY_STEPS + WIDER_STEPS:
         g_up = hi * (1.0 + step * rtol)
         try:
-            return certify_attenuation(game, K, g_up, refine=False), g_up, "certified", K
+            cert, K_c = _upper_at(game, K, g_up)
+            return cert, g_up, "certified", K_c
         except NotCertifiedError as exc:
             status = f"not certified: {exc}"
-        try:
-            cert = certify_attenuation_central(game, g_up)
-            K_q = np.array([[float(to_fraction(x)) for x in row]
-                            for row in cert.certificate["parameters"]["K"]])
-            return cert, g_up, "certified", K_q
-        except NotCertifiedError as exc:
-            status = f"{status}; central controller refined: {exc}"
     return None, hi, status, K
+
+
+#: Most bisection steps decided by the certificates (:func:`_tighten`):
+#: from the widest :data:`WIDER_STEPS` to ``rtol`` takes 17.
+TIGHTEN_STEPS = 24
+
+
+def _tighten(game: ZeroSumLQGame, upper: Any, hi: float, K_hi: np.ndarray, lower: Any,
+             lo: float, rtol: float) -> tuple[Any, float, np.ndarray, Any, float, int]:
+    """Bisect ``[lo, hi]`` (both ends certified) with the certificates as the
+    test, when the binary64 GARE test put ``gamma_hi`` below ``gamma*``: at
+    the midpoint a conjugate point proves it a lower end, an attenuation
+    certificate an upper end; neither stops the bisection.  Sound whatever
+    the floats do, since every end kept is a verified certificate.  Returns
+    the new ends, their certificates, ``K`` and the number of steps."""
+    from .certificates._robust import certify_no_attenuation_conjugate
+    from .riccati import solve_gare
+
+    steps = 0
+    while hi / lo - 1.0 > rtol and steps < TIGHTEN_STEPS:
+        mid = math.sqrt(lo * hi)
+        if not lo < mid < hi:
+            break
+        try:
+            lower, lo = certify_no_attenuation_conjugate(game, mid), mid
+            steps += 1
+            continue
+        except NotCertifiedError:
+            pass
+        try:
+            K = solve_gare(game.replace(Rv=mid * mid * game.Rv)).K
+        except LQVerifyError:
+            K = K_hi
+        try:
+            upper, K_hi = _upper_at(game, K, mid)
+        except NotCertifiedError:
+            break
+        hi = mid
+        steps += 1
+    return upper, hi, K_hi, lower, lo, steps
+
+
+def _upper_at(game: ZeroSumLQGame, K: np.ndarray, gamma: float) -> tuple[Any, np.ndarray]:
+    """The attenuation certificate at ``gamma``: of ``K`` with binary64
+    witnesses, else of the central controller refined beyond binary64.
+    Returns it and its ``K``; raises :class:`NotCertifiedError` naming both
+    failures."""
+    from .certificates._numbers import to_fraction
+    from .certificates._robust import certify_attenuation, certify_attenuation_central
+
+    try:
+        return certify_attenuation(game, K, gamma, refine=False), K
+    except NotCertifiedError as exc:
+        first = str(exc)
+    try:
+        cert = certify_attenuation_central(game, gamma)
+    except NotCertifiedError as exc:
+        raise NotCertifiedError(f"{first}; central controller refined: {exc}") from None
+    return cert, np.array([[float(to_fraction(x)) for x in row]
+                           for row in cert.certificate["parameters"]["K"]])
 
 
 def _certify_lower(game: ZeroSumLQGame, lo: float, rtol: float) -> tuple[Any, float, str]:

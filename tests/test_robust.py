@@ -223,3 +223,38 @@ def test_has_value_judges_P_semidefinite_relative_to_its_own_diagonal():
     assert not _semidefinite(bad)                           # indefinite by 1% of its scale
     singular = np.diag([0.0, 1.0, 1e6])                     # a kernel (stable unobservable mode)
     assert _semidefinite(singular)
+
+
+def test_a_misjudging_float_test_is_corrected_by_bisecting_on_the_certificates(monkeypatch):
+    """The binary64 GARE test can call a gamma attainable that no controller
+    attains (the F-16 plant: 1e-7 below gamma*).  Simulated here by a test
+    that answers as if gamma were 1e-6 larger: the upper end must step out,
+    and the bisection decided by the certificates brings the bracket back
+    within rtol, around the true gamma*."""
+    import lqverify.robust as robust
+
+    game = paper_case(1)
+    true = attenuation(game, rtol=1e-9, certify=False)
+    honest = robust.has_value
+    monkeypatch.setattr(robust, "has_value", lambda g, gamma: honest(g, gamma * (1 + 1e-6)))
+    r = attenuation(game, rtol=1e-8)
+    assert r.converged and r.gamma_hi / r.gamma_lo - 1 <= 1e-8
+    assert "decided by the certificates" in r.message
+    assert r.gamma_lo <= true.gamma_hi and true.gamma_lo <= r.gamma_hi
+    assert verify(r.upper.certificate).valid and verify(r.lower.certificate).valid
+    assert Fraction(float.fromhex(r.upper.certificate["parameters"]["gamma"])) == Fraction(r.gamma_hi)
+    assert np.allclose(r.K, solve_gare(game.replace(Rv=r.gamma_hi ** 2 * game.Rv)).K, rtol=1e-4)
+    # broken twin: without that bisection the bracket stays as wide as the step out
+    monkeypatch.setattr(robust, "TIGHTEN_STEPS", 0)
+    wide = attenuation(game, rtol=1e-8)
+    assert not wide.converged and wide.gamma_hi / wide.gamma_lo - 1 > 1e-6
+    assert wide.gamma_lo <= true.gamma_hi and true.gamma_lo <= wide.gamma_hi
+
+
+def test_the_f16_plant_is_certified_to_1e_10():
+    """Its binary64 test misjudged gamma* by 1e-7 (issue 26: 1e-7 wide)."""
+    from lqverify.plants import plant
+
+    r = attenuation(plant("f16-longitudinal"), rtol=1e-10)
+    assert r.converged and r.upper_status == r.lower_status == "certified", r.message
+    assert verify(r.upper.certificate).valid and verify(r.lower.certificate).valid
