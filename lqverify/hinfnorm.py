@@ -48,7 +48,8 @@ def frequency_gain(game: ZeroSumLQGame, K: np.ndarray, omega: float
     Parameters
     ----------
     game : ZeroSumLQGame
-        The game (``Rv`` weights the disturbance).
+        The game (``Rv`` weights the disturbance; a cross weight ``N``
+        enters the stage cost).
     K : ndarray, shape (m1, d)
         The controller ``u = -K x``.
     omega : float
@@ -63,6 +64,8 @@ def frequency_gain(game: ZeroSumLQGame, K: np.ndarray, omega: float
 
     A_K = game.A - game.B @ K
     M = game.Q + K.T @ game.Ru @ K
+    if game.N is not None:  # the stage cost x'Qx + 2x'Nu + u'Ru u with u = -K x
+        M = M - game.N @ K - K.T @ game.N.T
     T = np.linalg.solve(np.exp(1j * omega) * np.eye(game.d) - A_K, game.C.astype(complex))
     H = T.conj().T @ M @ T
     H = (H + H.conj().T) / 2
@@ -190,11 +193,11 @@ def hinf_norm(game: ZeroSumLQGame, K: Any, *, rtol: float = 1e-9, certify: bool 
     check_real("rtol", rtol, gt=0.0, lt=1.0)
     check_bool("certify", certify)
     K, _ = validate_policy(game, K, np.zeros((game.m2, game.d)))
-    if game.N is not None:
-        # z'z = x'Qx + 2x'Nu + u'Ru u is the reduced game's x'Q~x + u~'Ru u~ with
-        # u~ = u + Ru^-1 N' x = -(K - Ru^-1 N') x, and A - B K is unchanged
-        return hinf_norm(game.without_cross_term(), K - game.K_offset, rtol=rtol,
-                         certify=certify)
+    # z'z = x'Qx + 2x'Nu + u'Ru u is x'Q~x + u~'Ru u~ of the game without cross
+    # term, with u~ = u + Ru^-1 N' x = -(K - Ru^-1 N') x, and A - B K is
+    # unchanged: the fixed-K Riccati test runs there, the rest on this game
+    work = game.without_cross_term()
+    K_w = K - game.K_offset if game.has_cross_term else K
     rho = float(np.max(np.abs(np.linalg.eigvals(game.A - game.B @ K))))
     if not rho < 1:
         raise AssumptionError(f"A - B K is not stable (spectral radius {rho:.6g} >= 1): the "
@@ -218,7 +221,7 @@ def hinf_norm(game: ZeroSumLQGame, K: Any, *, rtol: float = 1e-9, certify: bool 
     # the norm is larger (a peak the sweep missed), then bisect on that test
     def attains(g: float) -> bool:
         try:
-            best_response_L(game.replace(Rv=g * g * game.Rv), K)
+            best_response_L(work.replace(Rv=g * g * work.Rv), K_w)
             return True
         except NoStabilizingSolutionError:  # player 2 gains without bound: not attained
             return False

@@ -41,7 +41,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -302,22 +302,17 @@ def attenuation(game: ZeroSumLQGame, *, rtol: float = 1e-6, certify: bool = True
     check_real("gamma_max", gamma_max, gt=1.0)
     if at is not None:
         check_real("at", at, gt=1.0)
-    if game.N is not None:
-        # the change of variables u = u~ - Ru^-1 N' x: the certificates are
-        # the reduced game's (their K is K~), the gains reported are K
-        offset = game.K_offset
-        r = attenuation(game.without_cross_term(), rtol=rtol, certify=certify,
-                        gamma_max=gamma_max, at=at)
-        return replace(r, K=r.K + offset, K_at=None if r.K_at is None else r.K_at + offset,
-                       message=r.message + " (cross weight N: the certificates are those of "
-                               "game.without_cross_term(), whose gain is K - Ru^-1 N')")
-    modes = stabilizable_modes(game)
-    if modes.size and not has_value(game, gamma_max):  # a stabilizing GARE solution decides
+    # A cross weight N: the floats (stabilizability, detectability, the
+    # bisection's test) run on the game without it (u = u~ - Ru^-1 N' x);
+    # solve_gare and the certificates take this game, in its coordinates
+    work = game.without_cross_term()
+    modes = stabilizable_modes(work)
+    if modes.size and not has_value(work, gamma_max):  # a stabilizing GARE solution decides
         raise AssumptionError(
             f"(A, B) is not stabilizable: the mode {_mode_text(modes[0])} of A (|lambda| = "
             f"{abs(modes[0]):.6g} >= 1) cannot be moved by u, so no controller achieves any "
             "attenuation")
-    hidden = game.undetectable_modes()
+    hidden = work.undetectable_modes()
     if hidden.size:
         raise AssumptionError(
             f"(Q, A) is not detectable: the mode {_mode_text(hidden[0])} of A (|lambda| = "
@@ -328,7 +323,7 @@ def attenuation(game: ZeroSumLQGame, *, rtol: float = 1e-6, certify: bool = True
     def test(g: float) -> bool:
         nonlocal count
         count += 1
-        return has_value(game, g)
+        return has_value(work, g)
 
     lo, hi = None, None
     g = 1.0
@@ -507,7 +502,7 @@ def _certify_lower(game: ZeroSumLQGame, lo: float, rtol: float) -> tuple[Any, fl
 
     status = "numerical"
     producers = [("conjugate point", certify_no_attenuation_conjugate)]
-    if game.Q_positive_definite:  # the synthesis LMI uses Q^-1
+    if game.Q_positive_definite and not game.has_cross_term:  # the LMI uses Q^-1, has no N
         producers.append(("Farkas multiplier", certify_no_attenuation))
     for name, produce in producers:
         for step in RETRY_STEPS:

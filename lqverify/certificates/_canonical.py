@@ -15,7 +15,7 @@ from typing import Any, Mapping
 
 from ._errors import CheckerLimits, _describe, _fail
 from ._numbers import _BIG_BITS, _Reject, _exact, _int_text, _is_number_string, encode_number
-from ._schema import GAME_KEYS, TOP_LEVEL_KEYS, _check_keys, _row_width
+from ._schema import GAME_KEYS, GAME_OPTIONAL_KEYS, TOP_LEVEL_KEYS, _check_keys, _row_width
 from .exact import fmpq, fmpz
 
 __all__ = [
@@ -199,9 +199,10 @@ def game_fingerprint(game: Mapping[str, Any]) -> str:
     """
     if not isinstance(game, Mapping):
         raise _fail(f"game must be an object; found {_describe(game)}", "game")
-    _check_keys(game, "game", required=GAME_KEYS, optional=(), context="the game")
+    _check_keys(game, "game", required=GAME_KEYS, optional=GAME_OPTIONAL_KEYS, context="the game")
     return _sha256(
-        {k: _canonical_matrix(game[k], f"game.{k}", allow_empty_columns=False) for k in GAME_KEYS}
+        {k: _canonical_matrix(game[k], f"game.{k}", allow_empty_columns=False)
+         for k in GAME_KEYS + GAME_OPTIONAL_KEYS if k in game}
     )
 
 

@@ -36,8 +36,8 @@ from ..errors import NoStabilizingSolutionError, NotCertifiedError
 from ..game import ZeroSumLQGame
 from ..riccati import best_response_L
 from . import _hinf, exact
-from .producer import (Certified, _certified, _finish, _hex, _m_upper, _stein_primal,
-                       stability_witness)
+from .producer import (Certified, _certified, _finish, _game_block, _hex, _m_upper,
+                       _stein_primal, stability_witness)
 
 #: Rows of the synthesis LMI: (x, v, x+, Q, Ru) with sizes (d, m2, d, d, m1).
 ROWS = ("x", "v", "x+", "Q", "Ru")
@@ -45,6 +45,85 @@ ROWS = ("x", "v", "x+", "Q", "Ru")
 
 def _gamma_str(gamma: float) -> str:
     return float(gamma).hex()
+
+
+def lift_cross_term(game: ZeroSumLQGame, certified: Certified, K: np.ndarray | None = None
+                    ) -> Certified:
+    """A certificate of ``game.without_cross_term()`` restated for ``game``,
+    which has a cross weight ``N``: the file carries ``game`` (with ``N``)
+    and the gain in its coordinates, the witnesses unchanged (the closed
+    loop, the stage cost and the finite-horizon game are the same after the
+    change of input ``u = u~ - Ru^-1 N' x``); the checker verifies it on
+    ``game`` exactly.
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game with the cross weight.
+    certified : Certified
+        An attenuation, conjugate-point no-attenuation or norm-lower-bound
+        certificate of ``game.without_cross_term()``.
+    K : ndarray or None, default None
+        The gain to write (``game``'s coordinates, binary64); None: the
+        certificate's ``K~`` plus ``Ru^-1 N'``, exactly (rationals).
+
+    Returns
+    -------
+    Certified
+
+    Raises
+    ------
+    NotCertifiedError
+        A Farkas no-attenuation certificate (its LMI does not model ``N``),
+        or the restated file does not verify (rounding of the reduced
+        game's matrices ate the margin).
+    """
+    from . import _refine as mp
+    from .checker import verify
+    from .format import seal, to_fraction
+
+    cert = {k: (dict(v) if isinstance(v, dict) else v) for k, v in certified.certificate.items()}
+    if cert["claim"] == "no-attenuation" and cert["parameters"].get("method") != "conjugate-point":
+        raise NotCertifiedError("the Farkas no-attenuation method does not model a cross weight N "
+                                "(the conjugate-point method does)")
+    cert["game"] = _game_block(game, cert["claim"])
+    if "K" in cert["parameters"]:
+        if K is not None:
+            cert["parameters"]["K"] = _hex(K)
+        else:
+            K_t = exact.matrix([[to_fraction(x) for x in row] for row in cert["parameters"]["K"]])
+            offset = mp.to_exact(game.Ru).solve(mp.to_exact(game.N).transpose())
+            cert["parameters"]["K"] = mp.rational_strings(K_t + offset)
+    cert["producer"]["cross_weight"] = ("witnesses of game.without_cross_term() (u = u~ - Ru^-1 "
+                                        "N' x); the file states the game with N")
+    cert = seal(cert, validate=False)
+    report = verify(cert)
+    if not report.valid:
+        failed = ", ".join(c.name for c in report.failed_checks())
+        raise NotCertifiedError(f"restated for the game with its cross weight N, the exact "
+                                f"checker rejects the witness (failing: {failed}); could not "
+                                "certify at this precision")
+    return Certified(cert, report, certified.margin, certified.verifications + 1)
+
+
+def _exact_reduced(game: ZeroSumLQGame) -> tuple:
+    """``A, B, C, Q, Ru, Rv`` as exact rationals and, with a cross weight,
+    those of the game without it, exactly: ``A - B F``, ``Q - N F`` with
+    ``F = Ru^-1 N'`` (returned last; None without ``N``)."""
+    from . import _refine as mp
+
+    A, B, C, Q, Ru, Rv = (mp.to_exact(M) for M in (game.A, game.B, game.C, game.Q, game.Ru,
+                                                   game.Rv))
+    if not game.has_cross_term:
+        return A, B, C, Q, Ru, Rv, None
+    N = mp.to_exact(game.N)
+    F = Ru.solve(N.transpose())
+    return A - B * F, B, C, Q - N * F, Ru, Rv, F
+
+
+def _reduced(game: ZeroSumLQGame) -> ZeroSumLQGame | None:
+    """``game.without_cross_term()`` when ``game`` has a cross weight, else None."""
+    return game.without_cross_term() if game.has_cross_term else None
 
 
 #: Digits of the refined attenuation witnesses tried, in turn, when the
@@ -87,6 +166,23 @@ def certify_attenuation(game: ZeroSumLQGame, K: np.ndarray, gamma: float, *,
         ``K`` at ``gamma`` (``K`` does not achieve it), or no margin
         survives rounding at any of the digits tried.
     """
+    if (red := _reduced(game)) is not None:
+        # binary64 witnesses of the game without cross term, restated; the
+        # refined ones are computed in this game's exact coordinates
+        K = np.asarray(K, dtype=float)
+        K_t = K - game.K_offset
+        try:
+            return lift_cross_term(game, certify_attenuation(red, K_t, gamma, refine=False), K)
+        except NotCertifiedError as exc:
+            first = exc
+        br = _fixed_k_riccati(red.replace(Rv=(gamma * gamma) * red.Rv), K_t, gamma)
+        X_stab = _stability_witness(game, K)
+        for digits in ATTENUATION_DIGITS if refine else ():
+            try:
+                return _certify_attenuation_digits(game, K, gamma, br.P, X_stab, digits)
+            except NotCertifiedError as exc:
+                first = NotCertifiedError(f"{first}; refined to {digits} digits: {exc}")
+        raise first
     g_gamma = game.replace(Rv=(gamma * gamma) * game.Rv)
     X_stab = _stability_witness(game, K)
     br = _fixed_k_riccati(g_gamma, K, gamma)
@@ -134,8 +230,6 @@ def certify_attenuation_central(game: ZeroSumLQGame, gamma: float, *,
         The GARE has no stabilizing solution at ``gamma``, the refinement
         stalls, or no margin survives rounding.
     """
-    import math
-
     from ..riccati import solve_gare
     from . import _refine as mp
 
@@ -146,8 +240,7 @@ def certify_attenuation_central(game: ZeroSumLQGame, gamma: float, *,
         raise NotCertifiedError(f"no central controller at gamma = {gamma:.9g}: {exc}") from None
     m1, m2 = game.m1, game.m2
     gq = exact.to_fmpq(Fraction(gamma))
-    A, B, C, Q, Ru, Rv0 = (mp.to_exact(M) for M in (game.A, game.B, game.C, game.Q, game.Ru,
-                                                     game.Rv))
+    A, B, C, Q, Ru, Rv0, F_N = _exact_reduced(game)
     Rv = Rv0 * (gq * gq)
     BB = mp.to_exact(np.hstack([game.B, game.C]))
     RR = exact.block(Ru, exact.zeros(m1, m2), exact.zeros(m2, m1), -Rv)
@@ -159,6 +252,8 @@ def certify_attenuation_central(game: ZeroSumLQGame, gamma: float, *,
     P_K, Xd, s_u, fine, res_u = _refined_storage(
         A - B * Kq, C, Q + Kq.transpose() * Ru * Kq, Rv, P, digits,
         "player 2's Riccati equation against the central K")
+    if F_N is not None:  # the gain in the game's own coordinates, exactly: K = K~ + Ru^-1 N'
+        Kq = Kq + F_N
     K_f = mp.to_float(Kq)
     X_stab = _stability_witness(game, K_f)
 
@@ -193,8 +288,6 @@ def _refined_storage(A_K: Any, C: Any, Q_K: Any, Rv: Any, P0: Any, digits: int, 
     ``A_K``, weight ``Q_K``), refined to ``digits`` by Newton's method with
     exact residuals; its Stein back-off direction and scale, the rounding
     grid (bits) and the residual."""
-    import math
-
     from ..riccati import SteinSolver
     from . import _refine as mp
 
@@ -214,9 +307,12 @@ def _certify_attenuation_digits(game: ZeroSumLQGame, K: np.ndarray, gamma: float
     A, B, C, Q, Ru, Rv0 = (mp.to_exact(M) for M in (game.A, game.B, game.C, game.Q, game.Ru,
                                                      game.Rv))
     Kq = mp.to_exact(K)
+    Q_K = Q + Kq.transpose() * Ru * Kq
+    if game.has_cross_term:  # the stage cost x'(Q - N K - K'N' + K'Ru K)x, exactly
+        NK = mp.to_exact(game.N) * Kq
+        Q_K = Q_K - NK - NK.transpose()
     P_K, Xd, s_u, fine, res = _refined_storage(
-        A - B * Kq, C, Q + Kq.transpose() * Ru * Kq, Rv0 * (gq * gq), P0, digits,
-        "player 2's Riccati equation against K")
+        A - B * Kq, C, Q_K, Rv0 * (gq * gq), P0, digits, "player 2's Riccati equation against K")
 
     def build(tau: float) -> dict:
         P = mp.round_to(P_K + Xd * (exact.to_fmpq(Fraction(tau)) * s_u), fine)
@@ -353,6 +449,8 @@ def certify_no_attenuation_conjugate(game: ZeroSumLQGame, gamma: float) -> Certi
     """The conjugate-point no-attenuation certificate at ``gamma``: the
     horizon and direction of :func:`conjugate_point`, decided by the checker
     in ball arithmetic (see :mod:`lqverify.certificates._hinf`)."""
+    if (red := _reduced(game)) is not None:
+        return lift_cross_term(game, certify_no_attenuation_conjugate(red, gamma))
     N, w, X_N = conjugate_point(game, gamma)
 
     def build(tau: float) -> dict:
@@ -379,6 +477,11 @@ def certify_norm_lower_bound(game: ZeroSumLQGame, K: np.ndarray, t: float, v: np
     """The norm-lower-bound certificate: at ``z = ((1 - t^2) + 2ti)/(1 + t^2)``
     the closed loop of ``u = -K x`` has gain at least ``gamma`` in the
     direction ``v`` (complex, length ``m2``)."""
+    if (red := _reduced(game)) is not None:
+        K = np.asarray(K, dtype=float)
+        return lift_cross_term(game, certify_norm_lower_bound(red, K - game.K_offset, t, v, gamma),
+                               K)
+
     def build(tau: float) -> dict:
         return _finish(
             game, "norm-lower-bound",
@@ -508,8 +611,12 @@ def certify_no_attenuation(game: ZeroSumLQGame, gamma: float) -> Certified:
     NotCertifiedError
         The dual SDP has no positive value (``gamma`` may be attainable),
         the solver fails, or the rounded multiplier cannot be made exactly
-        feasible; the message says which.
+        feasible, or the game has a cross weight (the LMI does not model
+        it); the message says which.
     """
+    if game.has_cross_term:
+        raise NotCertifiedError("the Farkas no-attenuation method does not model a cross weight N "
+                                "(the conjugate-point method does)")
     status, Z_opt, best = _solve_dual(game, gamma)
     if Z_opt is None:
         raise NotCertifiedError(f"the dual SDP at gamma = {gamma:.9g} ended with status "

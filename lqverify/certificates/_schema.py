@@ -18,6 +18,8 @@ __all__ = [
     "FORMAT_VERSION",
     "CLAIMS",
     "GAME_KEYS",
+    "GAME_OPTIONAL_KEYS",
+    "CROSS_WEIGHT_CLAIMS",
     "TOP_LEVEL_KEYS",
     "PROJECTION_KINDS",
     "NONCONVEXITY_FORMS",
@@ -30,6 +32,12 @@ FORMAT_VERSION = 1
 CLAIMS = ("stabilizing", "nash", "inner-bound", "projection", "nonconvexity", "attenuation",
           "no-attenuation", "norm-lower-bound")
 GAME_KEYS = ("A", "B", "C", "Q", "Ru", "Rv", "Sigma0")
+#: A cross weight ``N`` (d x m1): stage cost ``x'Qx + 2x'Nu + u'Ru u - v'Rv v``.
+#: Fingerprinted only when present, so files without it keep their hashes.
+GAME_OPTIONAL_KEYS = ("N",)
+#: The claims whose checks model a cross weight (the H-infinity ones; the
+#: no-attenuation claim by its conjugate-point method only).
+CROSS_WEIGHT_CLAIMS = ("attenuation", "no-attenuation", "norm-lower-bound")
 TOP_LEVEL_KEYS = (
     "format",
     "version",

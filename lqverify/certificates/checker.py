@@ -131,6 +131,14 @@ is checked: ``||T(z) Rv0^(-1/2)||`` is at least ``gamma`` there, so the
 closed loop's H-infinity norm (the ``l2`` gain, when ``A_K`` is stable) is
 at least ``gamma``.
 
+**A cross weight** ``N`` (``game.N``, only in the three H-infinity claims
+above): the stage cost is ``x'Qx + 2x'Nu + u'Ru u``; ``[[Q, N], [N', Ru]] >=
+0`` replaces ``Q >= 0``; with ``u = -Kx`` the stage cost is ``x'(Q - NK -
+K'N' + K'Ru K)x``, so ``Q - NK - K'N'`` replaces ``Q`` in the attenuation
+LMI and the frequency gain; the conjugate point runs on ``A - B Ru^-1 N'``
+and ``Q - N Ru^-1 N'``, formed exactly: ``u = u~ - Ru^-1 N'x`` is a causal
+bijection of the controllers that keeps the state and the cost.
+
 **no-attenuation** (``gamma``; ``Z``).  ``F(X, Y) = [[-X, 0, (AX-BY)', X, Y'],
 [0, -gamma^2 Rv0, C', 0, 0], [AX-BY, C, -X, 0, 0], [X, 0, 0, -Q^-1, 0], [Y, 0,
 0, 0, -Ru^-1]]`` is affine in ``(X, Y)``; ``F(X, Y) < 0`` is the strict
@@ -815,13 +823,39 @@ def _scaled_game(game: Mapping[str, fmpq_mat], gamma: fmpq) -> dict:
     return {**game, "Rv": game["Rv"] * (gamma * gamma)}
 
 
+_CROSS_TEXT = ("; the stage cost is x'Qx + 2x'Nu + u'Ru u with the certificate's cross weight N "
+               "(z = C1 x + D12 u)")
+
+
+def _stage_weight_psd(out: _Checks, g: Mapping[str, fmpq_mat], text: str) -> bool:
+    """``Q >= 0``, or with a cross weight the joint weight ``[[Q, N], [N',
+    Ru]] >= 0`` (the stage cost is non-negative)."""
+    if "N" not in g:
+        return out.definite("game_Q_psd", text, g["Q"], "psd")
+    N = g["N"]
+    return out.definite("game_weight_psd", "[[Q, N], [N^T, Ru]] >= 0 (the stage cost x'Qx + "
+                        "2x'Nu + u'Ru u is non-negative)", block(g["Q"], N, _T(N), g["Ru"]), "psd")
+
+
+def _state_weight(g: Mapping[str, fmpq_mat], K: fmpq_mat) -> fmpq_mat:
+    """``Q - N K - K'N'`` (``Q`` without a cross weight): with ``u = -K x``
+    the stage cost is ``x'(Q - N K - K'N' + K'Ru K)x``."""
+    if "N" not in g:
+        return g["Q"]
+    NK = g["N"] * K
+    return g["Q"] - NK - _T(NK)
+
+
 def _verify_attenuation(cert: Certificate, out: _Checks, derived: dict) -> str:
     """Dissipation with storage ``V = x'Px``: see the module docstring."""
     g, p, w = cert.game, cert.parameters, cert.witness
     K, gamma, P = p["K"], p["gamma"], w["P"]
     out.add("gamma_positive", "gamma > 0", gamma > 0, gamma)
-    if "X" in w:  # a Stein witness of A - B K: Q may be singular
-        out.definite("game_Q_psd", "Q >= 0", g["Q"], "psd")
+    if "X" not in w and "N" in g:
+        out.add("stein_X", "a Stein witness X of A - B K (required with a cross weight N)", False)
+        stability = "no Stein witness"
+    elif "X" in w:  # a Stein witness of A - B K: Q may be singular
+        _stage_weight_psd(out, g, "Q >= 0")
         out.symmetric("X", w["X"])
         out.definite("X_pd", "X > 0", w["X"], "pd")
         zero_L = fmpq_mat(g["C"].ncols(), g["A"].nrows())
@@ -838,15 +872,17 @@ def _verify_attenuation(cert: Certificate, out: _Checks, derived: dict) -> str:
     out.definite(
         "bounded_real_lmi",
         "[[A_K^T P A_K - P + Q + K^T Ru K, A_K^T P C], [C^T P A_K, C^T P C - gamma^2 Rv0]] <= 0 "
-        "(A_K = A - B K, Rv0 the certificate's Rv)",
-        _upper_lmi(_scaled_game(g, gamma), P, K), "nsd",
+        "(A_K = A - B K, Rv0 the certificate's Rv"
+        + (", Q - N K - K^T N^T in place of Q)" if "N" in g else ")"),
+        _upper_lmi({**_scaled_game(g, gamma), "Q": _state_weight(g, K)}, P, K), "nsd",
     )
     _derive(derived, "gamma", gamma)
     return (
         "u = -K x makes A - B K stable and, for every disturbance sequence v and initial state x0, "
         "sum_t (x_t'Q x_t + u_t'Ru u_t) <= gamma^2 sum_t v_t'Rv0 v_t + x0'P x0 (attenuation gamma, "
         "non-strict: the closed-loop H-infinity norm from Rv0^(1/2) v to (Q^(1/2) x, Ru^(1/2) u) is "
-        f"at most gamma, so gamma* <= gamma; Rv0 is the certificate's Rv; {stability}).  So the "
+        f"at most gamma, so gamma* <= gamma; Rv0 is the certificate's Rv; {stability}"
+        f"{_CROSS_TEXT if 'N' in g else ''}).  So the "
         "game with Rv = gamma^2 Rv0 has upper value at most tr(P Sigma0) against u = -K x."
     )
 
@@ -883,9 +919,14 @@ def _verify_conjugate_point(cert: Certificate, out: _Checks, derived: dict) -> s
     ok = out.definite("game_Ru_pd", "Ru > 0 (the recursion uses Ru^-1)", Ru, "pd")
     ok &= out.definite("game_Rv_pd", "Rv0 > 0 (the recursion uses Rv0^-1; every disturbance "
                        "direction is weighted)", Rv0, "pd")
-    out.definite("game_Q_psd", "Q >= 0 (stage costs after the horizon are non-negative)", Q, "psd")
+    _stage_weight_psd(out, g, "Q >= 0 (stage costs after the horizon are non-negative)")
+    if "N" in g and ok:
+        # u = u~ - Ru^-1 N' x, a causal bijection of the controllers: the game
+        # with A - B Ru^-1 N', Q - N Ru^-1 N' and no cross weight (exactly)
+        F = Ru.solve(_T(g["N"]))
+        A, Q = A - B * F, Q - g["N"] * F
     N = _horizon(w["horizon"])
-    ok &= out.add("horizon_integer", f"the horizon N is an integer in 1 .. 2^62",
+    ok &= out.add("horizon_integer", "the horizon N is an integer in 1 .. 2^62",
                   N is not None, w["horizon"])
     text = ("w^T (C^T X_N C - gamma^2 Rv0) w > 0, X_N = G^N(0) the N-stage upper value of the game "
             "(G(X) = Q + A^T X (I + G X)^-1 A, G = B Ru^-1 B^T - gamma^-2 C Rv0^-1 C^T), by doubling "
@@ -927,6 +968,9 @@ def _verify_conjugate_point(cert: Certificate, out: _Checks, derived: dict) -> s
         "attenuation below gamma: gamma <= gamma* (conjugate-point argument, Basar & Bernhard, "
         "ch. 3; a stage before N without a strictly concave maximization gives the same "
         "conclusion).  Needs no inverse of Q, which may be singular."
+        + (" The stage cost is x'Qx + 2x'Nu + u'Ru u (the certificate's cross weight N): the "
+           "recursion runs on A - B Ru^-1 N^T and Q - N Ru^-1 N^T, the same game after the causal "
+           "change of input u = u~ - Ru^-1 N^T x." if "N" in g else "")
     )
 
 
@@ -940,6 +984,9 @@ def _verify_no_attenuation(cert: Certificate, out: _Checks, derived: dict) -> st
     A, B, C, Q, Ru, Rv0 = (g[k] for k in ("A", "B", "C", "Q", "Ru", "Rv"))
     d, m1, m2 = A.nrows(), B.ncols(), C.ncols()
     out.add("gamma_positive", "gamma > 0", gamma > 0, gamma)
+    if "N" in g:
+        out.add("no_cross_weight", "the game has no cross weight N (the Farkas method's LMI "
+                "does not model it; the conjugate-point method does)", False)
     inverses = out.definite("game_Q_pd", "Q > 0 (the LMI uses Q^-1)", Q, "pd")
     inverses &= out.definite("game_Ru_pd", "Ru > 0 (the LMI uses Ru^-1)", Ru, "pd")
     out.definite("game_Rv_pd", "Rv0 > 0 (the strict bounded-real lemma needs every disturbance "
@@ -987,18 +1034,20 @@ def _verify_norm_lower_bound(cert: Certificate, out: _Checks, derived: dict) -> 
     v_re, v_im = w["v_re"], w["v_im"]
     A, B, C, Q, Ru, Rv0 = (g[k] for k in ("A", "B", "C", "Q", "Ru", "Rv"))
     out.add("gamma_positive", "gamma > 0", gamma > 0, gamma)
-    out.definite("game_Q_psd", "Q >= 0", Q, "psd")
+    _stage_weight_psd(out, g, "Q >= 0")
     out.definite("game_Ru_psd", "Ru >= 0", Ru, "psd")
     out.definite("game_Rv_pd", "Rv0 > 0 (the disturbance weight is a norm)", Rv0, "pd")
     energy_v = _hinf.hermitian_form(Rv0, v_re, v_im)
     out.add("v_nonzero", "v^* Rv0 v > 0 (v != 0)", energy_v > 0, energy_v)
-    text = ("x^* (Q + K^T Ru K) x >= gamma^2 v^* Rv0 v for x = (z I - A_K)^-1 C v, z = ((1 - t^2) "
-            "+ 2 t i) / (1 + t^2) on the unit circle (A_K = A - B K, exact rationals in Q(i))")
+    text = ("x^* (Q - N K - K^T N^T + K^T Ru K) x >= gamma^2 v^* Rv0 v" if "N" in g else
+            "x^* (Q + K^T Ru K) x >= gamma^2 v^* Rv0 v")
+    text += (" for x = (z I - A_K)^-1 C v, z = ((1 - t^2) "
+             "+ 2 t i) / (1 + t^2) on the unit circle (A_K = A - B K, exact rationals in Q(i))")
     x = _hinf.frequency_response(A - B * K, C, t, v_re, v_im)
     if x is None:
         out.add("frequency_gain", text, False, detail="z is an eigenvalue of A - B K: no response")
     else:
-        gain = _hinf.hermitian_form(Q + _T(K) * Ru * K, *x)
+        gain = _hinf.hermitian_form(_state_weight(g, K) + _T(K) * Ru * K, *x)
         margin = gain - gamma * gamma * energy_v
         out.add("frequency_gain", text, margin >= 0, margin)
         if energy_v > 0:
@@ -1010,6 +1059,7 @@ def _verify_norm_lower_bound(cert: Certificate, out: _Checks, derived: dict) -> 
         "transfer matrix T(z) from Rv0^(1/2) v to (Q^(1/2) x, Ru^(1/2) u) of u = -K x has "
         "sigma_max(T(z)) >= gamma: if A - B K is stable its H-infinity norm is at least gamma "
         "(no attenuation below gamma by this controller); if not, its l2 gain is infinite."
+        + (_CROSS_TEXT.replace("; the", " The", 1) + "." if "N" in g else "")
     )
 
 

@@ -8,7 +8,9 @@ A certificate is one JSON object::
       "claim": "stabilizing" | "nash" | "inner-bound" | "projection" | "nonconvexity",
       "statement": "plain-language text (informational, decides nothing)",
       "game": {"A": rows, "B": rows, "C": rows, "Q": rows, "Ru": rows, "Rv": rows,
-               "Sigma0": rows},
+               "Sigma0": rows, optional "N": rows (d x m1, the cross weight of the stage
+               cost x'Qx + 2x'Nu + u'Ru u - v'Rv v; only in the claims
+               attenuation, no-attenuation and norm-lower-bound)},
       "game_sha256": "<64 lowercase hex digits>",
       "parameters": {claim-specific inputs},
       "witness": {claim-specific witness},
@@ -82,7 +84,8 @@ with canonical numbers row-major; a vector is ``{"shape": [n], "entries":
 ``json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=True)``.
 
 * ``game_sha256`` = SHA-256 of the canonical JSON of
-  ``{name: canonical matrix}`` over the seven game matrices;
+  ``{name: canonical matrix}`` over the seven game matrices (eight with
+  ``N``: a file without ``N`` hashes as before ``N`` existed);
 * ``content_sha256`` = SHA-256 of the canonical JSON of ``{"claim": claim,
   "game_sha256": <the game fingerprint>, "parameters": canon(parameters),
   "witness": canon(witness)}``.
@@ -167,9 +170,11 @@ from ._numbers import (
 )
 from ._schema import (
     CLAIMS,
+    CROSS_WEIGHT_CLAIMS,
     FORMAT_NAME,
     FORMAT_VERSION,
     GAME_KEYS,
+    GAME_OPTIONAL_KEYS,
     NONCONVEXITY_FORMS,
     PROJECTION_KINDS,
     TOP_LEVEL_KEYS,
@@ -188,6 +193,8 @@ __all__ = [
     "FORMAT_VERSION",
     "CLAIMS",
     "GAME_KEYS",
+    "GAME_OPTIONAL_KEYS",
+    "CROSS_WEIGHT_CLAIMS",
     "TOP_LEVEL_KEYS",
     "PROJECTION_KINDS",
     "NONCONVEXITY_FORMS",
@@ -555,7 +562,8 @@ def _validate(obj: Any, origin: str, limits: CheckerLimits, *, consume: bool = F
     raw_game = obj["game"]
     if not isinstance(raw_game, Mapping):
         raise _fail(f"{origin}: game must be an object; found {_describe(raw_game)}", "game")
-    _check_keys(raw_game, "game", required=GAME_KEYS, optional=(), context="the game")
+    _check_keys(raw_game, "game", required=GAME_KEYS, optional=GAME_OPTIONAL_KEYS,
+                context="the game")
     A, canon_A = _parse_matrix(raw_game["A"], "game.A", (None, None), "d x d", limits)
     d = A.nrows()
     if A.ncols() != d:
@@ -569,7 +577,15 @@ def _validate(obj: Any, origin: str, limits: CheckerLimits, *, consume: bool = F
         parsed_game[name] = _parse_matrix(raw_game[name], f"game.{name}", shape, text, limits)
         if consume:  # the JSON rows of a parsed matrix are not needed again
             raw_game[name] = None
-    game = {name: parsed_game[name][0] for name in GAME_KEYS}
+    if "N" in raw_game:
+        if claim not in CROSS_WEIGHT_CLAIMS:
+            raise _fail(f"{origin}: game.N (a cross weight) is allowed only for the claims "
+                        f"{', '.join(repr(c) for c in CROSS_WEIGHT_CLAIMS)}; the checks of claim "
+                        f"{claim!r} do not model it", "game.N")
+        parsed_game["N"] = _parse_matrix(raw_game["N"], "game.N", (d, m1), "d x m1", limits)
+        if consume:
+            raw_game["N"] = None
+    game = {name: value for name, (value, _) in parsed_game.items()}
 
     sections, canon = {}, {}
     parsed_fields: dict[str, list] = {}
@@ -592,7 +608,7 @@ def _validate(obj: Any, origin: str, limits: CheckerLimits, *, consume: bool = F
 
     # = game_fingerprint(raw_game) and content_fingerprint(obj), from the
     # canonical forms made while parsing
-    game_hash = _sha256({name: parsed_game[name][1] for name in GAME_KEYS})
+    game_hash = _sha256({name: form for name, (_, form) in parsed_game.items()})
     if game_hash != obj["game_sha256"]:
         raise _fail(
             f"{origin}: game_sha256 mismatch: the certificate records {obj['game_sha256']} but its "

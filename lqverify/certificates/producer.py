@@ -45,7 +45,7 @@ from ..validation import Q_L, check_choice, check_int, omega_margin, validate_ga
 from ..riccati import GameSolution, SteinSolver, best_response_L, solve_gare, solve_inner
 from . import exact
 from .checker import VerificationReport, verify
-from .format import FORMAT_NAME, FORMAT_VERSION, seal
+from .format import CROSS_WEIGHT_CLAIMS, FORMAT_NAME, FORMAT_VERSION, seal
 
 __all__ = [
     "CLAIMS",
@@ -138,11 +138,15 @@ def _hex(M: np.ndarray) -> list[list[str]]:
     return [[float(x).hex() for x in row] for row in np.atleast_2d(np.asarray(M, dtype=float))]
 
 
-def _game_block(game: ZeroSumLQGame) -> dict[str, Any]:
-    # The format's game has no cross weight: gamma and hinfnorm certify the
-    # reduced game (game.without_cross_term()); the other claims refuse N.
-    require_no_cross_term(game, "a certificate")
-    return {k: v.tolist() for k, v in game.matrices().items()}
+def _game_block(game: ZeroSumLQGame, claim: str) -> dict[str, Any]:
+    # A cross weight N is written for the claims whose checks model it
+    # (the H-infinity ones); the others refuse it.
+    block = {k: v.tolist() for k, v in game.matrices().items() if k != "N"}
+    if game.has_cross_term and claim in CROSS_WEIGHT_CLAIMS:
+        assert game.N is not None
+        return {**block, "N": game.N.tolist()}
+    require_no_cross_term(game, f"a {claim} certificate")
+    return block
 
 
 def _finish(game: ZeroSumLQGame, claim: str, statement: str, parameters: dict, witness: dict,
@@ -152,7 +156,7 @@ def _finish(game: ZeroSumLQGame, claim: str, statement: str, parameters: dict, w
         "version": FORMAT_VERSION,
         "claim": claim,
         "statement": statement,
-        "game": _game_block(game),
+        "game": _game_block(game, claim),
         "game_sha256": "",
         "parameters": parameters,
         "witness": witness,
