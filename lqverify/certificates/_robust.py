@@ -64,8 +64,10 @@ def lift_cross_term(game: ZeroSumLQGame, certified: Certified, K: np.ndarray | N
         An attenuation, conjugate-point no-attenuation or norm-lower-bound
         certificate of ``game.without_cross_term()``.
     K : ndarray or None, default None
-        The gain to write (``game``'s coordinates, binary64); None: the
-        certificate's ``K~`` plus ``Ru^-1 N'``, exactly (rationals).
+        The gain to write, in ``game``'s coordinates (binary64; ``K~ +
+        Ru^-1 N'`` rounded, or the user's own ``K``), for the claims that
+        have one.  (Refined witnesses, whose margins do not survive this
+        rounding, are computed in ``game``'s exact coordinates instead.)
 
     Returns
     -------
@@ -78,22 +80,17 @@ def lift_cross_term(game: ZeroSumLQGame, certified: Certified, K: np.ndarray | N
         or the restated file does not verify (rounding of the reduced
         game's matrices ate the margin).
     """
-    from . import _refine as mp
     from .checker import verify
-    from .format import seal, to_fraction
+    from .format import seal
 
     cert = {k: (dict(v) if isinstance(v, dict) else v) for k, v in certified.certificate.items()}
     if cert["claim"] == "no-attenuation" and cert["parameters"].get("method") != "conjugate-point":
         raise NotCertifiedError("the Farkas no-attenuation method does not model a cross weight N "
                                 "(the conjugate-point method does)")
     cert["game"] = _game_block(game, cert["claim"])
-    if "K" in cert["parameters"]:
-        if K is not None:
-            cert["parameters"]["K"] = _hex(K)
-        else:
-            K_t = exact.matrix([[to_fraction(x) for x in row] for row in cert["parameters"]["K"]])
-            offset = mp.to_exact(game.Ru).solve(mp.to_exact(game.N).transpose())
-            cert["parameters"]["K"] = mp.rational_strings(K_t + offset)
+    assert ("K" in cert["parameters"]) == (K is not None), "K: the gain of the claims with one"
+    if K is not None:
+        cert["parameters"]["K"] = _hex(K)
     cert["producer"]["cross_weight"] = ("witnesses of game.without_cross_term() (u = u~ - Ru^-1 "
                                         "N' x); the file states the game with N")
     cert = seal(cert, validate=False)
