@@ -157,11 +157,14 @@ def main(argv: list[str] | None = None) -> int:
         bad = c["outcome error"] + c["outcome timeout"] + c["outcome invalid"]
         lines.append(f"| {f} | {c['games']} | {bad} | {c['upper']} | {c['lower']} | {c['both']} |")
     conv = sum(bool(r.get("converged")) for r in rows)
+    tightened = sum("decided by the certificates" in (r.get("message") or "") for r in rows)
+    widest = max((r.get('relative_gap') or 0) for r in rows)
     lines += ["", f"- Both ends certified: {both} of {n} ({100 * both / max(n, 1):.1f}%); the "
-              f"certified bracket within rtol = 1e-8 on {conv} (the others are certified "
-              "further out, at most "
-              f"{max((r.get('relative_gap') or 0) for r in rows):.2g} wide, and say so: "
-              "the binary64 GARE test misjudges gamma_hi there).",
+              f"certified bracket within rtol = 1e-8 on {conv}"
+              + (f" (the others are certified further out, at most {widest:.2g} wide, and say "
+                 "so)" if conv < n else f" (the widest {widest:.2g})")
+              + "; where the binary64 GARE test misjudged gamma*, the last bisection steps "
+              f"were decided by the certificates ({tightened} games).",
               f"- An independent gamma* (bisection on scipy's `solve_discrete_are`) was "
               f"reliable (no probe answered by a non-solution) on {reliable} games; it lies in "
               f"the bracket (to 1e-7, that computation's own accuracy near the boundary) on "
