@@ -41,7 +41,7 @@ from ._threads import limit_blas_by_size
 from ._linalg import relative_residual, spectral_radius, symmetrize
 from .errors import InvalidOptionError, NotStabilizingError
 from .game import ZeroSumLQGame, require_no_cross_term
-from .riccati.stein import SteinSolver
+from .riccati.stein import SmithSolver, SteinSolver
 from .validation import validate_gain
 
 __all__ = [
@@ -171,19 +171,40 @@ def is_stabilizing(game: ZeroSumLQGame, K: Any, L: Any) -> bool:
 _BOUNDARY = 1e-8
 
 
+#: Relative residual of ``P`` or ``Sigma`` above which :func:`evaluate` also
+#: tries the Smith iteration (:class:`~lqverify.riccati.stein.SmithSolver`).
+FALLBACK_RESIDUAL = 1e-10
+
+
 def _stable_solver(A_cl: np.ndarray) -> tuple[SteinSolver, float]:
     """One factorization of ``A_cl`` for both Stein equations, and
     ``rho(A_cl) < 1`` (else :class:`NotStabilizingError`)."""
+    stein: SteinSolver | None
     try:
         stein = SteinSolver(A_cl)
         rho = stein.spectral_radius
-    except np.linalg.LinAlgError:  # an eigenvalue -1, or a pair multiplying to 1
+    except np.linalg.LinAlgError:  # an eigenvalue -1 (to rounding), or a pair multiplying to 1
         stein, rho = None, spectral_radius(A_cl)
     if abs(rho - 1.0) <= _BOUNDARY:
         rho = spectral_radius(A_cl)
     _require_stable(A_cl, rho)
-    assert stein is not None  # a stable A_cl has neither eigenvalue -1 nor such pairs
+    if stein is None:
+        # stable, yet the Cayley transform failed (an eigenvalue within
+        # rounding of -1): the squared Smith iteration needs no inverse
+        stein = _smith(A_cl, rho)
     return stein, rho
+
+
+def _smith(A_cl: np.ndarray, rho: float) -> SteinSolver:
+    """:class:`SmithSolver` of a stable ``A_cl``, or
+    :class:`NotStabilizingError` when even it cannot sum the series (``rho``
+    within rounding of 1)."""
+    try:
+        return SmithSolver(A_cl)
+    except np.linalg.LinAlgError as exc:
+        raise NotStabilizingError(
+            f"the pair (K, L) is stabilizing only to rounding: rho(A - B K - C L) = {rho!r} "
+            f"and {exc}", spectral_radius=rho) from None
 
 
 def _require_stable(A_cl: np.ndarray, rho: float | None = None) -> float:
@@ -308,6 +329,14 @@ def evaluate(game: ZeroSumLQGame, K: Any, L: Any) -> PolicyEvaluation:
     P = stein.solve_transposed(Q_KL)
     Sigma = stein.solve(game.Sigma0)
     res_P, res_S = _residual_P(A_cl, Q_KL, P), _residual_Sigma(A_cl, game.Sigma0, Sigma)
+    if not max(res_P, res_S) <= FALLBACK_RESIDUAL and stein.method != "smith":
+        # an ill-conditioned Kronecker or Cayley solve: the Smith iteration,
+        # kept where its residuals are smaller
+        smith = _smith(A_cl, rho)
+        P2, S2 = smith.solve_transposed(Q_KL), smith.solve(game.Sigma0)
+        r2 = _residual_P(A_cl, Q_KL, P2), _residual_Sigma(A_cl, game.Sigma0, S2)
+        if max(r2) < max(res_P, res_S) or not np.isfinite(max(res_P, res_S)):
+            P, Sigma, (res_P, res_S) = P2, S2, r2
     E = _E(game, K, L, P)
     F = _F(game, K, L, P)
     return PolicyEvaluation(

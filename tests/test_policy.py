@@ -160,3 +160,77 @@ def test_adaptive_step_handles_noise_and_a_small_domain():
         return float(np.sin(X[0, 0]))
     chk = check_gradient(small_domain, np.zeros((1, 1)), np.ones((1, 1)), order=4, step="adaptive")
     assert chk.relative_error < 1e-10, chk.relative_error
+
+
+def _near_minus_one_loop(d, seed, *, gap=1e-13, coupling=3.0):
+    """A stable closed loop with one eigenvalue ``-1 + gap`` and the rest in
+    ``(-0.9, 0.9)``: upper triangular (its eigenvalues are its diagonal,
+    exactly) and far from normal (off-diagonal entries of size ``coupling /
+    sqrt(d)``); its Stein equation has condition number above 1e10 (issue 27)."""
+    rng = np.random.default_rng(seed)
+    A = np.triu(coupling * rng.standard_normal((d, d)) / np.sqrt(d), 1)
+    A[np.diag_indices(d)] = np.r_[-1.0 + gap, rng.uniform(-0.9, 0.9, d - 1)]
+    return A
+
+
+def _relative(R, *terms):
+    return np.linalg.norm(R) / sum(np.linalg.norm(t) for t in terms)
+
+
+@pytest.mark.parametrize("d, seed", [(10, 2), (12, 0), (16, 1), (20, 2), (30, 0), (30, 4)])
+def test_evaluate_where_the_stein_route_fails(d, seed):
+    """Eigenvalue within 1e-12 of -1 and condition >= 1e10: the Cayley transform
+    ``(F + I)^-1`` of the primary route misses by far there (a residual of
+    1e-4 to 0.9, checked below); evaluate() returns P and Sigma whose
+    residuals, recomputed here from their definitions, are at rounding."""
+    from lqverify import ZeroSumLQGame
+    from lqverify.riccati.stein import SteinSolver
+
+    A = _near_minus_one_loop(d, seed)
+    assert max(abs(np.linalg.eigvals(A))) < 1
+    game = ZeroSumLQGame(A=A, B=np.ones((d, 1)), C=0.1 * np.ones((d, 1)), Q=np.eye(d), Ru=1.0,
+                         Rv=10.0)
+    ev = evaluate(game, np.zeros((1, d)), np.zeros((1, d)))
+    P, S, I = ev.P, ev.Sigma, np.eye(d)
+    res_P = _relative(A.T @ P @ A + I - P, A.T @ P @ A, I, P)
+    res_S = _relative(A @ S @ A.T + I - S, A @ S @ A.T, I, S)
+    assert res_P <= 1e-12 and res_S <= 1e-12, (res_P, res_S)
+    assert ev.cost == pytest.approx(np.trace(P)) and np.isfinite(ev.cost)
+    # ||P|| >= 1e10 ||Q||: the Stein operator's inverse has norm >= 1e10 (its
+    # own norm is 1 + ||A||^2), so its condition number is >= 1e10; P >= Q = I
+    # up to rounding relative to ||P||
+    lam = np.linalg.eigvalsh(P)
+    assert lam[-1] >= 1e10 and lam[0] >= -1e-12 * lam[-1]
+    # Broken twin: the primary route alone raises or misses by far on these loops.
+    try:
+        X = SteinSolver(A).solve_transposed(I)
+        bad = _relative(A.T @ X @ A + I - X, A.T @ X @ A, I, X)
+    except np.linalg.LinAlgError:
+        bad = np.inf
+    assert bad > 1e-8 or not np.isfinite(bad), bad
+
+
+def test_evaluate_when_the_stein_solver_raises_on_a_stable_loop(monkeypatch, case1, sol1):
+    """The crash of issue 27 (LinAlgError from the Stein solver on a stable
+    closed loop, then ``assert stein is not None``): now the Smith iteration."""
+    import lqverify.policy as policy
+
+    expected = evaluate(case1, sol1.K, sol1.L)
+
+    def broken(F):
+        raise np.linalg.LinAlgError("the Stein equation is singular")
+
+    monkeypatch.setattr(policy, "SteinSolver", broken)
+    ev = evaluate(case1, sol1.K, sol1.L)
+    assert np.allclose(ev.P, expected.P, rtol=1e-12) and ev.residual <= 1e-13
+    assert ev.cost == pytest.approx(expected.cost, rel=1e-13)
+
+
+def test_evaluate_refuses_a_loop_stable_only_to_rounding():
+    from lqverify import ZeroSumLQGame
+
+    A = np.array([[-1.0 + 1e-17, 0.0], [0.0, 0.5]])   # rounds to -1: not stable
+    game = ZeroSumLQGame(A=A, B=np.ones((2, 1)), C=np.ones((2, 1)), Q=np.eye(2), Ru=1.0,
+                         Rv=10.0)
+    with pytest.raises(NotStabilizingError):
+        evaluate(game, np.zeros((1, 2)), np.zeros((1, 2)))

@@ -32,6 +32,12 @@ are solved too (the Lemma 2 inertia witness needs one).  A solution whose
 relative residual is above :data:`STEIN_REFINE` is refined once with the
 same factorization.  Eigenvalues of ``F`` come for free from the Schur
 form of ``S`` (``lambda = (1 + mu) / (1 - mu)``).
+
+For a *stable* ``F`` where these routes fail or lose accuracy (an
+eigenvalue within rounding of ``-1`` makes ``(F + I)^{-1}`` undefined or
+ruinous: residuals of 1e-4 to 0.9 on such closed loops), :class:`SmithSolver`
+sums the series ``sum_k F^k W (F^k)^T`` by repeated squaring, with no
+inverse; policy evaluation falls back to it.
 """
 
 from __future__ import annotations
@@ -42,12 +48,15 @@ import numpy as np
 
 from .._linalg import relative_residual, symmetrize
 
-__all__ = ["SteinSolver", "solve_stein", "KRONECKER_MAX", "STEIN_REFINE"]
+__all__ = ["SteinSolver", "SmithSolver", "solve_stein", "KRONECKER_MAX", "STEIN_REFINE",
+           "SMITH_MAX_DOUBLINGS"]
 
 #: Largest order solved through the Kronecker form (scipy's choice: n < 10).
 KRONECKER_MAX = 9
 #: Relative residual above which a solution is refined once.
 STEIN_REFINE = 10.0 * float(np.finfo(float).eps)
+#: Most squarings of :class:`SmithSolver` (``2^64`` terms of the series).
+SMITH_MAX_DOUBLINGS = 64
 
 
 
@@ -203,6 +212,74 @@ class SteinSolver:
         """``rho(F)``."""
         ev = self.eigenvalues
         return float(np.max(np.abs(ev))) if ev.size else 0.0
+
+
+class SmithSolver(SteinSolver):
+    r"""The Stein equations of a *stable* ``F`` by the squared Smith
+    iteration: ``X = sum_k F^k W (F^k)^T`` summed by doubling,
+
+    .. math:: X_{j+1} = X_j + F^{2^j} X_j (F^{2^j})^T, \qquad X_0 = W,
+
+    with the powers ``F^{2^j}`` formed once (until they vanish to rounding)
+    and reused for every right-hand side and for the transposed equation.
+    The fallback of policy evaluation where the Kronecker or Cayley route
+    fails or loses accuracy: an eigenvalue of ``F`` at or within rounding of
+    ``-1`` (the Cayley transform is undefined or ill-conditioned there) or a
+    badly conditioned ``F``.  No inverse is taken; about ``log2(1 / (1 -
+    rho(F)))`` squarings.
+
+    Parameters
+    ----------
+    F : ndarray, shape (n, n)
+        Stable (``rho(F) < 1``).
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        The powers of ``F`` do not vanish within :data:`SMITH_MAX_DOUBLINGS`
+        squarings (``F`` is not stable, or too close to the unit circle).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> F = np.array([[-1.0 + 1e-13, 1.0], [0.0, 0.5]])
+    >>> s = SmithSolver(F)
+    >>> X = s.solve(np.eye(2))
+    >>> bool(np.allclose(X, F @ X @ F.T + np.eye(2), rtol=1e-9, atol=0))
+    True
+    """
+
+    def __init__(self, F: np.ndarray) -> None:
+        F = np.asarray(F, dtype=float)
+        n = F.shape[0]
+        self.F, self.n, self.method = F, n, "smith"
+        self._eigenvalues = None
+        powers, G = [], F
+        eps = float(np.finfo(float).eps)
+        for _ in range(SMITH_MAX_DOUBLINGS):
+            if not np.all(np.isfinite(G)):
+                break
+            powers.append(G)
+            if np.linalg.norm(G, 1) <= eps * 1e-3:
+                self._powers = powers
+                return
+            G = G @ G
+        raise np.linalg.LinAlgError(
+            f"the powers of F do not vanish in {SMITH_MAX_DOUBLINGS} squarings: F is not "
+            "stable (or too close to the unit circle for the Smith iteration)")
+
+    @property
+    def eigenvalues(self) -> np.ndarray:
+        """Eigenvalues of ``F``."""
+        if self._eigenvalues is None:
+            self._eigenvalues = np.linalg.eigvals(self.F) if self.n else np.zeros(0)
+        return self._eigenvalues
+
+    def _solve(self, W: np.ndarray, transposed: bool) -> np.ndarray:
+        X = np.array(W, dtype=float)
+        for G in self._powers:
+            X = X + (G.T @ X @ G if transposed else G @ X @ G.T)
+        return X
 
 
 def _quasi_triangular_eigenvalues(T: np.ndarray) -> np.ndarray:
