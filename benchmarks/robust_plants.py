@@ -159,8 +159,9 @@ def main() -> int:
             totals[k] += bool(stats[k])
     n = len(names)
     lines += ["", f"Both ends certified and verified: upper {totals['up']} of {n}, lower "
-              f"{totals['lo']} of {n} (within rtol = 1e-10: {totals['conv']} of {n}; the others "
-              "certified further out, the width column says how far); the scipy bisection lies "
+              f"{totals['lo']} of {n} (within rtol = 1e-10: {totals['conv']} of {n}"
+              + ("; the others certified further out, the width column says how far"
+                 if totals['conv'] < n else "") + "); the scipy bisection lies "
               f"in the bracket (to 1e-8) and so does the sweep: {totals['agree']} of {n}; nash at 1.5 gamma*: "
               f"{totals['nash']} of {n}; hinfnorm bracket certified, <= 1e-8 wide and containing "
               f"the sweep, and `certify --claim attenuation --K --gamma` certified just above "
