@@ -739,12 +739,14 @@ def run_report(out: str | os.PathLike[str], *, profile: str = "ci", overwrite: b
     if profile not in PROFILES:
         raise InvalidOptionError(f"profile must be one of {', '.join(PROFILES)}; got {profile!r}")
     n = _xdist_workers(workers)
-    out = Path(out)
+    # absolute before anything runs: pytest runs in the checkout's root (or
+    # the data folder), and a relative --out is the caller's, not theirs
+    out = Path(out).absolute()
     md = out / "theorem-checks.md"
     if md.exists() and not overwrite:
         raise FileExistsError(f"refusing to overwrite {str(md)!r} (use --force)")
     _require_pytest()
-    tests_dir = find_property_tests() if tests_dir is None else Path(tests_dir)
+    tests_dir = find_property_tests() if tests_dir is None else Path(tests_dir).absolute()
     data = out / DATA_DIR
     obs_dir = data / "observations"
     if obs_dir.exists():

@@ -196,3 +196,28 @@ def test_xdist_progress_lines_are_parsed_and_workers_are_checked(monkeypatch):
         R._xdist_workers(2)
     with pytest.raises(InvalidOptionError, match="workers must be"):
         R._xdist_workers(0)
+
+
+def test_report_out_is_relative_to_the_callers_folder(tmp_path, monkeypatch):
+    """`lqverify report --out rel/dir` from outside the checkout (issue 27): pytest
+    runs in the checkout's root, so a relative --out handed to it put the XML
+    and the observations there and the summary found none ("0 of N results
+    pass").  Now everything lands under the caller's folder and the checkout
+    is left as it was."""
+    checkout = tmp_path / "checkout"
+    tests = checkout / "property_tests"
+    tests.mkdir(parents=True)
+    (checkout / "pyproject.toml").write_text("[tool.pytest.ini_options]\n")
+    (tests / "test_lemma03_policy_grad.py").write_text(textwrap.dedent(PASSING))
+    before = sorted(p.relative_to(checkout) for p in checkout.rglob("*"))
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    md, summaries = run_report("rel/dir", tests_dir=tests, reproduction=False)
+    assert md.resolve() == (elsewhere / "rel" / "dir" / "theorem-checks.md").resolve()
+    assert {s.result: s for s in summaries}["Lemma 3"].ok
+    assert "**1 of" in md.read_text()
+    assert (elsewhere / "rel" / "dir" / DATA_DIR / "property-tests.xml").exists()
+    after = sorted(p.relative_to(checkout) for p in checkout.rglob("*")
+                   if "__pycache__" not in p.parts)
+    assert after == before, set(after) - set(before)
