@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import InvalidGameError, InvalidOptionError, NoStabilizingSolutionError
+from .errors import InvalidGameError, InvalidOptionError, LQVerifyError, NoStabilizingSolutionError
 from .game import ZeroSumLQGame
 from .riccati import GameSolution, solve_gare
 from .validation import check_choice, check_int, check_real, margin_of
@@ -24,7 +24,7 @@ from .validation import check_choice, check_int, check_real, margin_of
 __all__ = ["as_generator", "random_spd", "random_game", "shrink_C_until_assumption_1",
            "random_stabilizing_pair", "random_initial_pair", "spd_from_spectrum",
            "scale_into_omega", "halve_until_stabilizing", "engineer_game",
-           "ENGINEER_FAMILIES"]
+           "ENGINEER_FAMILIES", "assumption_game"]
 
 
 def as_generator(seed: int | np.random.Generator | None, *, name: str = "seed"
@@ -775,3 +775,114 @@ def engineer_game(seed: int | np.random.Generator | None, *, family: str, d: int
         f"engineer_game: no {family} game with d = {d}, m1 = {m1}, m2 = {m2} in "
         f"{ENGINEER_DRAWS} draws had (A, B) stabilizable and a value at gamma = "
         f"{ENGINEER_GAMMA_MAX:g}")
+
+
+#: The factor range ``F`` of :func:`assumption_game`: ``Rv = (F gamma*)^2 Rv0``
+#: (``near-boundary`` keeps its own ``1 + delta``).
+ASSUMPTION_MARGINS = (1.1, 4.0)
+#: ``log10 delta`` of a ``near-boundary`` game in :func:`assumption_game`:
+#: ``F = 1 + delta`` above the least ``gamma`` at which Assumption 1 holds.
+NEAR_BOUNDARY_DELTA = (-3.0, -1.0)
+#: The ridge of a ``low-rank-q`` game in :func:`assumption_game`:
+#: ``Q + r lambda_max(Q) I`` with ``r = 10^U(-4, -2)`` (Assumption 1 (ii)
+#: needs ``Q > 0``; the low-rank part still dominates).
+ASSUMPTION_RIDGE = (-4.0, -2.0)
+
+
+def _gamma_assumption(game: ZeroSumLQGame, *, rtol: float = 1e-8) -> float | None:
+    """The least ``gamma`` (``Rv = gamma^2 Rv0``) at which Assumption 1 (i)
+    and (ii) hold, to ``rtol``, by bisection in ``log gamma`` between
+    ``gamma*`` and the first power of 2 above it where they hold (None if
+    none up to :data:`ENGINEER_GAMMA_MAX`)."""
+    def holds(g: float) -> bool:
+        try:
+            a = solve_gare(game.replace(Rv=g * g * game.Rv)).assumption
+        except LQVerifyError:
+            return False
+        return a.i and a.ii
+
+    lo, hi = _gamma_star(game)
+    lo = max(lo, hi / 2.0)
+    while not holds(hi):
+        lo, hi = hi, 2.0 * hi
+        if hi > ENGINEER_GAMMA_MAX:
+            return None
+    while hi / lo - 1.0 > rtol:
+        mid = float(np.sqrt(lo * hi))
+        lo, hi = (lo, mid) if holds(mid) else (mid, hi)
+    return hi
+
+
+def assumption_game(seed: int | np.random.Generator | None, *, family: str, d: int = 4,
+                    m1: int = 1, m2: int = 1) -> ZeroSumLQGame:
+    r"""A game of an :func:`engineer_game` family on which the paper's
+    algorithms are defined: Assumption 1 (i) and (ii) hold at its own ``Rv``.
+
+    The engineer game (same family) is weighted at ``Rv = (F gamma*)^2 Rv0``
+    with ``F = 10^U(log10 1.1, log10 4)`` (:data:`ASSUMPTION_MARGINS`;
+    ``near-boundary``: ``Rv = ((1 + delta) gamma_1)^2 Rv0`` with ``gamma_1``
+    the least ``gamma`` at which Assumption 1 holds, by bisection, and
+    ``delta = 10^U(-3, -1)``, :data:`NEAR_BOUNDARY_DELTA`), a ``low-rank-q`` weight gets the ridge ``r lambda_max(Q) I``
+    (:data:`ASSUMPTION_RIDGE`), and draws where ``solve_gare`` finds
+    Assumption 1 (i) or (ii) failing are redrawn from the same generator.
+    Used by ``benchmarks/algorithm_defaults.py`` for the defaults table of
+    docs/algorithms.md: games the project's own :func:`random_game` does not
+    draw (badly scaled, nearly singular ``Q``, marginal ``A``, tiny ``C``, near
+    ``gamma*``, ``m > d``).
+
+    Parameters
+    ----------
+    seed : int, numpy.random.Generator or None
+        The seed (see :func:`as_generator`).
+    family : str
+        One of :data:`ENGINEER_FAMILIES` (keyword-only, as are the rest).
+    d, m1, m2 : int, default 4, 1, 1
+        As in :func:`engineer_game`.
+
+    Returns
+    -------
+    ZeroSumLQGame
+        Named ``f"{family}-{seed}"`` for an integer seed, else ``family``.
+
+    Raises
+    ------
+    InvalidOptionError
+        As :func:`engineer_game`.
+    NoStabilizingSolutionError
+        No draw of :data:`ENGINEER_DRAWS` satisfies Assumption 1.
+
+    Examples
+    --------
+    >>> from lqverify import solve_gare
+    >>> g = assumption_game(0, family="marginal")
+    >>> a = solve_gare(g).assumption
+    >>> g.name, a.i, a.ii
+    ('marginal-0', True, True)
+    """
+    rng = as_generator(seed)
+    name = (f"{family}-{int(seed)}" if isinstance(seed, (int, np.integer)) else family)
+    for _ in range(ENGINEER_DRAWS):
+        game = engineer_game(rng, family=family, d=d, m1=m1, m2=m2)
+        if family == "low-rank-q":
+            ridge = 10.0 ** rng.uniform(*ASSUMPTION_RIDGE)
+            game = game.replace(Q=game.Q + ridge * float(np.linalg.eigvalsh(game.Q)[-1])
+                                * np.eye(game.d))
+        if family == "near-boundary":
+            # just above the least gamma at which Assumption 1 holds
+            hi = _gamma_assumption(game)
+            if hi is None:
+                continue
+            F = 1.0 + 10.0 ** rng.uniform(*NEAR_BOUNDARY_DELTA)
+        else:
+            _, hi = _gamma_star(game)
+            F = 10.0 ** rng.uniform(*np.log10(ASSUMPTION_MARGINS))
+        game = game.replace(Rv=(F * hi) ** 2 * game.Rv)
+        try:
+            a = solve_gare(game).assumption
+        except LQVerifyError:
+            continue
+        if a.i and a.ii:
+            return game.replace(name=name)
+    raise NoStabilizingSolutionError(
+        f"assumption_game: no {family} game with d = {d}, m1 = {m1}, m2 = {m2} in "
+        f"{ENGINEER_DRAWS} draws satisfied Assumption 1")

@@ -131,9 +131,10 @@ def test_the_safe_adaptive_step_makes_default_gda_converge():
     r = gradient_descent_ascent(game, update="gn", solution=sol)
     assert r.converged, r.message
     assert r.distance_L <= 1e-6
-    k = r.options["halvings"]
-    assert k >= 1 and r.options["alpha_final"] == r.options["alpha"] / 2**k
-    assert r.options["eta_final"] == r.options["eta"] / 2**k
+    k, g = r.options["halvings"], r.options["regrowths"]
+    # halved k times, doubled back g times after REGROW_AFTER accepted steps
+    assert k >= 1 and r.options["alpha_final"] == r.options["alpha"] / 2 ** (k - g)
+    assert r.options["eta_final"] == r.options["eta"] / 2 ** (k - g)
 
 
 @pytest.mark.parametrize("method", ["alternating", "gda"])

@@ -14,6 +14,7 @@ from ..generators import random_initial_pair
 from ..policy import PolicyEvaluation, evaluate, validate_policy
 from ..riccati import GameSolution, solve_gare
 from ._steps import stationarity_K, stationarity_L
+from ._stopping import NE_RTOL, distance_to
 from .records import History, RunResult
 
 #: ``callback(t, row)`` is called after every outer iteration with the
@@ -89,7 +90,9 @@ class Recorder:
     """Collects the history and builds the :class:`RunResult`."""
 
     def __init__(self, game: ZeroSumLQGame, method: str, update: str,
-                 solution: GameSolution | None, callback: Callback | None):
+                 solution: GameSolution | None, callback: Callback | None, *,
+                 check_solution: bool = False):
+        self.check_solution = check_solution
         self.game = game
         self.method = method
         self.update = update
@@ -116,6 +119,14 @@ class Recorder:
             dL = float(np.linalg.norm(ev.L - sol.L))
             rel = float(abs(ev.cost - sol.value) / abs(sol.value)) if sol.value else None
         residual = max(stationarity_K(self.game, ev), stationarity_L(self.game, ev))
+        if status == "converged" and self.check_solution and sol is not None:
+            # the flag means the NE, not only a small stationarity measure
+            dist = distance_to(ev.K, ev.L, sol.K, sol.L)
+            if dist > NE_RTOL:
+                status = "not_at_solution"
+                message = (f"{message}; but (K, L) is {dist:.2e} (relative) from the GARE "
+                           f"solution, more than {NE_RTOL:g}: stationary to this tolerance "
+                           "without being at the NE (lower tol)")
         return RunResult(
             method=self.method, update=self.update, converged=status == "converged",
             status=status, message=message, iterations=iterations, K=ev.K, L=ev.L,

@@ -59,6 +59,50 @@ def K_direction(game: ZeroSumLQGame, ev: PolicyEvaluation, update: str) -> np.nd
     return 2.0 * np.linalg.solve(game.Ru + game.B.T @ ev.P @ game.B, ev.E)
 
 
+#: Eigenvalues of a safeguarded Gauss-Newton preconditioner are at least
+#: this fraction of its largest (:func:`safeguarded`).
+SAFEGUARD_RTOL = 1e-3
+
+
+def safeguarded(M: np.ndarray) -> tuple[np.ndarray, bool]:
+    """``M`` if it is positive definite, else its absolute value ``V |Lambda|
+    V^T`` with eigenvalues raised to :data:`SAFEGUARD_RTOL` of the largest:
+    positive definite, so the step it preconditions still ascends (or
+    descends), and the pair can return to where ``M > 0`` (the region of the
+    Gauss-Newton update) instead of the run stopping there.  Returns the
+    matrix and whether it was changed."""
+    S = (M + M.T) / 2
+    lam, V = np.linalg.eigh(S)
+    if lam.size == 0 or lam[0] > 0:
+        return M, False
+    top = max(float(np.max(np.abs(lam))), np.finfo(float).tiny)
+    return (V * np.maximum(np.abs(lam), SAFEGUARD_RTOL * top)) @ V.T, True
+
+
+def directions(game: ZeroSumLQGame, ev: PolicyEvaluation, update: str
+               ) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Both players' directions for AG and GDA, ``(d_K, d_L, safeguarded)``:
+    as :func:`K_direction` and :func:`L_direction`, with two safeguards (the
+    flag says whether one acted):
+
+    * where ``Rv - C^T P C`` is not positive definite, player 2's own
+      problem at this ``K`` is not concave (its best response is unbounded:
+      ascending there drives the cost to infinity), so player 2 holds
+      (``d_L = 0``) while player 1 descends back into the region where it
+      is (``P`` falls as ``K`` improves);
+    * a Gauss-Newton ``Ru + B^T P B`` that is not positive definite is
+      replaced by :func:`safeguarded`'s, so that player 1 still descends.
+    """
+    W_L = game.Rv - game.C.T @ ev.P @ game.C
+    hold = not np.linalg.eigvalsh((W_L + W_L.T) / 2)[0] > 0 if W_L.size else False
+    if update != "gn":
+        dL = np.zeros_like(ev.F) if hold else L_direction(game, ev, update)
+        return K_direction(game, ev, update), dL, hold
+    pre_K, fixed_K = safeguarded(game.Ru + game.B.T @ ev.P @ game.B)
+    dL = np.zeros_like(ev.F) if hold else 2.0 * np.linalg.solve(W_L, ev.F)
+    return 2.0 * np.linalg.solve(pre_K, ev.E), dL, fixed_K or hold
+
+
 def L_direction(
     game: ZeroSumLQGame, ev: PolicyEvaluation, update: str, *, W: np.ndarray | None = None
 ) -> np.ndarray:

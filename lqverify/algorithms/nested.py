@@ -36,6 +36,7 @@ from ._steps import (
     L_direction,
     stationarity_L,
 )
+from ._stopping import Monitor
 from .inner import run_inner
 from .records import RunResult
 
@@ -260,7 +261,8 @@ def nested_gradient(
         zeta = omega_start(game, L0, zeta, sol)
         proj = project
     solve = _Inner(game, inner, inner_alpha, inner_tol, inner_max_iter)
-    rec = Recorder(game, "nested", update, sol, callback)
+    rec = Recorder(game, "nested", update, sol, callback, check_solution=True)
+    monitor = Monitor(tol)
     try:
         ev, W, n_inner = solve(L0, K0)
     except (InnerProblemError, NotStabilizingError, _InnerNotConverged) as exc:
@@ -280,6 +282,7 @@ def nested_gradient(
         if not np.isfinite(ev.cost) or not np.all(np.isfinite(ev.grad_L)):
             return rec.finish(status="diverged", message=f"non-finite values at iteration {t}",
                               iterations=t, ev=ev, options=options)
+        stop = monitor(t, res, ev.P)
         direction = L_direction(game, ev, update, W=W if update == "gn" else None)
         # Backtracking starts from the last accepted step, so a step that had
         # to shrink is not re-shrunk from eta0 at every iteration (and never
@@ -288,7 +291,7 @@ def nested_gradient(
         for halving in range(MAX_HALVINGS + 1):
             L_tilde = L + step * direction
             active = False
-            if res <= tol or t == max_iter:
+            if stop is not None or t == max_iter:
                 # The terminating iteration takes no step, so it does not
                 # project: its recorded gradient mapping is the unprojected
                 # one (equal to the projected one when L_tilde is in Omega).
@@ -332,11 +335,9 @@ def nested_gradient(
                    nested_grad_sq=float(np.sum(ev.grad_L**2)),
                    grad_K_sq=float(np.sum(ev.grad_K**2)), lambda_min_QL=omega_margin(game, L),
                    projection_active=bool(active), inner_iterations=int(n_inner), eta=step)
-        if res <= tol:
-            return rec.finish(status="converged",
-                              message=f"converged in {t} iterations (relative stationarity "
-                                      f"{res:.2e} <= tol = {tol:g})",
-                              iterations=t, ev=ev, options=options)
+        if stop is not None:
+            return rec.finish(status=stop[0], message=stop[1], iterations=t, ev=ev,
+                              options=options)
         if t == max_iter:
             break
         if next_state is None:

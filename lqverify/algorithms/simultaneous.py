@@ -32,13 +32,8 @@ from ..policy import PolicyEvaluation, evaluate
 from ..riccati import GameSolution
 from ._runner import Callback, Recorder, exact_solution, initial_pair
 from ..validation import check_choice, check_int, check_real, omega_margin
-from ._steps import (
-    UPDATES,
-    K_direction,
-    L_direction,
-    stationarity_K,
-    stationarity_L,
-)
+from ._steps import UPDATES, directions, stationarity_K, stationarity_L
+from ._stopping import Monitor
 from .inner import default_alpha
 from .records import RunResult
 
@@ -89,57 +84,99 @@ def _checks(update, alpha, eta, tol, max_iter):
 #: Halvings of both step sizes tried before a step that leaves the
 #: stabilizing set is reported as such (``backtracking=True``).
 MAX_HALVINGS = 30
+#: Idle iterations (no 1% fall of the best stationarity) after which
+#: default step sizes are recomputed at the current pair (at most
+#: :data:`MAX_RESCALES` times): the defaults are set from ``P`` at the start,
+#: which can be orders of magnitude from ``P`` along the run (badly scaled
+#: games), leaving the steps too small to make progress; where the
+#: recomputed steps are the same (the constants of ``gn``), both are halved
+#: instead (a fixed step can cycle).
+RESCALE_WINDOW = 100
+MAX_RESCALES = 5
+#: After a halving, accepted steps in a row before both step sizes are
+#: doubled again (never above the initial ones): a halving made far from
+#: the NE must not slow the rest of the run to a standstill.
+REGROW_AFTER = 20
 
 
 def _step(game, method, update, K, L, ev, a, e, inner_steps):
-    """One AG / GDA step: ``(K_next, L_next, ev_next, dL, n_inner)``; raises
-    NotStabilizingError when an iterate leaves the stabilizing set."""
+    """One AG / GDA step: ``(K_next, L_next, ev_next, dL, n_inner,
+    safeguards)``; raises NotStabilizingError when an iterate leaves the
+    stabilizing set."""
+    fixes = 0
     if method == "gda":
-        dL = L_direction(game, ev, update)
-        K_next = K - a * K_direction(game, ev, update)
+        dK, dL, fixed = directions(game, ev, update)
+        fixes += fixed
+        K_next = K - a * dK
         L_next = L + e * dL
         n_inner = 1
     else:
         ev_K = ev
         for _ in range(inner_steps):
-            ev_K = evaluate(game, ev_K.K - a * K_direction(game, ev_K, update), L)
-        dL = L_direction(game, ev_K, update)
+            dK, _, fixed = directions(game, ev_K, update)
+            fixes += fixed
+            ev_K = evaluate(game, ev_K.K - a * dK, L)
+        _, dL, fixed = directions(game, ev_K, update)
+        fixes += fixed
         K_next, L_next = ev_K.K, L + e * dL
         n_inner = inner_steps
     ev_next = evaluate(game, K_next, L_next)
     if not np.isfinite(ev_next.cost):
         raise NotStabilizingError(f"the step's cost is not finite ({ev_next.cost!r})")
-    return K_next, L_next, ev_next, dL, n_inner
+    return K_next, L_next, ev_next, dL, n_inner, fixes
 
 
 def _run(game, *, method, update, alpha, eta, inner_steps, K0, L0, seed, tol, max_iter,
          solution, callback, backtracking=True) -> RunResult:
     sol = exact_solution(game, solution)
     K, L, ev = initial_pair(game, K0, L0, seed)
-    a = default_alpha(game, ev, update) if alpha is None else float(alpha)
-    e = default_eta_game(game, ev, update) if eta is None else float(eta)
-    options = dict(update=update, alpha=a, eta=e, seed=seed, tol=tol, max_iter=max_iter,
+    a0 = default_alpha(game, ev, update) if alpha is None else float(alpha)
+    e0 = default_eta_game(game, ev, update) if eta is None else float(eta)
+    a, e = a0, e0
+    options = dict(update=update, alpha=a0, eta=e0, seed=seed, tol=tol, max_iter=max_iter,
                    K0=K.tolist(), L0=L.tolist(), backtracking=backtracking)
-    halvings = 0
+    halvings = regrowths = safeguards = accepted = rescales = 0
     if method == "alternating":
         options["inner_steps"] = inner_steps
-    rec = Recorder(game, method, update, sol, callback)
+    rec = Recorder(game, method, update, sol, callback, check_solution=True)
+    monitor = Monitor(tol)
+    stop = None
+
+    def finish(status: str, message: str, t: int, **kw: Any) -> RunResult:
+        options.update(alpha_final=a, eta_final=e, halvings=halvings, regrowths=regrowths,
+                       safeguarded_steps=safeguards, rescales=rescales)
+        return rec.finish(status=status, message=message, iterations=t, ev=ev, options=options,
+                          **kw)
+
     for t in range(max_iter + 1):
         res = max(stationarity_K(game, ev), stationarity_L(game, ev))
         if not np.isfinite(ev.cost):
-            return rec.finish(status="diverged", message=f"non-finite cost at iteration {t}",
-                              iterations=t, ev=ev, options=options)
+            return finish("diverged", f"non-finite cost at iteration {t}", t)
         row = dict(cost=ev.cost, nested_grad_sq=float(np.sum(ev.grad_L**2)),
                    grad_K_sq=float(np.sum(ev.grad_K**2)), lambda_min_QL=omega_margin(game, L),
                    projection_active=False, eta=e)
-        if res <= tol or t == max_iter:
-            dL = L_direction(game, ev, update)
+        stop = monitor(t, res, ev.P)
+        if (stop is None and monitor.idle(t) >= RESCALE_WINDOW and rescales < MAX_RESCALES
+                and (alpha is None or eta is None)):
+            # the safeguard against the stall: default steps from this pair,
+            # or, where they are what the run already has (gn's constants),
+            # both halved (a fixed step can cycle: AG's gn at eta = 1/2)
+            na = default_alpha(game, ev, update) if alpha is None else a0
+            ne = default_eta_game(game, ev, update) if eta is None else e0
+            if abs(na - a0) <= 0.01 * a0 and abs(ne - e0) <= 0.01 * e0:
+                na, ne = a0 / 2.0, e0 / 2.0
+            a0, e0 = na, ne
+            a, e, accepted = a0, e0, 0
+            rescales += 1
+            monitor.restart(t)
+        if stop is not None or t == max_iter:
+            dL = directions(game, ev, update)[1]
             rec.record(grad_mapping_sq=float(np.sum(dL**2)) / 4.0, inner_iterations=0, **row)
             break
         for attempt in range(MAX_HALVINGS + 1 if backtracking else 1):
             try:
-                K_next, L_next, ev_next, dL, n_inner = _step(game, method, update, K, L, ev, a, e,
-                                                             inner_steps)
+                K_next, L_next, ev_next, dL, n_inner, fixes = _step(
+                    game, method, update, K, L, ev, a, e, inner_steps)
                 break
             except NotStabilizingError as exc:
                 failure = exc
@@ -147,33 +184,33 @@ def _run(game, *, method, update, alpha, eta, inner_steps, K0, L0, seed, tol, ma
                     rec.record(grad_mapping_sq=float("nan"), inner_iterations=0, **row)
                     tried = (f" after halving both step sizes {MAX_HALVINGS} times"
                              if backtracking else "; use smaller step sizes (or backtracking=True)")
-                    options.update(alpha_final=a, eta_final=e, halvings=halvings)
-                    return rec.finish(
-                        status="left_stabilizing_set",
-                        message=f"iteration {t + 1}: the step left the stabilizing set "
-                                f"({failure}){tried}",
-                        iterations=t, ev=ev, options=options,
+                    dK, dL0, _ = directions(game, ev, update)
+                    return finish(
+                        "left_stabilizing_set",
+                        f"iteration {t + 1}: the step left the stabilizing set ({failure}){tried}",
+                        t,
                         # GDA: the pair that left the set; AG: the pair it started from
                         # (the inner steps leave it at an unrecorded point)
-                        failed_at={"K": K - a * K_direction(game, ev, update),
-                                   "L": L + e * L_direction(game, ev, update)}
+                        failed_at={"K": K - a * dK, "L": L + e * dL0}
                         if method == "gda" else {"K": K, "L": L})
-                # the safe adaptive step: both step sizes halved, for good
+                # the safe adaptive step: both step sizes halved (regrown
+                # after REGROW_AFTER accepted steps, never above a0, e0)
                 a, e = a / 2.0, e / 2.0
                 halvings += 1
+                accepted = 0
+        safeguards += fixes
+        accepted += 1
+        if accepted >= REGROW_AFTER and a < a0:
+            a, e, accepted = min(2.0 * a, a0), min(2.0 * e, e0), 0
+            regrowths += 1
         # The gradient mapping of an unprojected step is half its direction.
         rec.record(grad_mapping_sq=float(np.sum(dL**2)) / 4.0, inner_iterations=n_inner, **row)
         K, L, ev = K_next, L_next, ev_next
-    options.update(alpha_final=a, eta_final=e, halvings=halvings)
-    if res <= tol:
-        return rec.finish(status="converged",
-                          message=f"converged in {t} iterations (relative stationarity "
-                                  f"{res:.2e} <= tol = {tol:g})",
-                          iterations=t, ev=ev, options=options)
-    return rec.finish(status="max_iterations",
-                      message=f"stopped after max_iter = {max_iter} iterations (relative "
-                              f"stationarity {res:.2e} > tol = {tol:g})",
-                      iterations=max_iter, ev=ev, options=options)
+    if stop is not None:
+        return finish(*stop, t)
+    return finish("max_iterations",
+                  f"stopped after max_iter = {max_iter} iterations (relative stationarity "
+                  f"{res:.2e} > tol = {tol:g})", max_iter)
 
 
 @limit_blas_by_size
