@@ -107,6 +107,7 @@ def _solution_dict(game: ZeroSumLQGame, sol: GameSolution) -> dict[str, Any]:
             "iterations": sol.cross_check.iterations,
             "residual": sol.cross_check.residual,
             "relative_difference": sol.cross_check.relative_difference,
+            "verdict": sol.cross_check.verdict,
         },
         "warnings": list(sol.warnings),
     }
@@ -130,10 +131,7 @@ def _print_solution(game: ZeroSumLQGame, sol: GameSolution) -> None:
     print(f"GARE relative residual          = {sol.riccati_residual:.2e}")
     print(f"method                          = {sol.method} ({sol.iterations} iterations)")
     if cc is not None:
-        print(
-            f"cross-check ({cc.method}): {'converged' if cc.converged else 'did not converge'}"
-            f" in {cc.iterations} iterations, relative difference {cc.relative_difference:.2e}"
-        )
+        print(f"cross-check: {cc.describe()}")
     print("Assumption 1:")
     print(
         f"  (i)  {yes[rep.i]:5}  lambda_min(P*) = {rep.P_min_eig:.4f}, "
@@ -964,6 +962,20 @@ def _run_capturing_warnings(args: argparse.Namespace, prefix: str) -> int:
                       "as usual", file=sys.stderr)
 
 
+def _misplaced_option_hint(argv: Sequence[str]) -> str:
+    """``lqverify --json solve case1``: options placed before the command
+    belong to it; say where they go."""
+    argv = list(argv)
+    commands = set(build_parser()._subparsers._group_actions[0].choices)  # type: ignore[union-attr]
+    at = next((i for i, a in enumerate(argv) if a in commands), None)
+    early = [a for a in argv[:at] if a.startswith("-") and a not in ("-h", "--help",
+                                                                     "--version")]
+    if at is None or not early:
+        return ""
+    return (f"; options go after the command: lqverify {argv[at]} "
+            f"{' '.join(argv[at + 1:] + early)}")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; return the exit code.
 
@@ -1002,7 +1014,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         prefix = f"lqverify {args.command}:"
         return _run_capturing_warnings(args, prefix)
     except UsageError as exc:
-        text = _one_line(exc)
+        text = _one_line(exc) + _misplaced_option_hint(sys.argv[1:] if argv is None else argv)
         print(text if text.startswith("lqverify") else f"{prefix} {text}", file=sys.stderr)
         return EXIT_USAGE
     except LQVerifyError as exc:

@@ -37,9 +37,9 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from .errors import GameFileError, InvalidGameError
+from .errors import GameFileError, InvalidGameError, InvalidOptionError
 from ._linalg import symmetrize
-from .validation import check_spd, exactly_psd, is_positive_definite
+from .validation import check_sample_time, check_spd, exactly_psd, is_positive_definite
 
 __all__ = [
     "ZeroSumLQGame",
@@ -71,7 +71,7 @@ CROSS_KEY = "N"
 ALL_MATRIX_KEYS = (*MATRIX_KEYS, CROSS_KEY)
 REQUIRED_KEYS = ("A", "B", "C", "Q", "Ru", "Rv")
 #: Keys a game file may carry besides the matrices.
-METADATA_KEYS = ("name", "description")
+METADATA_KEYS = ("name", "description", "dt")
 
 def _as_matrix(name: str, value: Any) -> np.ndarray:
     """Convert ``value`` to a read-only 2-D float array or raise naming ``name``.
@@ -351,8 +351,15 @@ class ZeroSumLQGame:
         computations of costs, gradients, best responses, algorithms and
         projections do not, and raise :class:`InvalidGameError` through
         :func:`require_no_cross_term` (use :meth:`without_cross_term`).
-        Last among the fields, so that positional calls written before it
-        existed are unchanged.
+        After the fields that existed before it, so that positional calls
+        written before it existed are unchanged.
+    dt : float or None, default None
+        The sample time of the discrete-time system the game was made from
+        (``from_statespace`` keeps ``sys.dt``), positive; ``None`` when
+        unspecified.  Metadata, as ``name``: not part of equality; it
+        round-trips through game files and :meth:`to_statespace`.  The game
+        is discrete-time whatever ``dt`` is: a continuous-time system
+        (``dt = 0``) is refused, with the advice to discretize it.
 
     Examples
     --------
@@ -372,12 +379,14 @@ class ZeroSumLQGame:
     Sigma0: np.ndarray | None = None
     name: str = field(default="", compare=False)
     N: np.ndarray | None = None
+    dt: float | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         values = validate_game(self.A, self.B, self.C, self.Q, self.Ru, self.Rv, self.Sigma0,
                                N=self.N)
         for key, value in zip(ALL_MATRIX_KEYS, values):
             object.__setattr__(self, key, value)
+        object.__setattr__(self, "dt", check_sample_time(self.dt))
 
     @property
     def d(self) -> int:
@@ -402,6 +411,49 @@ class ZeroSumLQGame:
         implies it, and ``Omega`` (``equ:def_Omega``) is empty without it.
         """
         return is_positive_definite(self.Q)
+
+    def unstabilizable_modes(self, *, players: str = "u") -> np.ndarray:
+        r"""The eigenvalues ``lambda`` of ``A`` with ``|lambda| >= 1`` that
+        the inputs cannot move: ``(A, B)`` (``players="u"``) or ``(A, [B
+        C])`` (``"uv"``) is stabilizable exactly when there are none (PBH:
+        ``[A - lambda I, B]`` rank deficient).
+
+        Decided in balanced coordinates (``scipy.linalg.matrix_balance``)
+        with unit input columns, as ``sigma_min <= DETECT_RTOL * max(1,
+        ||A||)``: the tolerance is relative, and a badly scaled similarity
+        must not make a mode look fixed.
+
+        Parameters
+        ----------
+        players : {"u", "uv"}, default "u"
+            Player 1's input alone, or both players' (keyword-only).
+
+        Returns
+        -------
+        ndarray of complex
+            Possibly empty.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> g = ZeroSumLQGame(A=np.diag([1.5, 0.5]), B=[[0.0], [1.0]], C=[[0.1], [0.1]],
+        ...                   Q=np.eye(2), Ru=1.0, Rv=10.0)
+        >>> g.unstabilizable_modes(), g.unstabilizable_modes(players="uv")
+        (array([1.5+0.j]), array([], dtype=complex128))
+        """
+        from scipy.linalg import matrix_balance
+
+        if players not in ("u", "uv"):
+            raise InvalidOptionError(f"players must be 'u' or 'uv'; got {players!r}")
+        A, T = matrix_balance(self.A, permute=False)
+        B = np.linalg.solve(T, self.B if players == "u" else np.hstack([self.B, self.C]))
+        B = B / np.maximum(np.linalg.norm(B, axis=0), np.finfo(float).tiny)
+        d = self.d
+        scale = max(1.0, float(np.linalg.norm(A, 2)))
+        bad = [complex(lam) for lam in np.linalg.eigvals(A) if abs(lam) >= 1.0 - DETECT_RTOL
+               and np.linalg.svd(np.hstack([A - lam * np.eye(d), B.astype(complex)]),
+                                 compute_uv=False)[-1] <= DETECT_RTOL * scale]
+        return np.array(bad, dtype=complex)
 
     def undetectable_modes(self) -> np.ndarray:
         r"""The eigenvalues ``lambda`` of ``A`` with ``|lambda| >= 1`` that
@@ -613,6 +665,7 @@ class ZeroSumLQGame:
             raise InvalidGameError(
                 f"sys is a continuous-time system (dt = {dt!r}); the game is discrete-time: "
                 "discretize it first (e.g. control.c2d(sys, Ts))")
+        sample_time = None if dt is True else float(dt)
         B_sys = np.asarray(sys.B, dtype=float)
         n_in = B_sys.shape[1]
         if not (isinstance(m1, (int, np.integer)) and 1 <= int(m1) < n_in):
@@ -630,11 +683,13 @@ class ZeroSumLQGame:
                     f"from_statespace needs {' and '.join(missing)}: give Q and Ru (and "
                     "optionally N), or the performance output C1, D12 instead")
         return cls(A=A, B=B_sys[:, :m1], C=B_sys[:, m1:], Q=Q, Ru=Ru, Rv=Rv, Sigma0=Sigma0,
-                   name=name, N=N)
+                   name=name, N=N, dt=sample_time)
 
     def to_statespace(self) -> Any:
         """The dynamics as a discrete-time python-control system
-        ``ss(A, [B C], I, 0, dt=True)`` (state output; inputs ``[u; v]``).
+        ``ss(A, [B C], I, 0, dt)`` (state output; inputs ``[u; v]``), with
+        the game's sample time ``dt`` (``True``, unspecified, when it has
+        none).
 
         The costs are not part of a ``StateSpace``; with
         :meth:`from_statespace` (``m1=self.m1`` and the same ``Q, Ru, Rv,
@@ -643,12 +698,14 @@ class ZeroSumLQGame:
         Returns
         -------
         control.StateSpace
-            With ``dt=True``, ``m1 + m2`` inputs and ``d`` outputs.
+            With ``dt = self.dt`` (or ``True``), ``m1 + m2`` inputs and ``d``
+            outputs.
         """
         import control
 
         return control.ss(self.A, np.hstack([self.B, self.C]), np.eye(self.d),
-                          np.zeros((self.d, self.m1 + self.m2)), dt=True)
+                          np.zeros((self.d, self.m1 + self.m2)),
+                          dt=True if self.dt is None else self.dt)
 
     def replace(self, **changes: Any) -> "ZeroSumLQGame":
         """A copy with some matrices (or the name) replaced, validated again.
@@ -668,7 +725,7 @@ class ZeroSumLQGame:
         InvalidGameError
             The new data fail :func:`validate_game`.
         """
-        data: dict[str, Any] = {**self.matrices(), "name": self.name}
+        data: dict[str, Any] = {**self.matrices(), "name": self.name, "dt": self.dt}
         data.update(changes)
         return ZeroSumLQGame(**data)
 
@@ -876,7 +933,47 @@ def game_from_dict(data: Mapping[str, Any], *, name: str = "") -> ZeroSumLQGame:
     label = data.get("name", name)
     if not isinstance(label, str):
         raise GameFileError("name must be a string")
-    return ZeroSumLQGame(**mats, name=label)
+    dt = data.get("dt")
+    if dt is not None and (isinstance(dt, bool) or not isinstance(dt, (int, float))):
+        raise GameFileError(f"dt (the sample time) must be a number; got {dt!r}")
+    return ZeroSumLQGame(**mats, name=label, dt=dt)
+
+
+def dumps_game(game: ZeroSumLQGame) -> str:
+    """The text :func:`save_game` writes: one key per line and one matrix
+    row per line (numbers by ``repr``, so they round-trip bit for bit).
+
+    Parameters
+    ----------
+    game : ZeroSumLQGame
+        The game.
+
+    Returns
+    -------
+    str
+        JSON text ending with a newline.
+
+    Examples
+    --------
+    >>> print(dumps_game(paper_case(1)), end="")  # doctest: +ELLIPSIS
+    {
+     "A": [[0.956488, 0.0816012, -0.0005],
+           [0.0741349, 0.94121, -0.000708383],
+           [0.0, 0.0, 0.132655]],
+    ...
+     "name": "case1"
+    }
+    """
+    data = game_to_dict(game)
+    lines = []
+    for key, value in data.items():
+        head = f" {json.dumps(key)}: "
+        if isinstance(value, list):
+            rows = [json.dumps(row, allow_nan=False) for row in value]
+            lines.append(head + "[" + (",\n" + " " * (len(head) + 1)).join(rows) + "]")
+        else:
+            lines.append(head + json.dumps(value, allow_nan=False))
+    return "{\n" + ",\n".join(lines) + "\n}\n"
 
 
 def game_to_dict(game: ZeroSumLQGame) -> dict[str, Any]:
@@ -893,9 +990,12 @@ def game_to_dict(game: ZeroSumLQGame) -> dict[str, Any]:
     dict
         The seven matrices as lists of rows, then ``"N"`` if the game holds
         a cross weight (a game without one is written as before the key
-        existed), and ``"name"`` if the game has one.
+        existed), ``"dt"`` if it has a sample time and ``"name"`` if it has
+        one.
     """
     out: dict[str, Any] = {k: v.tolist() for k, v in game.matrices().items()}
+    if game.dt is not None:
+        out["dt"] = game.dt
     if game.name:
         out["name"] = game.name
     return out
@@ -1039,7 +1139,6 @@ def save_game(
     if not path.parent.is_dir():
         raise FileNotFoundError(f"cannot write {str(path)!r}: directory {str(path.parent)!r} "
                                 "does not exist (save_game creates no folders)")
-    text = json.dumps(game_to_dict(game), indent=1, allow_nan=False)
-    path.write_text(text + "\n", encoding="utf-8")
+    path.write_text(dumps_game(game), encoding="utf-8")
     return path
 

@@ -98,21 +98,7 @@ def stabilizable_modes(game: ZeroSumLQGame) -> np.ndarray:
     ndarray of complex
         Possibly empty.
     """
-    from .game import DETECT_RTOL
-
-    from scipy.linalg import matrix_balance
-
-    # balanced coordinates and unit columns of B: the test's tolerance is
-    # relative, and a badly scaled similarity must not make a mode look fixed
-    A, T = matrix_balance(game.A, permute=False)
-    B = np.linalg.solve(T, game.B)
-    B = B / np.maximum(np.linalg.norm(B, axis=0), np.finfo(float).tiny)
-    d = game.d
-    scale = max(1.0, float(np.linalg.norm(A, 2)))
-    bad = [complex(lam) for lam in np.linalg.eigvals(A) if abs(lam) >= 1.0 - DETECT_RTOL
-           and np.linalg.svd(np.hstack([A - lam * np.eye(d), B.astype(complex)]),
-                             compute_uv=False)[-1] <= DETECT_RTOL * scale]
-    return np.array(bad, dtype=complex)
+    return game.unstabilizable_modes(players="u")
 
 
 #: Relative tolerance of ``P* >= 0`` in :func:`has_value` (with a singular

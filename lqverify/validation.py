@@ -46,6 +46,7 @@ __all__ = [
     "check_real",
     "check_choice",
     "check_bool",
+    "check_sample_time",
     "Q_L",
     "omega_margin",
 ]
@@ -253,6 +254,45 @@ def check_int(name: str, value: Any, *, low: int = 1, high: int | None = None) -
     else:
         what = "a positive integer" if low == 1 else f"an integer >= {low}"
     raise InvalidOptionError(f"{name} must be {what}; got {value!r}")
+
+
+def check_sample_time(dt: Any) -> float | None:
+    """A game's sample time: ``None`` (unspecified) or a finite ``dt > 0``.
+
+    Parameters
+    ----------
+    dt : float or None
+        The sample time.
+
+    Returns
+    -------
+    float or None
+
+    Raises
+    ------
+    InvalidGameError
+        ``dt = 0`` (a continuous-time system: the message says to discretize
+        it), a negative, non-finite or non-numeric ``dt``.
+
+    Examples
+    --------
+    >>> check_sample_time(0.01), check_sample_time(None)
+    (0.01, None)
+    """
+    from .errors import InvalidGameError
+
+    if dt is None:
+        return None
+    if isinstance(dt, bool) or not isinstance(dt, numbers.Real) or not np.isfinite(dt):
+        raise InvalidGameError(f"dt (the sample time) must be a finite number > 0; got {dt!r}")
+    if dt == 0:
+        raise InvalidGameError(
+            "dt = 0: the matrices are those of a continuous-time system, and the game is "
+            "discrete-time (x+ = A x + B u + C v); discretize it first, e.g. control.c2d(sys, "
+            "Ts), and write the discrete matrices with their dt = Ts")
+    if dt < 0:
+        raise InvalidGameError(f"dt (the sample time) must be > 0; got {dt!r}")
+    return float(dt)
 
 
 def check_real(name: str, value: Any, *, gt: float | None = None, ge: float | None = None,

@@ -5,7 +5,9 @@ nothing created or overwritten."""
 
 import os
 import sys
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from lqverify import cli
@@ -349,3 +351,95 @@ def test_bad_or_failing_games_are_one_line(tmp_path, capsys, name, content, argv
     assert len(err) == 1 and err[0].startswith(f"lqverify {argv.split()[0]}:"), err
     assert fragment in err[0], err[0]
     assert sorted(os.listdir(tmp_path)) == before
+
+
+# -- issue 27, "Also seen": each row failed on the behaviour before the fix ------
+
+_UNSTABILIZABLE_BY_U = ('{"A": [[1.5, 0], [0, 0.5]], "B": [[0], [1]], "C": [[0.1], [0.1]], '
+                        '"Q": [[1, 0], [0, 1]], "Ru": 1, "Rv": 10}')
+_UNSTABILIZABLE = '{"A": [[1.5]], "B": [[0]], "C": [[0]], "Q": 1, "Ru": 1, "Rv": 1}'
+
+
+def _near_boundary_game(tmp):
+    from lqverify import save_game
+    from lqverify.generators import engineer_game
+
+    # its GARE is solved (residual 4e-16) while Newton from the LQR start
+    # does not reach a solution: the cross-check is inconclusive
+    return str(save_game(engineer_game(4, family="near-boundary"), tmp / "nb.json"))
+
+
+#: (id, game file content or a callable writing one, argv, exit, must contain, must not contain)
+ALSO_SEEN = [
+    ("cross-check-inconclusive", _near_boundary_game, "solve {g} --cross-check", 0,
+     ["cross-check: inconclusive", "neither confirms nor contradicts P*"], ["did not converge"]),
+    ("solve-names-the-mode-u", _UNSTABILIZABLE_BY_U, "solve {g}", 1,
+     ["the mode 1.5 of A", "cannot be moved by u"], []),
+    ("solve-names-the-mode-uv", _UNSTABILIZABLE, "solve {g}", 1,
+     ["the mode 1.5 of A", "moved by neither u nor v"],
+     ["no stabilizing solution (no stabilizing solution"]),
+    ("option-before-command", None, "--json solve case1", 2,
+     ["options go after the command: lqverify solve case1 --json"], []),
+    ("verify-shows-what-the-number-is", None, "verify {tmp}/nash.json", 0,
+     ["L_in_Omega_underline", "lambda_min(M) >= ", "proven by the rounding-error bound"],
+     ["(L in Omega_underline)  margin"]),
+    ("continuous-time-file", '{"A": [[-1.0]], "B": [[1]], "C": [[1]], "Q": 1, "Ru": 1, "Rv": 1, '
+     '"dt": 0}', "solve {g}", 2, ["continuous-time system", "control.c2d"], []),
+]
+
+
+@pytest.mark.parametrize("content, argv, code, present, absent", [r[1:] for r in ALSO_SEEN],
+                         ids=[r[0] for r in ALSO_SEEN])
+def test_also_seen_messages(tmp_path, capsys, content, argv, code, present, absent):
+    game = ""
+    if callable(content):
+        game = content(tmp_path)
+    elif content is not None:
+        game = str(tmp_path / "g.json")
+        Path(game).write_text(content)
+    if "nash.json" in argv:
+        assert cli.main(["certify", "case1", "--claim", "nash", "-o",
+                         str(tmp_path / "nash.json")]) == 0
+        capsys.readouterr()
+    assert cli.main(argv.format(g=game, tmp=tmp_path).split()) == code
+    out = capsys.readouterr()
+    text = out.out + out.err
+    for fragment in present:
+        assert fragment in text, (fragment, text)
+    for fragment in absent:
+        assert fragment not in text, (fragment, text)
+
+
+def test_solve_json_keys_are_the_documented_ones(capsys):
+    """docs/index.md listed 11 of solve --json's 18 keys (issue 27)."""
+    import json
+    import re
+
+    assert cli.main(["solve", "case1", "--json", "--cross-check"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    doc = (Path(__file__).resolve().parent.parent / "docs" / "index.md").read_text()
+    para = doc[doc.index("`--json` prints one object"):]
+    para = para[:para.index("\n\n")]
+    named = set(re.findall(r"`([A-Za-z_0-9]+)`", para))
+    keys = set(data) | set(data["assumption"]) | set(data["cross_check"])
+    assert keys <= named, sorted(keys - named)
+
+
+def test_game_files_keep_their_sample_time(tmp_path):
+    """to_statespace() lost the sample time and a file could not carry one (issue 27)."""
+    import control
+
+    from lqverify import ZeroSumLQGame, load_game, save_game
+
+    sys_d = control.c2d(control.ss([[0.0, 1.0], [-1.0, -0.2]], [[0.0, 0.0], [1.0, 0.3]],
+                                   np.eye(2), 0), 0.05)
+    g = ZeroSumLQGame.from_statespace(sys_d, m1=1, Q=np.eye(2), Ru=1.0, Rv=10.0)
+    assert g.dt == 0.05 and g.to_statespace().dt == 0.05
+    path = save_game(g, tmp_path / "g.json")
+    h = load_game(path)
+    assert h.dt == 0.05 and h == g and h.to_statespace().dt == 0.05
+    text = path.read_text()
+    assert text.count("\n") == 15, text      # one row per line (it was one number per line)
+    assert ZeroSumLQGame.from_statespace(h.to_statespace(), m1=1, Q=h.Q, Ru=h.Ru, Rv=h.Rv) == g
+    # without a sample time, dt stays unspecified (python-control's dt=True)
+    assert load_game("case1").dt is None and load_game("case1").to_statespace().dt is True

@@ -213,10 +213,11 @@ def test_from_statespace_refusals(kwargs, message):
 
 # -- game files -----------------------------------------------------------------
 
-#: The file format of a game without N, as written before N existed.
+#: The file of a game without N: the seven matrices (one row per line, since
+#: issue 27) and the name, no "N" key.
 _TINY = dict(A=0.5, B=1.0, C=0.25, Q=1.0, Ru=2.0, Rv=10.0, name="tiny")
-_TINY_FILE = json.dumps({"A": [[0.5]], "B": [[1.0]], "C": [[0.25]], "Q": [[1.0]], "Ru": [[2.0]],
-                         "Rv": [[10.0]], "Sigma0": [[1.0]], "name": "tiny"}, indent=1) + "\n"
+_TINY_FILE = ('{\n "A": [[0.5]],\n "B": [[1.0]],\n "C": [[0.25]],\n "Q": [[1.0]],\n'
+              ' "Ru": [[2.0]],\n "Rv": [[10.0]],\n "Sigma0": [[1.0]],\n "name": "tiny"\n}\n')
 
 
 def test_file_without_N_is_unchanged(tmp_path):

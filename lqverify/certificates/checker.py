@@ -245,6 +245,9 @@ class Check:
     method : str
         For a definiteness test, what decided it (``"bound"``, ``"ldl"``,
         ``"diagonal"``, ``"none"``); empty for other checks.
+    kind : str
+        For a definiteness test, the property (``"pd"``, ``"psd"``,
+        ``"nd"``, ``"nsd"``); empty for other checks.
     """
 
     name: str
@@ -255,6 +258,7 @@ class Check:
     informational: bool = False
     detail: str = ""
     method: str = ""
+    kind: str = ""
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict of the fields (a float beyond the binary64
@@ -275,6 +279,7 @@ class Check:
             "informational": self.informational,
             "detail": self.detail,
             "method": self.method,
+            "kind": self.kind,
         }
 
 
@@ -368,7 +373,7 @@ class VerificationReport:
             tag = ("PASS" if c.passed else "FAIL") if not c.informational else ("info" if c.passed else "INFO")
             margin = ""
             if c.margin_float is not None:
-                margin = f"  margin {c.margin_float:.6g}"
+                margin = _margin_text(c)
                 if c.margin_exact is not None and "/" in c.margin_exact and len(c.margin_exact) <= 40:
                     margin += f" (= {c.margin_exact})"
             note = " (informational, not required)" if c.informational else ""
@@ -398,6 +403,22 @@ class VerificationReport:
         return "\n".join(lines)
 
 
+def _margin_text(c: Check) -> str:
+    """What a check's number is: for a definiteness test it depends on the
+    method that decided it (a proven lower bound of the extreme eigenvalue,
+    the smallest exact pivot, or a diagonal entry), never "the margin"."""
+    m = f"{c.margin_float:.6g}"
+    of = "-M" if c.kind in ("nd", "nsd") else "M"
+    if c.method == "bound":
+        return (f"  lambda_min({of}) >= {m} (proven by the rounding-error bound; the "
+                "eigenvalue itself may be larger)")
+    if c.method == "ldl":
+        return f"  smallest exact LDL^T pivot of {of} = {m} (an upper bound of lambda_min({of}))"
+    if c.method == "diagonal":
+        return f"  diagonal entry of {of} = {m}"
+    return f"  margin {m}"
+
+
 def _json_float(x: float | None) -> float | None:
     """``x``, or None when it is not finite (strict JSON has no Infinity)."""
     return x if x is None or math.isfinite(x) else None
@@ -420,7 +441,8 @@ class _Checks:
         self.refused: list[CertificateLimitError] = []  # checks beyond max_exact_work
 
     def add(self, name: str, description: str, passed: bool, margin: fmpq | None = None, *,
-            informational: bool = False, detail: str = "", method: str = "") -> bool:
+            informational: bool = False, detail: str = "", method: str = "",
+            kind: str = "") -> bool:
         self.items.append(
             Check(
                 name,
@@ -431,6 +453,7 @@ class _Checks:
                 informational,
                 detail,
                 method,
+                kind,
             )
         )
         return bool(passed)
@@ -449,7 +472,8 @@ class _Checks:
             return self.add(name, description, False, informational=informational,
                             detail=f"not evaluated: {exc}")
         return self.add(name, description, result.holds, result.margin,
-                        informational=informational, detail=result.detail, method=result.method)
+                        informational=informational, detail=result.detail, method=result.method,
+                        kind=kind)
 
     def within_budget(self, name: str, description: str, work: int, what: str) -> bool:
         """Whether ``work`` (estimated word operations) is within

@@ -297,6 +297,10 @@ def assumption_report(game: ZeroSumLQGame, P: np.ndarray, K: np.ndarray, L: np.n
     )
 
 
+#: Relative difference within which the cross-check agrees with ``P``.
+CROSS_CHECK_RTOL = 1e-8
+
+
 @dataclass(frozen=True)
 class CrossCheck:
     """An independent solve of the GARE compared with the primary one.
@@ -320,6 +324,32 @@ class CrossCheck:
     iterations: int
     residual: float
     relative_difference: float
+
+    @property
+    def verdict(self) -> str:
+        """``"agrees"`` (converged, within :data:`CROSS_CHECK_RTOL` of ``P``),
+        ``"disagrees"`` (converged to a stabilizing solution elsewhere: the
+        stabilizing solution is unique, so one of the two is wrong) or
+        ``"inconclusive"`` (the independent route did not reach a solution
+        from its start: it neither confirms nor contradicts ``P``)."""
+        if not self.converged:
+            return "inconclusive"
+        return "agrees" if self.relative_difference <= CROSS_CHECK_RTOL else "disagrees"
+
+    def describe(self) -> str:
+        """One sentence: the verdict, what was run and what it means."""
+        if self.verdict == "agrees":
+            return (f"agrees: {self.method} converged in {self.iterations} iterations to P* "
+                    f"(relative difference {self.relative_difference:.2e})")
+        if self.verdict == "disagrees":
+            return (f"DISAGREES: {self.method} converged in {self.iterations} iterations to a "
+                    f"stabilizing solution {self.relative_difference:.2e} (relative) from P*, "
+                    f"with residual {self.residual:.2e}; the stabilizing solution is unique, so "
+                    "one of the two is wrong (compare the residuals)")
+        return (f"inconclusive: {self.method} did not reach a stabilizing solution from its "
+                f"start (stopped after {self.iterations} iterations); this neither confirms "
+                "nor contradicts P*, whose own checks (residual, stabilizing closed loop) are "
+                "above")
 
 
 @dataclass(frozen=True, eq=False)
@@ -488,10 +518,16 @@ def solve_gare(game: ZeroSumLQGame, *, method: Literal["auto", "sda", "qz"] = "a
     except NoStabilizingSolutionError as exc:
         # Found by hypothesis (games strategy): a P at which R + G^T P G is
         # singular, so the gains of equ:K_GARE do not exist, is one way here.
+        modes = reduced.unstabilizable_modes(players="uv")
+        if len(modes):
+            raise NoStabilizingSolutionError(
+                f"the GARE has no stabilizing solution: (A, [B C]) is not stabilizable, the "
+                f"mode {_fmt_complex(modes[0])} of A (|lambda| = {abs(modes[0]):.6g} >= 1) is "
+                f"moved by neither u nor v ({exc})") from None
         raise NoStabilizingSolutionError(
-            f"the GARE has no stabilizing solution ({exc}); check that (A, [B C]) is "
-            "stabilizable and that Rv is large enough"
-        ) from None
+            f"the GARE has no stabilizing solution ({exc}); (A, [B C]) is stabilizable, so Rv "
+            "may be too small for a saddle point (lqverify gamma finds the least gamma with "
+            "Rv = gamma^2 Rv0)") from None
     P, residual = dare.P, dare.residual
     K, L = dare.F[: game.m1], dare.F[game.m1 :]
     if game.has_cross_term:
@@ -518,6 +554,11 @@ def solve_gare(game: ZeroSumLQGame, *, method: Literal["auto", "sda", "qz"] = "a
     fails = [f for f in report.failures() if "(ii)" not in f]
     if fails:
         status, message = "assumption_i_fails", "; ".join(fails)
+        modes = reduced.unstabilizable_modes(players="u") if not report.P_min_eig > 0 else []
+        if len(modes):
+            message += (f": (A, B) is not stabilizable, the mode {_fmt_complex(modes[0])} of A "
+                        f"(|lambda| = {abs(modes[0]):.6g} >= 1) cannot be moved by u (only v "
+                        "moves it), so player 1 alone cannot keep the cost finite")
     else:
         status = "solved"
         message = "stabilizing GARE solution; Assumption 1 (i) holds" + (
