@@ -27,7 +27,8 @@ import threading
 from contextlib import contextmanager
 from typing import Any, Callable, Iterator, TypeVar
 
-__all__ = ["blas_threads_for", "limit_blas_by_size", "SMALL_D", "MULTITHREAD_MIN_D"]
+__all__ = ["blas_threads_for", "limit_blas_by_size", "single_blas_thread", "SMALL_D",
+           "MULTITHREAD_MIN_D"]
 
 #: Below this state dimension no limit is set (BLAS runs single-threaded).
 SMALL_D = 48
@@ -38,10 +39,38 @@ _state = threading.local()
 _controller: Any = None
 
 
+def _load_blas() -> None:
+    """Load every BLAS lqverify calls (numpy's, and scipy's own copy, which
+    scipy.linalg loads on import): threadpoolctl limits only the libraries
+    loaded when the limit is set, so one loaded later runs with all cores
+    (and a batch task's bytes depended on whether it was a worker's first)."""
+    import numpy  # noqa: F401
+    import scipy.linalg  # noqa: F401
+
+
+@contextmanager
+def single_blas_thread() -> Iterator[None]:
+    """Every BLAS library lqverify uses limited to one thread inside the
+    block (both loaded first, :func:`_load_blas`): same inputs, same bits,
+    whatever the machine's cores or the worker count.
+
+    Yields
+    ------
+    None
+    """
+    from threadpoolctl import threadpool_limits
+
+    _load_blas()
+    with threadpool_limits(limits=1, user_api="blas"):
+        yield
+
+
 def _get_controller() -> Any:
     global _controller
     if _controller is None:
         from threadpoolctl import ThreadpoolController
+
+        _load_blas()  # the controller knows only the libraries loaded now
 
         _controller = ThreadpoolController()
     return _controller

@@ -487,9 +487,9 @@ def _work(command: str, item: BatchItem, options: dict) -> tuple[dict, Any]:
     """The task proper, single-threaded BLAS, numerical warnings kept."""
     import warnings
 
-    from threadpoolctl import threadpool_limits
+    from ._threads import single_blas_thread
 
-    with threadpool_limits(limits=1, user_api="blas"), warnings.catch_warnings():
+    with single_blas_thread(), warnings.catch_warnings():
         warnings.simplefilter("ignore")  # kept in the results' own .warnings
         try:
             return _TASKS[command](item, options)
