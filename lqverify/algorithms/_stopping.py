@@ -5,8 +5,8 @@ A run stops
 * ``"converged"`` when the relative stationarity (:mod:`._steps`) is ``<=
   tol``; or when it has stopped falling (no new best for
   :data:`FLOOR_WINDOW` iterations) at or below the **rounding floor**
-  ``FLOOR_FACTOR * eps * cond(D P D)`` of this game (``D = diag(P)^-1/2``,
-  capped at :data:`FLOOR_MAX` = 1e-6): with ``cond(P) = 1.6e7`` the
+  ``FLOOR_FACTOR * eps * cond(P)`` of this game (capped at
+  :data:`FLOOR_MAX` = 1e-6): with ``cond(P) = 1.6e7`` the
   computed stationarity cannot go below about ``1e-9``, so a ``tol`` of
   ``1e-11`` is below what rounding allows there, and the message says at
   what level the run stopped;
@@ -48,9 +48,9 @@ NE_RTOL = 1e-6
 
 
 def rounding_floor(P: np.ndarray) -> float:
-    """``FLOOR_FACTOR * eps * cond(D P D)`` (``D = diag(P)^-1/2``, at most
-    :data:`FLOOR_MAX`): the least relative stationarity that rounding lets a
-    run reach at the value matrix ``P``.
+    """``FLOOR_FACTOR * eps * cond(P)``, at most :data:`FLOOR_MAX`: the least
+    relative stationarity that rounding lets a run reach at the value matrix
+    ``P`` (an estimate; the check against the exact solution backs it).
 
     Parameters
     ----------
@@ -63,11 +63,7 @@ def rounding_floor(P: np.ndarray) -> float:
     """
     if not P.size:
         return 0.0
-    # relative to P's own diagonal: a badly scaled state (x = T x~) makes
-    # cond(P) huge without costing relative accuracy
-    diag = np.abs(np.diag(P))
-    dd = 1.0 / np.sqrt(np.maximum(diag, np.finfo(float).tiny * max(1.0, float(np.max(diag)))))
-    s = np.linalg.svd(P * dd[:, None] * dd[None, :], compute_uv=False)
+    s = np.linalg.svd(P, compute_uv=False)
     if not s[-1] > 0:
         return FLOOR_MAX
     return float(min(FLOOR_FACTOR * np.finfo(float).eps * s[0] / s[-1], FLOOR_MAX))
@@ -143,7 +139,7 @@ class Monitor:
                 return ("converged",
                         f"converged in {t} iterations at the rounding floor: the relative "
                         f"stationarity stopped falling at {self.best:.2e} <= {self.floor:.2e} = "
-                        f"{FLOOR_FACTOR:g} eps cond(D P D), the least rounding allows here (tol = "
+                        f"{FLOOR_FACTOR:g} eps cond(P), the least rounding allows here (tol = "
                         f"{self.tol:g} is below it)")
         if idle >= STALL_WINDOW:
             floor = "" if self.floor is None else f", above the rounding floor {self.floor:.2e}"
