@@ -65,14 +65,22 @@ def single_blas_thread() -> Iterator[None]:
         yield
 
 
+_controller_saw_scipy = False
+
+
 def _get_controller() -> Any:
-    global _controller
-    if _controller is None:
+    """The process's threadpoolctl controller, made again once scipy.linalg
+    (and its own BLAS) has been loaded: a controller knows only the
+    libraries loaded when it was made.  (scipy is not imported here: ``lqverify
+    solve`` does not need it and should not pay its import.)"""
+    global _controller, _controller_saw_scipy
+    import sys
+
+    has_scipy = "scipy.linalg" in sys.modules
+    if _controller is None or (has_scipy and not _controller_saw_scipy):
         from threadpoolctl import ThreadpoolController
 
-        _load_blas()  # the controller knows only the libraries loaded now
-
-        _controller = ThreadpoolController()
+        _controller, _controller_saw_scipy = ThreadpoolController(), has_scipy
     return _controller
 
 
