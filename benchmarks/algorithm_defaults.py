@@ -127,7 +127,16 @@ def table(rows: list[dict], timeout: float) -> str:
             f"{sum(r['outcome'] == 'crash' for r in sel)} | "
             f"{sum(r['outcome'] == 'timeout' for r in sel)} | {statistics.median(secs):.2f} | "
             f"{max(secs):.2f} |")
-    lines += ["", "Made by `benchmarks/algorithm_defaults.py`."]
+    misses = collections.Counter(f"{r['method']} {r['update']} on {r['family']}" for r in rows
+                                 if not r.get("at_ne"))
+    slow = [r for r in rows if r.get("status") in ("stalled", "max_iterations")
+            or r["outcome"] == "timeout"]
+    lines += ["", "Runs not at the NE, by run and family: "
+              + ("; ".join(f"{k}: {v}" for k, v in sorted(misses.items())) or "none") + ".",
+              f"The longest run that stopped without converging took "
+              f"{max((r['seconds'] for r in slow), default=0):.1f} s; "
+              f"{sum(r['seconds'] >= 60 for r in rows)} runs took 60 s or more.",
+              "", "Made by `benchmarks/algorithm_defaults.py`."]
     return "\n".join(lines)
 
 
@@ -144,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
         rows = json.loads(Path(args.table).read_text())
         text = table(rows, args.timeout)
         print(text)
-        write_between(DOC, BEGIN, END, text)
+        write_between(DOC, BEGIN, END, [BEGIN, "", text, "", END])
         return 0
     rows = run_all(args.per_family, args.timeout, args.workers, args.only)
     if args.out:
