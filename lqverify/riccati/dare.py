@@ -367,7 +367,8 @@ def _qz(A, B, Q, R) -> np.ndarray:
             warnings.simplefilter("ignore")
             P = scipy.linalg.solve_discrete_are(A, B, Q, R)
     except (np.linalg.LinAlgError, ValueError) as exc:
-        raise NoStabilizingSolutionError(f"scipy's solve_discrete_are: {exc}") from None
+        raise NoStabilizingSolutionError(
+            f"no stabilizing solution (scipy's solve_discrete_are: {exc})") from None
     if not np.all(np.isfinite(P)):
         raise NoStabilizingSolutionError("QZ returned non-finite entries")
     return symmetrize(P)

@@ -519,13 +519,17 @@ def solve_gare(game: ZeroSumLQGame, *, method: Literal["auto", "sda", "qz"] = "a
         # Found by hypothesis (games strategy): a P at which R + G^T P G is
         # singular, so the gains of equ:K_GARE do not exist, is one way here.
         modes = reduced.unstabilizable_modes(players="uv")
+        why = str(exc)  # "no stabilizing solution (...)" is said once, not twice
+        prefix = "no stabilizing solution ("
+        if why.startswith(prefix) and why.endswith(")"):
+            why = why[len(prefix):-1]
         if len(modes):
             raise NoStabilizingSolutionError(
                 f"the GARE has no stabilizing solution: (A, [B C]) is not stabilizable, the "
                 f"mode {_fmt_complex(modes[0])} of A (|lambda| = {abs(modes[0]):.6g} >= 1) is "
-                f"moved by neither u nor v ({exc})") from None
+                f"moved by neither u nor v ({why})") from None
         raise NoStabilizingSolutionError(
-            f"the GARE has no stabilizing solution ({exc}); (A, [B C]) is stabilizable, so Rv "
+            f"the GARE has no stabilizing solution ({why}); (A, [B C]) is stabilizable, so Rv "
             "may be too small for a saddle point (lqverify gamma finds the least gamma with "
             "Rv = gamma^2 Rv0)") from None
     P, residual = dare.P, dare.residual
