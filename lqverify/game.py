@@ -433,6 +433,11 @@ class ZeroSumLQGame:
         ndarray of complex
             Possibly empty.
 
+        Raises
+        ------
+        InvalidOptionError
+            ``players`` is neither ``"u"`` nor ``"uv"``.
+
         Examples
         --------
         >>> import numpy as np

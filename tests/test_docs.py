@@ -1,4 +1,5 @@
-"""The README's Python example runs, and public functions document their parameters."""
+"""Public functions document their parameters (the README's example is a doctest:
+tests/test_readme.py)."""
 
 import inspect
 import re
@@ -12,15 +13,6 @@ from lqverify import algorithms, game, generators, gradcheck, plots, policy, pro
 from lqverify.algorithms import inner, nested, simultaneous
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def test_readme_python_example_runs(capsys):
-    text = (ROOT / "README.md").read_text()
-    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
-    assert blocks, "README has no Python example"
-    exec(compile(blocks[0], "README.md", "exec"), {})
-    out = capsys.readouterr().out.split("\n")
-    assert out[0].startswith("solved") and out[-2] == "True"
 
 
 PUBLIC_MODULES = [game, policy, riccati, generators, gradcheck, projections, algorithms,

@@ -73,6 +73,13 @@ def distance_to(K: np.ndarray, L: np.ndarray, K_star: np.ndarray, L_star: np.nda
     """``max(||K - K*|| / ||K*||, ||L - L*|| / ||L*||)`` (absolute for a zero
     gain of the solution).
 
+    Parameters
+    ----------
+    K, L : ndarray
+        The pair.
+    K_star, L_star : ndarray
+        The solution's gains.
+
     Returns
     -------
     float
@@ -102,12 +109,28 @@ class Monitor:
         self.floor_t = -FLOOR_WINDOW
 
     def idle(self, t: int) -> int:
-        """Iterations since the last new best."""
+        """Iterations since the last new best.
+
+        Parameters
+        ----------
+        t : int
+            The current iteration.
+
+        Returns
+        -------
+        int
+        """
         return t - self.best_t
 
     def restart(self, t: int) -> None:
         """Count the idle iterations from ``t`` again (after a step-size
-        rescale: the new steps get a full window)."""
+        rescale: the new steps get a full window).
+
+        Parameters
+        ----------
+        t : int
+            The current iteration.
+        """
         self.best_t = t
 
     def __call__(self, t: int, res: float, P: np.ndarray) -> tuple[str, str] | None:

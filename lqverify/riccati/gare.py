@@ -337,7 +337,12 @@ class CrossCheck:
         return "agrees" if self.relative_difference <= CROSS_CHECK_RTOL else "disagrees"
 
     def describe(self) -> str:
-        """One sentence: the verdict, what was run and what it means."""
+        """One sentence: the verdict, what was run and what it means.
+
+        Returns
+        -------
+        str
+        """
         if self.verdict == "agrees":
             return (f"agrees: {self.method} converged in {self.iterations} iterations to P* "
                     f"(relative difference {self.relative_difference:.2e})")
