@@ -6,7 +6,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= reproduce-out
 
-.PHONY: reproduce test bench mutation install install-test clean
+.PHONY: reproduce test lint bench mutation install install-test clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -34,9 +34,15 @@ reproduce: $(VENV)/.installed
 # profile is derandomized, so the examples are the same either way.
 PYTEST_N ?= auto
 # The heavy tests (time and memory bounds of the checker) run after, alone.
-test: $(VENV)/.installed-test
+# The house rules first ([tool.ruff] in pyproject.toml), so that a
+# contributor sees them fail before CI does.
+test: lint
 	$(BIN)/python -m pytest -q -n $(PYTEST_N) -m "not heavy" --doctest-modules lqverify tests property_tests
 	$(BIN)/python -m pytest -q -m heavy tests/test_certificate_hard_cases.py
+
+lint: $(VENV)/.installed-test
+	$(BIN)/python -m ruff check lqverify
+	$(BIN)/python -m mypy
 
 # Times lqverify against scipy / python-control in one process and writes
 # docs/performance.md (benchmarks are not tests; see benchmarks/run.py).

@@ -5,6 +5,7 @@ Nash Equilibria in Zero-Sum Linear Quadratic Games* (NeurIPS 2019).
 """
 
 from .errors import (
+    AlgorithmError,
     AssumptionError,
     GameFileError,
     InnerProblemError,
@@ -13,10 +14,9 @@ from .errors import (
     InvalidPolicyError,
     LQVerifyError,
     NoStabilizingSolutionError,
+    NotCertifiedError,
     NotStabilizingError,
     ProjectionError,
-    AlgorithmError,
-    NotCertifiedError,
 )
 from .game import ZeroSumLQGame, load_game, paper_case, save_game
 from .policy import (

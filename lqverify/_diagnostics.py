@@ -15,7 +15,8 @@ import dataclasses
 import functools
 import warnings
 from collections import Counter
-from typing import Any, Callable, TypeVar
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 from .errors import NumericalWarning
 

@@ -24,8 +24,9 @@ from __future__ import annotations
 
 import functools
 import threading
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import Any, Callable, Iterator, TypeVar
+from typing import Any, TypeVar
 
 __all__ = ["blas_threads_for", "limit_blas_by_size", "single_blas_thread", "SMALL_D",
            "MULTITHREAD_MIN_D"]

@@ -52,6 +52,7 @@ import csv
 import dataclasses
 import hashlib
 import io
+import itertools
 import json
 import math
 import multiprocessing
@@ -62,9 +63,10 @@ import tempfile
 import textwrap
 import time
 import traceback
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 from .errors import InvalidOptionError, LQVerifyError
 
@@ -362,6 +364,7 @@ def _load(item: BatchItem):
     if item.content is not None:
         return game_from_bytes(item.content, origin=item.path or item.source,
                                name=Path(item.path or item.name).stem)
+    assert item.data is not None  # an item holds a file's content or the game's data
     if "_unparsable" in item.data:
         from .errors import GameFileError
 
@@ -370,9 +373,8 @@ def _load(item: BatchItem):
 
 
 def _solve(item: BatchItem, options: dict) -> tuple[dict, str | None]:
-    from .riccati import solve_gare
-
     from .errors import AssumptionError, NoStabilizingSolutionError
+    from .riccati import solve_gare
 
     game = _load(item)
     try:
@@ -631,7 +633,7 @@ def run_item(command: str, item: BatchItem, options: dict) -> dict:
     except BaseException as exc:  # noqa: BLE001 - the promise is: a row, never a raise
         tb = traceback.format_exception_only(type(exc), exc)[-1].strip()
         row, text = {"outcome": "error", "message": f"internal error: {tb}"}, None
-    out = {"name": item.name, "source": item.source, "command": command}
+    out: dict[str, Any] = {"name": item.name, "source": item.source, "command": command}
     if command == "certify":
         out["claim"] = options["claim"]
     if item.factor is not None:
@@ -691,10 +693,10 @@ def _resumable(row_path: Path, outdir: Path, item: BatchItem, opt_digest: str) -
     if (row.get("input_sha256") != item.digest or row.get("options") != opt_digest
             or row.get("outcome") not in FINAL_OUTCOMES):
         return None
-    for field, sha_field in _OUTPUT_FIELDS.items():
-        if row.get(field):
+    for out_field, sha_field in _OUTPUT_FIELDS.items():
+        if row.get(out_field):
             try:
-                data = (outdir / row[field]).read_bytes()
+                data = (outdir / row[out_field]).read_bytes()
             except OSError:
                 return None
             if _sha256(data) != row.get(sha_field):
@@ -786,7 +788,7 @@ def _sweep_label(r: dict) -> str:
 def _sweep_lines(rows: list[dict], key: str) -> list[str]:
     pts = sorted((r for r in rows if r.get("factor") is not None), key=lambda r: r["factor"])
     out = []
-    for a, b in zip(pts, pts[1:]):
+    for a, b in itertools.pairwise(pts):
         if _sweep_label(a) != _sweep_label(b):
             out.append(f"- between {key} x {a['factor']:.6g} ({_sweep_label(a)}) and "
                        f"{key} x {b['factor']:.6g} ({_sweep_label(b)})")
@@ -995,8 +997,8 @@ def run_batch(command: str, source: str | os.PathLike[str], outdir: str | os.Pat
     tasks, done = [], {}
     for item in items:
         for c in claims:
-            options = {"claim": c, "timeout": timeout, "seed": seed, "budget": budget,
-                       "rtol": rtol, "certify": certify}
+            options: dict[str, Any] = {"claim": c, "timeout": timeout, "seed": seed,
+                                       "budget": budget, "rtol": rtol, "certify": certify}
             key = item.name if c is None else f"{item.name}.{c}"
             dig = _options_digest(command, options)
             old = _resumable(rows_dir / f"{key}.json", out, item, dig)

@@ -18,8 +18,9 @@ import argparse
 import json
 import os
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -60,11 +61,11 @@ class UsageError(Exception):
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # type: ignore[override]
+    def error(self, message: str) -> NoReturn:
         raise UsageError(f"{self.prog}: {message}")
 
 
-def _one_line(text: str) -> str:
+def _one_line(text: object) -> str:
     return " ".join(str(text).split())
 
 
@@ -966,7 +967,9 @@ def _misplaced_option_hint(argv: Sequence[str]) -> str:
     """``lqverify --json solve case1``: options placed before the command
     belong to it; say where they go."""
     argv = list(argv)
-    commands = set(build_parser()._subparsers._group_actions[0].choices)  # type: ignore[union-attr]
+    # (ignore: argparse's private attributes, typed for any parser and action; here the
+    # subparsers group exists and its action's choices is the dict of commands)
+    commands = set(build_parser()._subparsers._group_actions[0].choices)  # type: ignore[union-attr, arg-type]
     at = next((i for i, a in enumerate(argv) if a in commands), None)
     early = [a for a in argv[:at] if a.startswith("-") and a not in ("-h", "--help",
                                                                      "--version")]
@@ -1010,7 +1013,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = parser.parse_args(argv)
         if args.command is None:
-            raise UsageError("lqverify: a command is required (cases, solve, run, certify, verify, batch, gamma, hinfnorm, report, reproduce); see --help")
+            raise UsageError("lqverify: a command is required (cases, solve, run, certify, verify, "
+                             "batch, gamma, hinfnorm, report, reproduce); see --help")
         prefix = f"lqverify {args.command}:"
         return _run_capturing_warnings(args, prefix)
     except UsageError as exc:

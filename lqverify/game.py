@@ -30,16 +30,20 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .errors import GameFileError, InvalidGameError, InvalidOptionError
 from ._linalg import symmetrize
+from .errors import GameFileError, InvalidGameError, InvalidOptionError
 from .validation import check_sample_time, check_spd, exactly_psd, is_positive_definite
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = [
     "ZeroSumLQGame",
@@ -276,7 +280,7 @@ def _weights_of_output(d: int, m1: int, *, C1: Any, D12: Any, Q: Any, Ru: Any, N
     return exactly_psd(C1_.T @ C1_), Ru_, C1_.T @ D12_
 
 
-def require_no_cross_term(game: "ZeroSumLQGame", what: str) -> None:
+def require_no_cross_term(game: ZeroSumLQGame, what: str) -> None:
     """Refuse a game with a cross weight ``N`` in a computation that does
     not model it, rather than silently ignore ``N``.
 
@@ -302,10 +306,10 @@ def require_no_cross_term(game: "ZeroSumLQGame", what: str) -> None:
     >>> import numpy as np
     >>> g = ZeroSumLQGame(A=0.5, B=1.0, C=0.1, Q=1.0, Ru=1.0, Rv=10.0, N=0.5)
     >>> require_no_cross_term(g.without_cross_term(), "policy evaluation")
-    >>> require_no_cross_term(g, "policy evaluation")
+    >>> require_no_cross_term(g, "policy evaluation")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    lqverify.errors.InvalidGameError: policy evaluation needs a game without cross term N; solve game.without_cross_term() instead (gains map back by K = K~ + Ru^-1 N')
+    lqverify.errors.InvalidGameError: policy evaluation needs a game without cross term N; ...
     """
     if game.has_cross_term:
         raise InvalidGameError(
@@ -376,15 +380,26 @@ class ZeroSumLQGame:
     Q: np.ndarray
     Ru: np.ndarray
     Rv: np.ndarray
-    Sigma0: np.ndarray | None = None
+    if TYPE_CHECKING:
+        Sigma0: np.ndarray  # never None once constructed (__post_init__ puts the identity for None)
+    else:
+        Sigma0: np.ndarray | None = None
     name: str = field(default="", compare=False)
     N: np.ndarray | None = None
     dt: float | None = field(default=None, compare=False)
 
+    if TYPE_CHECKING:
+        # The constructor the dataclass makes, as type checkers should see it: it takes
+        # array_like matrices, which __post_init__ turns into the arrays the fields hold.
+        def __init__(self, A: ArrayLike, B: ArrayLike, C: ArrayLike, Q: ArrayLike, Ru: ArrayLike,
+                     Rv: ArrayLike, Sigma0: ArrayLike | None = None, name: str = "",
+                     N: ArrayLike | None = None, dt: float | None = None) -> None: ...
+
     def __post_init__(self) -> None:
         values = validate_game(self.A, self.B, self.C, self.Q, self.Ru, self.Rv, self.Sigma0,
                                N=self.N)
-        for key, value in zip(ALL_MATRIX_KEYS, values):
+        # seven values without N, eight with it (N then stays None)
+        for key, value in zip(ALL_MATRIX_KEYS, values, strict=False):
             object.__setattr__(self, key, value)
         object.__setattr__(self, "dt", check_sample_time(self.dt))
 
@@ -546,7 +561,7 @@ class ZeroSumLQGame:
         out.setflags(write=False)
         return out
 
-    def without_cross_term(self) -> "ZeroSumLQGame":
+    def without_cross_term(self) -> ZeroSumLQGame:
         r"""The equivalent game without cross term, by the change of variables
         ``u = u~ - Ru^{-1} N^T x``.
 
@@ -592,7 +607,7 @@ class ZeroSumLQGame:
     @classmethod
     def from_statespace(cls, sys: Any, *, m1: int, Q: Any = None, Ru: Any = None, Rv: Any,
                         N: Any = None, C1: Any = None, D12: Any = None, Sigma0: Any = None,
-                        name: str = "") -> "ZeroSumLQGame":
+                        name: str = "") -> ZeroSumLQGame:
         r"""The game of a discrete-time python-control system.
 
         ``x+ = A x + B_sys w`` with ``w = [u; v]``: the first ``m1`` inputs
@@ -712,7 +727,7 @@ class ZeroSumLQGame:
                           np.zeros((self.d, self.m1 + self.m2)),
                           dt=True if self.dt is None else self.dt)
 
-    def replace(self, **changes: Any) -> "ZeroSumLQGame":
+    def replace(self, **changes: Any) -> ZeroSumLQGame:
         """A copy with some matrices (or the name) replaced, validated again.
 
         Parameters
@@ -742,8 +757,8 @@ class ZeroSumLQGame:
         if self.N is None and other.N is None:
             return True
         # A missing N is the zero cross weight: the same game.
-        return np.array_equal(*(np.zeros((g.d, g.m1)) if g.N is None else g.N
-                                for g in (self, other)))
+        N_self, N_other = (np.zeros((g.d, g.m1)) if g.N is None else g.N for g in (self, other))
+        return np.array_equal(N_self, N_other)
 
     __hash__ = None  # type: ignore[assignment]
 

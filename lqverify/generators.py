@@ -510,7 +510,7 @@ ENGINEER_GAMMA_MAX = 1e6
 OBSERVABILITY_RTOL = 1e-6
 
 
-def _plain_draw(rng: np.random.Generator, d: int, m1: int, m2: int) -> dict[str, np.ndarray]:
+def _plain_draw(rng: np.random.Generator, d: int, m1: int, m2: int) -> dict:  # ZeroSumLQGame's kwargs
     """A generic game: Gaussian ``A`` scaled to a spectral radius in ``[0.5,
     1.5]``, Gaussian ``B``, ``C`` (columns of norm about 1), ``Q``, ``Ru``,
     ``Rv`` with condition numbers ``<= 10``, ``Sigma0 = I``."""
@@ -822,7 +822,8 @@ def assumption_game(seed: int | np.random.Generator | None, *, family: str, d: i
     with ``F = 10^U(log10 1.1, log10 4)`` (:data:`ASSUMPTION_MARGINS`;
     ``near-boundary``: ``Rv = ((1 + delta) gamma_1)^2 Rv0`` with ``gamma_1``
     the least ``gamma`` at which Assumption 1 holds, by bisection, and
-    ``delta = 10^U(-3, -1)``, :data:`NEAR_BOUNDARY_DELTA`), a ``low-rank-q`` weight gets the ridge ``r lambda_max(Q) I``
+    ``delta = 10^U(-3, -1)``, :data:`NEAR_BOUNDARY_DELTA`), a ``low-rank-q``
+    weight gets the ridge ``r lambda_max(Q) I``
     (:data:`ASSUMPTION_RIDGE`), and draws where ``solve_gare`` finds
     Assumption 1 (i) or (ii) failing are redrawn from the same generator.
     Used by ``benchmarks/algorithm_defaults.py`` for the defaults table of

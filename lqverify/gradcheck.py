@@ -6,8 +6,9 @@ users who write their own cost or gradient code.
 
 from __future__ import annotations
 
+import itertools
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -108,14 +109,17 @@ def _adaptive(f: Callable[[np.ndarray], float], X: np.ndarray, h0: float) -> np.
         except (ArithmeticError, ValueError):
             G = None
         estimates.append(G if G is not None and np.all(np.isfinite(G)) else None)
-    pairs = [(float(np.linalg.norm(a - b)), k) for k, (a, b) in enumerate(zip(estimates, estimates[1:]))
+    pairs = [(float(np.linalg.norm(a - b)), k)
+             for k, (a, b) in enumerate(itertools.pairwise(estimates))
              if a is not None and b is not None]
     if not pairs:
         last = estimates[-1]
         if last is None:
             raise InvalidOptionError("every adaptive step left f's domain; give a smaller step")
         return last
-    return estimates[min(pairs)[1]]
+    best = estimates[min(pairs)[1]]
+    assert best is not None             # pairs holds only the k with estimates[k] set
+    return best
 
 
 @dataclass(frozen=True)

@@ -7,8 +7,8 @@ non-interactive Agg backend, so no display is needed.
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import matplotlib
 
@@ -124,7 +124,7 @@ def plot_costs(groups: Sequence[tuple[str, Sequence[RunResult]]], path: str | os
     """
     fig, axes = plt.subplots(1, len(groups), figsize=(5 * len(groups), 4.2),
                              constrained_layout=True, squeeze=False)
-    for ax, (name, runs), letter in zip(axes[0], groups, "abcdefgh"):
+    for ax, (name, runs), letter in zip(axes[0], groups, "abcdefgh", strict=False):
         method = runs[0].method if runs else ""
         ylabel = r"$\mathcal{C}(K(L_t),L_t)$" if method == "nested" else r"$\mathcal{C}(K_t,L_t)$"
         _cost_panel(ax, runs, value, ylabel)

@@ -37,8 +37,8 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ._threads import limit_blas_by_size
 from ._linalg import relative_residual, spectral_radius, symmetrize
+from ._threads import limit_blas_by_size
 from .errors import InvalidOptionError, NotStabilizingError
 from .game import ZeroSumLQGame, require_no_cross_term
 from .riccati.stein import SmithSolver, SteinSolver

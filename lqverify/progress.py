@@ -51,12 +51,13 @@ class Progress:
         self.delay, self.log_interval = float(delay), float(log_interval)
         self._start = time.monotonic()
         self._last_log = self._start
-        self._bar = None
+        self._bar: Any = None           # a tqdm bar once shown (tqdm has no type information)
         self._t = 0
         self._logged = False
 
     def _postfix(self, row: dict[str, Any]) -> str:
-        return f"cost={row.get('cost', float('nan')):.10g} |G|^2={row.get('grad_mapping_sq', float('nan')):.2e}"
+        return (f"cost={row.get('cost', float('nan')):.10g} "
+                f"|G|^2={row.get('grad_mapping_sq', float('nan')):.2e}")
 
     def __call__(self, t: int, row: dict[str, Any]) -> None:
         if not self.enabled:

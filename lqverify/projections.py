@@ -70,7 +70,7 @@ from __future__ import annotations
 
 import numbers
 from dataclasses import dataclass
-from functools import cached_property, lru_cache
+from functools import cache, cached_property
 from typing import Any, Literal
 
 import numpy as np
@@ -78,7 +78,15 @@ import numpy as np
 from ._linalg import min_eig, relative_residual, symmetrize
 from .errors import AssumptionError, InvalidOptionError, ProjectionError
 from .game import ZeroSumLQGame, require_no_cross_term
-from .validation import check_bool, check_choice, check_real, check_spd, margin_of, omega_margin, validate_gain
+from .validation import (
+    check_bool,
+    check_choice,
+    check_real,
+    check_spd,
+    margin_of,
+    omega_margin,
+    validate_gain,
+)
 
 __all__ = [
     "KINDS",
@@ -700,7 +708,7 @@ def kkt_residual(
     return _kkt(prob, L, symmetrize(Lam))
 
 
-@lru_cache(maxsize=None)
+@cache
 def _sym_basis(k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The basis ``E_ij = e_i e_j^T + e_j e_i^T`` (``i <= j``, ``E_ii = e_i e_i^T``)
     of the symmetric ``k x k`` matrices, as ``(i, j, D)``: the index arrays
@@ -1103,7 +1111,7 @@ def _newton(A, B, G, N0, *, max_iter: int):
     t = 1.0 / (float(np.linalg.eigvalsh(A)[-1]) * float(np.linalg.eigvalsh(B)[-1]))
     DZ = np.eye(n) - t * np.kron(A, B)  # B is symmetric, so B^T = B
 
-    def residual(N, tau=0.0):
+    def residual(N: np.ndarray, tau: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         Zm = N - t * (A @ N @ B - G)
         P = _ball(Zm, tau)
         return Zm, P, N - P
@@ -1122,7 +1130,7 @@ def _newton(A, B, G, N0, *, max_iter: int):
         # the step is first computed as if such singular values were on the
         # sphere (residual and Jacobian alike), then, if the line search
         # rejects it, from the exact B-Jacobian.
-        step = None
+        step: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float] | None = None  # (N, Zm, P, R, rn)
         for tau in (min(ACTIVE_FACTOR * rn, ACTIVE_TAU_MAX), 0.0):
             R_tau = R if tau == 0.0 else residual(N, tau)[2]
             J = np.eye(n) - _ball_jacobian(Zm, tau) @ DZ

@@ -41,7 +41,7 @@ import time
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 from .errors import InvalidOptionError
 
@@ -58,7 +58,8 @@ RESULTS: tuple[tuple[str, str, str], ...] = (
     ("Assumption 1 (report)", "assum:invertibility", "test_assumption1_report.py"),
     ("Assumption 1 (boundaries)", "assum:invertibility", "test_assumption1_boundaries.py"),
     ("Lemma 1", "lemma:saddle_point_formal", "test_lemma01_saddle_point.py"),
-    ("Lemma 1 (GARE cross-check scale)", "lemma:saddle_point_formal", "test_lemma01_gare_cross_check_scale.py"),
+    ("Lemma 1 (GARE cross-check scale)", "lemma:saddle_point_formal",
+     "test_lemma01_gare_cross_check_scale.py"),
     ("Lemma 1 (certificate claims)", "lemma:saddle_point_formal", "test_lemma01_certificate_claims.py"),
     ("Lemma 2", "lemma:nonconvex_nonconcave", "test_lemma02_nonconvex_nonconcave.py"),
     ("Lemma 2 (exact definiteness)", "lemma:nonconvex_nonconcave", "test_lemma02_exact_definiteness.py"),
@@ -123,8 +124,14 @@ DATA_DIR = "theorem-checks-data"
 class _Extremes:
     """``worst_margin`` and ``max_ratio`` from ``margins`` and ``ratios``."""
 
-    margins: list[float]
-    ratios: list[float]
+    if TYPE_CHECKING:
+        # What the subclasses provide: fields (CheckSummary) or read-only
+        # properties (ResultSummary), so declared here as read-only.
+        @property
+        def margins(self) -> list[float]: ...
+
+        @property
+        def ratios(self) -> list[float]: ...
 
     @property
     def worst_margin(self) -> float | None:
@@ -368,6 +375,7 @@ def _summaries(tests_dir: Path, obs_dir: Path, junit: Path) -> list[ResultSummar
             msg = ""
             if bad:
                 node = case.find("failure") if case.find("failure") is not None else case.find("error")
+                assert node is not None  # bad: a failure or an error element
                 msg = (node.get("message") or "")[:300]
             per_module.setdefault(mod, []).append((case.get("name", ""), bad, msg))
     out = []
@@ -520,8 +528,8 @@ def _markdown(summaries, profile, elapsed, repro, figs, pytest_tail) -> str:
         "−1e−16 are rounding and lie inside the check's stated tolerance. *Max ratio* is the "
         "largest observed ratio (Lipschitz-quotient growth, observed/bound, residual, …). "
         "This table takes both over all checks of a result; the section of each result "
-        "breaks them down per check, where each has one meaning. Seeds: hypothesis prints a reproduction blob on failure; "
-        "the settings of each profile are in `property_tests/conftest.py`.",
+        "breaks them down per check, where each has one meaning. Seeds: hypothesis prints a "
+        "reproduction blob on failure; the settings of each profile are in `property_tests/conftest.py`.",
         "",
         f"**{ok} of {len(summaries)} results pass** (all tests green, every instance passed, "
         "every broken variant rejected).",
@@ -578,8 +586,8 @@ def _markdown(summaries, profile, elapsed, repro, figs, pytest_tail) -> str:
         for f in s.failures:
             lines.append(f"- **failure**: {f}")
         for check, inst, failed in s.counterexamples:
-            lines.append(f"- **counterexample to the paper** ({'statement fails' if failed else 'statement holds here'}): "
-                         f"{check} — {inst}")
+            verdict = "statement fails" if failed else "statement holds here"
+            lines.append(f"- **counterexample to the paper** ({verdict}): {check} — {inst}")
         lines.append("")
     if repro is not None:
         lines += ["## Reproduction of Section 6 and Appendix C", "",
@@ -597,7 +605,8 @@ def _markdown(summaries, profile, elapsed, repro, figs, pytest_tail) -> str:
 #: A pytest ``-v`` line that reports one finished test.
 _TEST_LINE = re.compile(r"^(\S+::\S+)\s+(PASSED|FAILED|ERROR|SKIPPED|XFAIL|XPASS)\b.*?(\[\s*\d+%\])?\s*$")
 #: The same line from pytest-xdist: ``[gw0] [ 42%] PASSED path::test``.
-_XDIST_LINE = re.compile(r"^\[gw\d+\]\s+(\[\s*\d+%\])\s+(PASSED|FAILED|ERROR|SKIPPED|XFAIL|XPASS)\s+(\S+::\S+)")
+_XDIST_LINE = re.compile(
+    r"^\[gw\d+\]\s+(\[\s*\d+%\])\s+(PASSED|FAILED|ERROR|SKIPPED|XFAIL|XPASS)\s+(\S+::\S+)")
 
 
 def _test_line(line: str) -> tuple[str, str, str] | None:

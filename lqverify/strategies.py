@@ -3,8 +3,9 @@ the paper -- for lqverify's own property tests and for yours.
 
 Every strategy builds a valid object directly (no ``assume`` filtering):
 the raw numbers are bounded floats drawn by hypothesis on a grid of spacing
-``2^-20`` (so failures shrink, and no entry is a stray ``1e-300``), and a deterministic construction turns them into an object with
-the promised property.  All options are keyword-only and checked.
+``2^-20`` (so failures shrink, and no entry is a stray ``1e-300``), and a
+deterministic construction turns them into an object with the promised
+property.  All options are keyword-only and checked.
 
 ================================  ==================================================
 strategy                          guarantee
@@ -31,17 +32,21 @@ Example
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, TypeGuard
 
 import numpy as np
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
+from ._linalg import min_eig
 from .errors import InvalidOptionError, NoStabilizingSolutionError
 from .game import ZeroSumLQGame, paper_case
-from ._linalg import min_eig
-from .generators import (halve_until_stabilizing, scale_into_omega, shrink_C_until_assumption_1,
-                         spd_from_spectrum)
+from .generators import (
+    halve_until_stabilizing,
+    scale_into_omega,
+    shrink_C_until_assumption_1,
+    spd_from_spectrum,
+)
 from .riccati import GameSolution, solve_gare
 from .validation import check_int, check_real
 
@@ -236,8 +241,9 @@ def games(*, d: int | st.SearchStrategy[int] = st.integers(1, 4),
     ``A`` is scaled to a drawn spectral radius in ``open_loop_radius``;
     ``B`` gets a fixed part ``I[:, :m1]`` added so that shrinking (towards
     0) never makes it vanish (a drawn ``-1`` can still cancel it, even to
-    ``B = 0``; ``A`` is then scaled to be stable, below); ``Q, Ru, Rv, Sigma0`` come from :func:`spd_matrices` with condition
-    number ``<= cond``.  Then ``C`` is halved until
+    ``B = 0``; ``A`` is then scaled to be stable, below); ``Q, Ru, Rv,
+    Sigma0`` come from :func:`spd_matrices` with condition number ``<=
+    cond``.  Then ``C`` is halved until
     ``lambda_min(Rv - C^T P* C) >= margin_i lambda_min(Rv)``,
     ``lambda_min(Q - L*^T Rv L*) >= margin_ii lambda_min(Q)`` and ``P* > 0``
     (:func:`lqverify.generators.shrink_C_until_assumption_1`); small margins
@@ -307,7 +313,7 @@ def _games_failing_ii(draw: Any, d, m1, m2, max_halvings, max_P_norm):
     lam_Rv = min_eig(game.Rv)
     P_bound = max_P_norm * float(np.linalg.norm(game.Q, 2))
 
-    def keeps_i(s: GameSolution | None) -> bool:
+    def keeps_i(s: GameSolution | None) -> TypeGuard[GameSolution]:
         return (s is not None and s.status == "solved" and s.assumption.P_min_eig > 0
                 and s.assumption.Rv_minus_CtPC_min_eig >= 0.05 * lam_Rv
                 and float(np.linalg.norm(s.P, 2)) <= P_bound)

@@ -60,7 +60,7 @@ PD_ULPS = 10.0
 PLAYERS = {"K": "m1", "L": "m2"}
 
 
-def validate_gain(game: "ZeroSumLQGame", G: Any, player: str) -> np.ndarray:
+def validate_gain(game: ZeroSumLQGame, G: Any, player: str) -> np.ndarray:
     """Check one player's gain against ``game`` and return it as a float array.
 
     Parameters
@@ -283,7 +283,9 @@ def check_sample_time(dt: Any) -> float | None:
 
     if dt is None:
         return None
-    if isinstance(dt, bool) or not isinstance(dt, numbers.Real) or not np.isfinite(dt):
+    # (ignore: numpy's stubs accept no numbers.Real, an ABC that static typing cannot relate to float)
+    if (isinstance(dt, bool) or not isinstance(dt, numbers.Real)
+            or not np.isfinite(dt)):  # type: ignore[call-overload]
         raise InvalidGameError(f"dt (the sample time) must be a finite number > 0; got {dt!r}")
     if dt == 0:
         raise InvalidGameError(
@@ -329,7 +331,7 @@ def check_real(name: str, value: Any, *, gt: float | None = None, ge: float | No
     if value is None and allow_none:
         return None
     ok = (isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
-          and bool(np.isfinite(value)))
+          and bool(np.isfinite(value)))  # type: ignore[call-overload]  # (as in check_sample_time)
     if ok:
         x = float(value)
         ok = ((gt is None or x > gt) and (ge is None or x >= ge)
@@ -395,7 +397,7 @@ def check_bool(name: str, value: Any) -> bool:
     return bool(value)
 
 
-def Q_L(game: "ZeroSumLQGame", L: np.ndarray) -> np.ndarray:
+def Q_L(game: ZeroSumLQGame, L: np.ndarray) -> np.ndarray:
     r"""``Q - L^T Rv L`` (the paper's ``Q~_L``), symmetrized, computed as
     ``Q - L^T (Rv L)``: the one grouping every module uses.
 
@@ -424,7 +426,7 @@ def margin_of(Q: np.ndarray, Rv: np.ndarray, L: np.ndarray, zeta: float = 0.0) -
     return min_eig(Q_L_of(Q, Rv, L)) - float(zeta)
 
 
-def omega_margin(game: "ZeroSumLQGame", L: Any, zeta: float = 0.0) -> float:
+def omega_margin(game: ZeroSumLQGame, L: Any, zeta: float = 0.0) -> float:
     r"""``lambda_min(Q - L^T Rv L) - zeta``: nonnegative exactly when
     ``L`` is in ``Omega`` (``equ:def_Omega``); with ``zeta = 0``, positive
     exactly when ``L`` is in ``Omega_underline`` (Assumption 1 (ii) at

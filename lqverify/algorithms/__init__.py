@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 from ..game import ZeroSumLQGame
@@ -43,7 +44,7 @@ __all__ = [
 
 METHODS = ("nested", "alternating", "gda")
 
-_RUNNERS = {
+_RUNNERS: dict[str, Callable[..., RunResult]] = {
     "nested": nested_gradient,
     "alternating": alternating_gradient,
     "gda": gradient_descent_ascent,

@@ -4,7 +4,8 @@ exact solution for distances, the clock, the history and the result."""
 from __future__ import annotations
 
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -34,7 +35,7 @@ def exact_solution(game: ZeroSumLQGame, solution: GameSolution | None) -> GameSo
 
 
 def initial_pair(
-    game: ZeroSumLQGame, K0: Any, L0: Any, seed: int | None
+    game: ZeroSumLQGame, K0: Any, L0: Any, seed: int | np.random.Generator | None
 ) -> tuple[np.ndarray, np.ndarray, PolicyEvaluation]:
     """``(K0, L0)`` as given, or drawn by :func:`random_initial_pair` from
     ``seed`` where missing; it must be stabilizing."""

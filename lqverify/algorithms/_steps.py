@@ -3,13 +3,14 @@
 Player 1 descends, player 2 ascends.  With ``E = E_{K,L}``, ``F = F_{K,L}``,
 ``Sigma = Sigma_{K,L}``, ``P = P_{K,L}``:
 
-===========  ======================================  ==============================================
-update       player 1 direction (``K -= alpha d``)   player 2 direction (``L += eta d``)
-===========  ======================================  ==============================================
-``pg``       ``grad_K C = 2 E Sigma``                ``grad_L C = 2 F Sigma``
-``npg``      ``grad_K C Sigma^{-1} = 2 E``           ``grad_L C Sigma^{-1} = 2 F``
-``gn``       ``2 (Ru + B^T P B)^{-1} E``             nested: ``2 W_L^{-1} F``; AG/GDA: ``2 (Rv - C^T P C)^{-1} F``
-===========  ======================================  ==============================================
+========  =================================  ===========================================
+update    player 1 (``K -= alpha d``)        player 2 (``L += eta d``)
+========  =================================  ===========================================
+``pg``    ``grad_K C = 2 E Sigma``           ``grad_L C = 2 F Sigma``
+``npg``   ``grad_K C Sigma^{-1} = 2 E``      ``grad_L C Sigma^{-1} = 2 F``
+``gn``    ``2 (Ru + B^T P B)^{-1} E``        nested ``2 W_L^{-1} F``; AG, GDA
+                                             ``2 (Rv - C^T P C)^{-1} F``
+========  =================================  ===========================================
 
 (``equ:inner_gd``, ``equ:inner_natural_gd``, ``equ:inner_gauss_newton``,
 ``equ:algorithm_nested_L``, ``equ:algorithm_natural_nested_L``,
@@ -44,7 +45,7 @@ def stationarity_L(game: ZeroSumLQGame, ev: PolicyEvaluation) -> float:
     return _ratio(np.linalg.norm(ev.F), t1 + t2)
 
 
-def _ratio(num: float, den: float) -> float:
+def _ratio(num: float | np.floating, den: float | np.floating) -> float:
     if den == 0.0:
         return 0.0 if num == 0.0 else float("inf")
     return float(num / den)

@@ -27,7 +27,7 @@ from ..errors import NotStabilizingError
 from ..game import ZeroSumLQGame, require_no_cross_term
 from ..policy import PolicyEvaluation, evaluate, validate_policy
 from ..validation import check_choice, check_int, check_real
-from ._steps import K_direction, UPDATES, stationarity_K
+from ._steps import UPDATES, K_direction, stationarity_K
 
 __all__ = ["InnerRun", "run_inner", "default_alpha"]
 

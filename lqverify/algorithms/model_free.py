@@ -72,8 +72,8 @@ from ..generators import as_generator
 from ..policy import cost as exact_cost
 from ..policy import evaluate, is_stabilizing, validate_policy
 from ..riccati import GameSolution, solve_inner
-from ._runner import Callback, Recorder, exact_solution, initial_pair, omega_start
 from ..validation import check_bool, check_choice, check_int, check_real, omega_margin
+from ._runner import Callback, Recorder, exact_solution, initial_pair, omega_start
 from .records import RunResult
 
 __all__ = [
@@ -472,7 +472,7 @@ def _estimate_K_batch(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray,
     if estimator == "paper":
         Kp = (K[:, None] + U).reshape(G * n, m1, d)
         X0 = x0.reshape(G * n, d)
-        shape = (G, n)
+        shape: tuple[int, ...] = (G, n)
     else:
         Kp = np.stack([K[:, None] + U, K[:, None] - U], axis=1).reshape(G * 2 * n, m1, d)
         X0 = np.broadcast_to(x0[:, None], (G, 2, n, d)).reshape(G * 2 * n, d)
@@ -1149,6 +1149,7 @@ def model_free_nested(
                           t, K, L)
         active = False
         if project is not None:
+            assert zeta is not None  # set by omega_start with the projection
             pr = project(game, L_tilde, zeta=zeta, kind="gd" if update == "pg" else "ng",
                          Sigma=est.Sigma if update == "npg" else None)
             L_next, active = pr.L, pr.active

@@ -6,9 +6,12 @@ player 2 takes a projected ascent step on ``C~(L) = C(K(L), L)``:
 
 .. math::
 
-    L_{t+1} = P^{GD}_\Omega[L_t + \eta \nabla_L \tilde C(L_t)]                          \quad (pg,\ equ:algorithm\_nested\_L)\\
-    L_{t+1} = P^{NG}_\Omega[L_t + \eta \nabla_L \tilde C(L_t) \Sigma^{-1}]              \quad (npg,\ equ:algorithm\_natural\_nested\_L)\\
-    L_{t+1} = P^{GN}_\Omega[L_t + \eta W_L^{-1} \nabla_L \tilde C(L_t) \Sigma^{-1}]     \quad (gn,\ equ:algorithm\_nested\_precond\_L)
+    L_{t+1} = P^{GD}_\Omega[L_t + \eta \nabla_L \tilde C(L_t)]
+      \quad (pg,\ equ:algorithm\_nested\_L)\\
+    L_{t+1} = P^{NG}_\Omega[L_t + \eta \nabla_L \tilde C(L_t) \Sigma^{-1}]
+      \quad (npg,\ equ:algorithm\_natural\_nested\_L)\\
+    L_{t+1} = P^{GN}_\Omega[L_t + \eta W_L^{-1} \nabla_L \tilde C(L_t) \Sigma^{-1}]
+      \quad (gn,\ equ:algorithm\_nested\_precond\_L)
 
 with ``Sigma = Sigma_{K(L_t),L_t}`` and ``W_L`` of ``eq:define_wll``.  The
 projection (onto ``Omega = {L : Q - L^T Rv L >= zeta I}``) can be switched
@@ -19,18 +22,18 @@ off it is half the update direction.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
-from .._threads import limit_blas_by_size
 from .._diagnostics import records_warnings
+from .._threads import limit_blas_by_size
 from ..errors import AlgorithmError, InnerProblemError, InvalidOptionError, NotStabilizingError
 from ..game import ZeroSumLQGame, require_no_cross_term
 from ..policy import PolicyEvaluation, W_matrix, evaluate
 from ..riccati import GameSolution, solve_inner
-from ._runner import Callback, Recorder, exact_solution, initial_pair, omega_start
 from ..validation import check_choice, check_int, check_real, omega_margin
+from ._runner import Callback, Recorder, exact_solution, initial_pair, omega_start
 from ._steps import (
     UPDATES,
     L_direction,
@@ -43,7 +46,7 @@ from .records import RunResult
 __all__ = ["nested_gradient", "default_eta_nested", "INNER_SOLVERS"]
 
 INNER_SOLVERS = ("exact", "pg", "npg", "gn")
-_PROJECTION_KIND = {"pg": "gd", "npg": "ng", "gn": "gn"}
+_PROJECTION_KIND: dict[str, Literal["gd", "ng", "gn"]] = {"pg": "gd", "npg": "ng", "gn": "gn"}
 #: Backtracking halves eta at most this many times per step.
 MAX_HALVINGS = 30
 #: Sufficient-increase constant of the backtracking (Armijo) test.
@@ -288,7 +291,7 @@ def nested_gradient(
         # to shrink is not re-shrunk from eta0 at every iteration (and never
         # creeps back up to where it oscillates).
         step = last_step if backtracking else eta0
-        for halving in range(MAX_HALVINGS + 1):
+        for _ in range(MAX_HALVINGS + 1):
             L_tilde = L + step * direction
             active = False
             if stop is not None or t == max_iter:
@@ -298,6 +301,7 @@ def nested_gradient(
                 L_next, next_state = L_tilde, None
                 break
             if proj is not None:
+                assert zeta is not None  # set by omega_start with the projection
                 pr = proj(game, L_tilde, zeta=zeta, kind=kind, Sigma=ev.Sigma,
                           W=W if kind == "gn" else None)
                 L_next, active = pr.L, pr.active

@@ -24,14 +24,14 @@ from typing import Any
 
 import numpy as np
 
-from .._threads import limit_blas_by_size
 from .._diagnostics import records_warnings
+from .._threads import limit_blas_by_size
 from ..errors import NotStabilizingError
 from ..game import ZeroSumLQGame, require_no_cross_term
 from ..policy import PolicyEvaluation, evaluate
 from ..riccati import GameSolution
-from ._runner import Callback, Recorder, exact_solution, initial_pair
 from ..validation import check_choice, check_int, check_real, omega_margin
+from ._runner import Callback, Recorder, exact_solution, initial_pair
 from ._steps import UPDATES, directions, stationarity_K, stationarity_L
 from ._stopping import Monitor
 from .inner import default_alpha

@@ -18,10 +18,10 @@ does not find its own module already imported (which makes ``runpy`` warn).
 from .exact import DefinitenessResult, definiteness, is_pd, is_psd
 from .format import (
     CLAIMS,
+    DEFAULT_LIMITS,
     FORMAT_NAME,
     FORMAT_VERSION,
     GAME_KEYS,
-    DEFAULT_LIMITS,
     Certificate,
     CertificateFormatError,
     CertificateLimitError,

@@ -9,12 +9,13 @@ from __future__ import annotations
 import hashlib
 import json
 import numbers
+from collections.abc import Mapping
 from decimal import Decimal
 from fractions import Fraction
-from typing import Any, Mapping
+from typing import Any
 
 from ._errors import CheckerLimits, _describe, _fail
-from ._numbers import _BIG_BITS, _Reject, _exact, _int_text, _is_number_string, encode_number
+from ._numbers import _BIG_BITS, _exact, _int_text, _is_number_string, _Reject, encode_number
 from ._schema import GAME_KEYS, GAME_OPTIONAL_KEYS, TOP_LEVEL_KEYS, _check_keys, _row_width
 from .exact import fmpq, fmpz
 
@@ -139,6 +140,7 @@ class Fragment(str):
     entries have a short common denominator (:mod:`._definite`)."""
 
     __slots__ = ("short",)
+    short: bool
 
 
 def matrix_fragment(pieces: list[str], shape: list[int]) -> Fragment:
@@ -177,7 +179,7 @@ def _sha256(obj: Any) -> str:
     return hashlib.sha256(_render(obj).encode("ascii")).hexdigest()
 
 
-def game_fingerprint(game: Mapping[str, Any]) -> str:
+def game_fingerprint(game: object) -> str:
     """SHA-256 of the canonical JSON of the seven game matrices.
 
     Parameters

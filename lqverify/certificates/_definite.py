@@ -47,9 +47,9 @@ This module imports only the standard library and ``flint``.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from fractions import Fraction
 from operator import mul
-from typing import Sequence
 
 import flint
 
@@ -88,7 +88,7 @@ def common_denominator(M: fmpq_mat) -> fmpz | None:
     return lcm_within_budget({x.q for x in M.entries()})
 
 
-def lcm_within_budget(qs: "set[fmpz] | frozenset[fmpz]") -> fmpz | None:
+def lcm_within_budget(qs: set[fmpz] | frozenset[fmpz]) -> fmpz | None:
     """The least common multiple of the denominators ``qs``, or None when it
     exceeds twice the longest by more than :data:`COMMON_SLACK_BITS` bits
     (see :func:`common_denominator`)."""
@@ -129,7 +129,7 @@ class Grid:
         self.n, self.e, self.vals, self.err2 = n, list(e), vals, err2
 
     @classmethod
-    def from_exact(cls, M: fmpq_mat, e: Sequence[int]) -> "Grid":
+    def from_exact(cls, M: fmpq_mat, e: Sequence[int]) -> Grid:
         """Each entry of ``T M T`` rounded to the nearest point of ``2^-K``."""
         n = M.nrows()
         e = list(e)
@@ -153,7 +153,7 @@ class Grid:
         return cls(n, e, vals)
 
     @classmethod
-    def from_balls(cls, B: "flint.arb_mat") -> "Grid | None":
+    def from_balls(cls, B: flint.arb_mat) -> Grid | None:
         """The grid of an enclosure ``B`` (an ``arb_mat``: every entry of
         the matrix lies in its ball) of a symmetric matrix: midpoints of the
         upper triangle rounded, radii added to ``err2``; ``T`` from the
@@ -162,6 +162,8 @@ class Grid:
         K = GRID_K
         rows = B.tolist()
         e = []
+        man: int | flint.fmpz          # man_exp's fmpz here, Python ints in the loop below
+        exp: int | flint.fmpz
         for i in range(n):
             x = rows[i][i]
             if not x > 0:        # arb comparison: True only when the whole ball is > 0

@@ -13,9 +13,10 @@ local stand-in class.  Standard library only.
 from __future__ import annotations
 
 import sys
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any
 
 __all__ = ["CertificateFormatError", "CertificateLimitError", "CheckerLimits", "DEFAULT_LIMITS"]
 
@@ -24,8 +25,8 @@ def _resolve_base_error() -> type[Exception]:
     """``lqverify.errors.LQVerifyError`` without importing ``lqverify``'s
     ``__init__`` (which imports numpy and scipy) when loaded standalone."""
     try:
-        from ..errors import LQVerifyError  # loaded as lqverify.certificates
-        return LQVerifyError
+        from ..errors import LQVerifyError as package_error  # loaded as lqverify.certificates
+        return package_error
     except ImportError:  # loaded as a top-level standalone package
         pass
     loaded = sys.modules.get("lqverify.errors")
@@ -50,7 +51,10 @@ def _resolve_base_error() -> type[Exception]:
     return LQVerifyError
 
 
-_LQVerifyError = _resolve_base_error()
+if TYPE_CHECKING:  # the class a type checker sees: the package's (the run-time base when loaded as such)
+    from ..errors import LQVerifyError as _LQVerifyError
+else:
+    _LQVerifyError = _resolve_base_error()
 
 
 class CertificateFormatError(_LQVerifyError, ValueError):

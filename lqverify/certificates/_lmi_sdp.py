@@ -14,8 +14,8 @@ import time
 import numpy as np
 
 from ..errors import NotCertifiedError
-from ..validation import Q_L, check_choice
 from ..game import ZeroSumLQGame
+from ..validation import Q_L, check_choice
 
 __all__ = ["value_bound_sdp"]
 

@@ -137,7 +137,8 @@ def _parse_hex(text: str, m: re.Match) -> tuple[fmpq, str]:
     if odd.bit_length() > 53 or e2 < -1074:
         raise _Reject(
             f"hex float {_shown(text)} is not exactly a binary64 value "
-            f"(it has more than 53 significant bits or lies below the subnormal grid; float.fromhex would round it)"
+            "(it has more than 53 significant bits or lies below the subnormal grid; "
+            "float.fromhex would round it)"
         )
     p, q = (odd << e2, 1) if e2 >= 0 else (odd, 1 << -e2)
     if sign:

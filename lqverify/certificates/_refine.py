@@ -34,8 +34,8 @@ This module is the producer's (it uses numpy); the checker never imports it.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from fractions import Fraction
-from typing import Iterable
 
 import flint
 import numpy as np
@@ -322,12 +322,12 @@ def stein_balls(A: fmpq_mat, R: fmpq_mat, *, prec: int, max_steps: int = 80) -> 
         flint.ctx.prec = old
 
 
-def _ball_mid(x: "flint.arb") -> fmpq:
+def _ball_mid(x: flint.arb) -> fmpq:
     m, e = (int(v) for v in x.mid().man_exp())
     return exact.to_fmpq(Fraction(m) * Fraction(2) ** e)
 
 
-def amplification_bits(*matrices: "fmpq_mat | np.ndarray") -> float:
+def amplification_bits(*matrices: fmpq_mat | np.ndarray) -> float:
     """``sum 2 log2 max(1, max|M|)``: the bits by which the products of a
     Riccati residual or an LMI (``A^T P A``, ``B^T P B``) can amplify a
     rounding of ``P``; a witness's rounding grid is made this much finer (a
@@ -351,7 +351,7 @@ def amplification_bits(*matrices: "fmpq_mat | np.ndarray") -> float:
     return out
 
 
-def grid_bits(digits: int, extra: int, *matrices: "fmpq_mat | np.ndarray") -> int:
+def grid_bits(digits: int, extra: int, *matrices: fmpq_mat | np.ndarray) -> int:
     """The rounding grid (bits after the binary point) of a witness refined
     to ``digits``: ``10^-(digits + extra)`` / 256, finer by
     :func:`amplification_bits` of ``matrices``.

@@ -36,8 +36,16 @@ from ..errors import NoStabilizingSolutionError, NotCertifiedError
 from ..game import ZeroSumLQGame
 from ..riccati import best_response_L
 from . import _hinf, exact
-from .producer import (Certified, _certified, _finish, _game_block, _hex, _m_upper,
-                       _stein_primal, stability_witness)
+from .producer import (
+    Certified,
+    _certified,
+    _finish,
+    _game_block,
+    _hex,
+    _m_upper,
+    _stein_primal,
+    stability_witness,
+)
 
 #: Rows of the synthesis LMI: (x, v, x+, Q, Ru) with sizes (d, m2, d, d, m1).
 ROWS = ("x", "v", "x+", "Q", "Ru")
@@ -83,7 +91,8 @@ def lift_cross_term(game: ZeroSumLQGame, certified: Certified, K: np.ndarray | N
     from .checker import verify
     from .format import seal
 
-    cert = {k: (dict(v) if isinstance(v, dict) else v) for k, v in certified.certificate.items()}
+    cert: dict[str, Any] = {k: (dict(v) if isinstance(v, dict) else v)
+                            for k, v in certified.certificate.items()}
     if cert["claim"] == "no-attenuation" and cert["parameters"].get("method") != "conjugate-point":
         raise NotCertifiedError("the Farkas no-attenuation method does not model a cross weight N "
                                 "(the conjugate-point method does)")
@@ -113,6 +122,7 @@ def _exact_reduced(game: ZeroSumLQGame) -> tuple:
                                                    game.Rv))
     if not game.has_cross_term:
         return A, B, C, Q, Ru, Rv, None
+    assert game.N is not None
     N = mp.to_exact(game.N)
     F = Ru.solve(N.transpose())
     return A - B * F, B, C, Q - N * F, Ru, Rv, F
@@ -153,8 +163,8 @@ def certify_attenuation(game: ZeroSumLQGame, K: np.ndarray, gamma: float, *,
     so close to the closed loop's norm that binary64 rounding eats the
     margin; ``refine=False`` (keyword-only) stops after binary64 (where
     the caller has a better fallback, as :func:`certify_attenuation_central`
-    for a binary64 ``K*`` that may itself miss ``gamma``).  The Stein witness ``X`` of ``A - B K`` proves stability, so
-    ``Q`` may be singular.
+    for a binary64 ``K*`` that may itself miss ``gamma``).  The Stein
+    witness ``X`` of ``A - B K`` proves stability, so ``Q`` may be singular.
 
     Raises
     ------
@@ -184,7 +194,7 @@ def certify_attenuation(game: ZeroSumLQGame, K: np.ndarray, gamma: float, *,
     X_stab = _stability_witness(game, K)
     br = _fixed_k_riccati(g_gamma, K, gamma)
     P0, X = br.P, _stein_primal(br.stein)
-    scale = max(np.linalg.norm(P0, 2), 1.0) / np.linalg.norm(X, 2)
+    scale = max(float(np.linalg.norm(P0, 2)), 1.0) / np.linalg.norm(X, 2)
 
     def witness(tau: float) -> np.ndarray:
         return (P0 + tau * scale * X + (P0 + tau * scale * X).T) / 2
@@ -291,7 +301,7 @@ def _refined_storage(A_K: Any, C: Any, Q_K: Any, Rv: Any, P0: Any, digits: int, 
     P_K, F_u, res = mp.refine_dare(A_K, C, Q_K, -Rv, P0, rtol=Fraction(1, 10 ** (digits + 12)),
                                    what=what)
     Xd = mp.to_exact(_stein_primal(SteinSolver(mp.to_float(A_K - C * F_u))))
-    scale = max(mp.max_abs(P_K), 1) / mp.max_abs(Xd)
+    scale = max(mp.max_abs(P_K), exact.fmpq(1)) / mp.max_abs(Xd)
     return P_K, Xd, scale, mp.grid_bits(digits, 14, A_K, C), res
 
 
@@ -306,6 +316,7 @@ def _certify_attenuation_digits(game: ZeroSumLQGame, K: np.ndarray, gamma: float
     Kq = mp.to_exact(K)
     Q_K = Q + Kq.transpose() * Ru * Kq
     if game.has_cross_term:  # the stage cost x'(Q - N K - K'N' + K'Ru K)x, exactly
+        assert game.N is not None
         NK = mp.to_exact(game.N) * Kq
         Q_K = Q_K - NK - NK.transpose()
     P_K, Xd, s_u, fine, res = _refined_storage(
@@ -574,7 +585,7 @@ def _exact_multiplier(game: ZeroSumLQGame, Zf: np.ndarray):
         lam = MMt.solve(r)
     except ZeroDivisionError:
         # dependent constraints: solve the normal equations in least squares
-        raise NotCertifiedError("the dual's constraints are dependent; no exact projection")
+        raise NotCertifiedError("the dual's constraints are dependent; no exact projection") from None
     z = z - M.transpose() * lam
     vals = [[exact.fmpq(0)] * n for _ in range(n)]
     for k, (i, j) in enumerate(idx):

@@ -9,7 +9,8 @@ only.
 from __future__ import annotations
 
 import re
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 from ._errors import _describe, _fail
 
@@ -107,7 +108,7 @@ def _field_specs(claim: str, params: Mapping[str, Any], d: int, m1: int, m2: int
     if claim == "nash":
         deviations = (_parse_choice(params["deviations"], "parameters.deviations", NASH_DEVIATIONS)
                       if "deviations" in params else "all-causal")
-        witness = {"P_lower": sq, "P_upper": sq}
+        witness: dict[str, tuple[Any, ...]] = {"P_lower": sq, "P_upper": sq}
         if deviations == "stabilizing":
             witness["X"] = sq
         return (
@@ -172,7 +173,7 @@ def _row_width(rows: Any, path: str) -> int:
     """The common length of the rows of a non-empty matrix ``rows``; raises
     naming ``path`` when a row is not a list or the rows are ragged.  (The
     one row check of both the parser and the canonical encoding.)"""
-    ncols = None
+    ncols: int | None = None
     for i, row in enumerate(rows):
         if not isinstance(row, (list, tuple)):
             raise _fail(f"{path}[{i}] must be a row (a list of numbers); found {_describe(row)}", path)
@@ -183,4 +184,5 @@ def _row_width(rows: Any, path: str) -> int:
                 f"{path} is not rectangular: row {i} has {len(row)} entries but row 0 has {ncols}",
                 path,
             )
+    assert ncols is not None  # rows is non-empty (both callers check first)
     return ncols

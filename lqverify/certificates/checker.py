@@ -171,6 +171,7 @@ if __name__ == "__main__" and not __package__:
     _spec = _importlib_util.spec_from_file_location(
         _name, _os.path.join(_here, "__init__.py"), submodule_search_locations=[_here]
     )
+    assert _spec is not None and _spec.loader is not None  # a .py file always has a source loader
     _package = _importlib_util.module_from_spec(_spec)
     _sys.modules[_name] = _package
     _spec.loader.exec_module(_package)
@@ -182,13 +183,19 @@ import argparse  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
 import sys  # noqa: E402
+from collections.abc import Mapping, Sequence  # noqa: E402
 from dataclasses import dataclass  # noqa: E402
 from pathlib import Path  # noqa: E402
-from typing import Any, Mapping, Sequence  # noqa: E402
+from typing import Any, cast
 
+from . import _hinf  # noqa: E402
 from .exact import (  # noqa: E402
+    Kind,
+    Lazy,
+    Method,
+    asymmetry,
+    block,
     definiteness,
-    trace_product,
     fmpq,
     fmpq_mat,
     identity,
@@ -196,11 +203,8 @@ from .exact import (  # noqa: E402
     sqrt_upper,
     to_float,
     trace,
-    block,
-    asymmetry,
-    Lazy,
+    trace_product,
 )
-from . import _hinf  # noqa: E402
 from .format import (  # noqa: E402
     DEFAULT_LIMITS,
     Certificate,
@@ -370,7 +374,8 @@ class VerificationReport:
         ]
         width = max((len(c.name) for c in self.checks), default=0)
         for c in self.checks:
-            tag = ("PASS" if c.passed else "FAIL") if not c.informational else ("info" if c.passed else "INFO")
+            tag = (("PASS" if c.passed else "FAIL") if not c.informational
+                   else ("info" if c.passed else "INFO"))
             margin = ""
             if c.margin_float is not None:
                 margin = _margin_text(c)
@@ -433,7 +438,7 @@ def _printable(text: str) -> str:
 class _Checks:
     """Accumulates :class:`Check` objects."""
 
-    def __init__(self, method: str = "auto", max_work: int | None = None) -> None:
+    def __init__(self, method: Method = "auto", max_work: int | None = None) -> None:
         self.items: list[Check] = []
         self.method = method
         self.max_work = max_work
@@ -458,7 +463,7 @@ class _Checks:
         )
         return bool(passed)
 
-    def definite(self, name: str, description: str, M: "fmpq_mat | Lazy", kind: str, *,
+    def definite(self, name: str, description: str, M: "fmpq_mat | Lazy", kind: Kind, *,
                  informational: bool = False) -> bool:
         try:
             result = definiteness(M, kind, method=self.method, max_work=self.max_work, cache=self.cheap)
@@ -497,7 +502,8 @@ class _Checks:
         detail = ""
         if bad is not None:
             i, j = bad
-            detail = f"{label}[{i}][{j}] = {rational_str(M[i, j])} but {label}[{j}][{i}] = {rational_str(M[j, i])}"
+            detail = (f"{label}[{i}][{j}] = {rational_str(M[i, j])} but "
+                      f"{label}[{j}][{i}] = {rational_str(M[j, i])}")
         return self.add(f"{label}_symmetric", f"{label} is exactly symmetric", bad is None, detail=detail)
 
     def not_evaluated(self, name: str, description: str, reason: str) -> bool:
@@ -521,7 +527,7 @@ def _rows(M: fmpq_mat, start: int, stop: int) -> fmpq_mat:
 _GAME6 = ("A", "B", "C", "Q", "Ru", "Rv")
 
 
-def _m_lower(A, B, C, Q, Ru, Rv, P, L):  # type: ignore[no-untyped-def]  (fmpq_mat or arb_mat)
+def _m_lower(A, B, C, Q, Ru, Rv, P, L):  # (fmpq_mat or arb_mat)
     """``[[A_L'P A_L - P + Q_L, A_L'P B], [B'P A_L, Ru + B'P B]]``.
 
     Expanded around ``A`` (``A_L = A - C L``): the two ``d x d x d``
@@ -543,7 +549,7 @@ def _m_lower(A, B, C, Q, Ru, Rv, P, L):  # type: ignore[no-untyped-def]  (fmpq_m
     )
 
 
-def _m_upper(A, B, C, Q, Ru, Rv, P, K):  # type: ignore[no-untyped-def]  (fmpq_mat or arb_mat)
+def _m_upper(A, B, C, Q, Ru, Rv, P, K):  # (fmpq_mat or arb_mat)
     """``[[A_K'P A_K - P + Q + K'Ru K, A_K'P C], [C'P A_K, C'P C - Rv]]``,
     expanded around ``A`` as :func:`_m_lower` (symmetric when ``P``, ``Q``,
     ``Ru`` and ``Rv`` are)."""
@@ -573,19 +579,19 @@ def _upper_lmi(game: Mapping[str, fmpq_mat], P: fmpq_mat, K: fmpq_mat) -> Lazy:
 
 def _q_minus(Q: fmpq_mat, L: fmpq_mat, Rv: fmpq_mat, zeta: fmpq | None = None) -> Lazy:
     """``Q - L'Rv L`` (``- zeta I`` when given), symmetric when ``Q`` and ``Rv`` are."""
-    def formula(Q, L, Rv):  # type: ignore[no-untyped-def]
+    def formula(Q, L, Rv):
         out = Q - _T(L) * Rv * L
         return out if zeta is None else out - zeta * identity(Q.nrows())
     return Lazy(formula, (Q, L, Rv), symmetric=(Q, Rv))
 
 
-def _is_zero(M) -> bool:  # type: ignore[no-untyped-def]
+def _is_zero(M) -> bool:
     """Whether an exact matrix is zero (one comparison in FLINT; an enclosure
     is never taken for zero)."""
     return isinstance(M, fmpq_mat) and M == fmpq_mat(M.nrows(), M.ncols())
 
 
-def _closed_loop(A, B, C, K, L):  # type: ignore[no-untyped-def]
+def _closed_loop(A, B, C, K, L):
     """``A - B K - C L``, skipping the product of a zero gain (the
     ``d x m x d`` products are the cost at large ``d``)."""
     out = A
@@ -598,7 +604,7 @@ def _closed_loop(A, B, C, K, L):  # type: ignore[no-untyped-def]
 
 def _stein(X: fmpq_mat, A: fmpq_mat, B: fmpq_mat, C: fmpq_mat, K: fmpq_mat, L: fmpq_mat) -> Lazy:
     """``X - Acl X Acl'`` with ``Acl = A - B K - C L``, symmetric when ``X`` is."""
-    def formula(X, A, B, C, K, L):  # type: ignore[no-untyped-def]
+    def formula(X, A, B, C, K, L):
         Acl = _closed_loop(A, B, C, K, L)
         return X - Acl * X * _T(Acl)
     return Lazy(formula, (X, A, B, C, K, L), symmetric=(X,))
@@ -667,7 +673,8 @@ def _verify_nash(cert: Certificate, out: _Checks, derived: dict) -> str:
     # every x, so Pu - Pl >= 0 and its trace bounds its spectral norm: the
     # width of the Loewner enclosure Pl <= P* <= Pu.
     _derive(derived, "enclosure_width", trace(Pu - Pl))
-    out.add("eps_nonnegative", "eps = tr(P_upper Sigma0) - tr(P_lower Sigma0) >= 0 (implied by the checks above)",
+    out.add("eps_nonnegative",
+            "eps = tr(P_upper Sigma0) - tr(P_lower Sigma0) >= 0 (implied by the checks above)",
             eps >= 0, eps)
     if "eps_bound" in p:
         bound = p["eps_bound"]
@@ -712,7 +719,7 @@ def _verify_inner_bound(cert: Certificate, out: _Checks, derived: dict) -> str:
                  _stein(X, A, B, C, K, L), "pd")
     out.symmetric("P_hat", P_hat)
 
-    def lyapunov(P_hat, A, B, C, K, L, Q, Ru, Rv):  # type: ignore[no-untyped-def]
+    def lyapunov(P_hat, A, B, C, K, L, Q, Ru, Rv):
         Acl = A - B * K - C * L
         return P_hat - _T(Acl) * P_hat * Acl - (Q + _T(K) * Ru * K - _T(L) * Rv * L)
 
@@ -729,10 +736,12 @@ def _verify_inner_bound(cert: Certificate, out: _Checks, derived: dict) -> str:
     out.symmetric("P_star_lower", P_star_lower)
     out.definite("P_star_lower_lmi", "M_lower(P_star_lower; nash_L) >= 0 (so P_star_lower <= P*)",
                  _lower_lmi(g, P_star_lower, nash_L), "psd")
-    out.definite("P_star_lower_above_P_hat", "P_star_lower - P_hat >= 0", _difference(P_star_lower, P_hat), "psd")
+    out.definite("P_star_lower_above_P_hat", "P_star_lower - P_hat >= 0",
+                 _difference(P_star_lower, P_hat), "psd")
     return (
         "Q - L^T Rv L <= P_L_lower <= P_L* <= P_hat <= P_star_lower <= P* (Loewner order), where P_L* is "
-        "the inner LQR solution for L (equ:Inner_Riccati) and P* the game's value matrix (under Assumption 1)."
+        "the inner LQR solution for L (equ:Inner_Riccati) and P* the game's value matrix (under "
+        "Assumption 1)."
     )
 
 
@@ -744,7 +753,8 @@ def _verify_projection(cert: Certificate, out: _Checks, derived: dict) -> str:
     L_t, zeta, kind = p["L_tilde"], p["zeta"], p["kind"]
     L_hat, Y = w["L_hat"], w["Z_factor"]
     Q, Rv = g["Q"], g["Rv"]
-    ok_inverses = out.definite("game_Rv_pd", "Rv > 0 (Omega = {L : Phi(L) >= 0} by a Schur complement)", Rv, "pd")
+    ok_inverses = out.definite("game_Rv_pd", "Rv > 0 (Omega = {L : Phi(L) >= 0} by a Schur complement)",
+                               Rv, "pd")
     out.add("zeta_positive", "zeta > 0", zeta > 0, zeta)
     S = identity(d)
     M = identity(m2)
@@ -813,7 +823,8 @@ def _verify_nonconvexity(cert: Certificate, out: _Checks, derived: dict) -> str:
     for i, (G, X) in enumerate(((G1, w["X1"]), (G2, w["X2"])), start=1):
         out.symmetric(f"X{i}", X)
         out.definite(f"X{i}_pd", f"X{i} > 0", X, "pd")
-        out.definite(f"stein_X{i}", f"X{i} - A{i} X{i} A{i}^T > 0 (A{i} = {loop} with G = G{i}: G{i} stabilizes)",
+        out.definite(f"stein_X{i}",
+                     f"X{i} - A{i} X{i} A{i}^T > 0 (A{i} = {loop} with G = G{i}: G{i} stabilizes)",
                      stein(X, G), "pd")
     Y, z = w["Y"], w["z"]
     out.symmetric("Y", Y)
@@ -825,7 +836,8 @@ def _verify_nonconvexity(cert: Certificate, out: _Checks, derived: dict) -> str:
     Q, Rv = g["Q"], g["Rv"]
     if form == "L":
         for label, G in (("G1", G1), ("G2", G2), ("Gm", Gm)):
-            out.definite(f"{label}_in_Omega_underline", f"Q - {label}^T Rv {label} > 0", _q_minus(Q, G, Rv), "pd")
+            out.definite(f"{label}_in_Omega_underline", f"Q - {label}^T Rv {label} > 0",
+                         _q_minus(Q, G, Rv), "pd")
         return (
             "G1 and G2 are stabilizing maximizer gains in Omega_underline (for the fixed K) whose midpoint, "
             "also in Omega_underline, is not stabilizing: the set of stabilizing L in Omega_underline is not "
@@ -1149,7 +1161,7 @@ def verify(cert: Any, *, method: str = "auto", limits: CheckerLimits | None = No
     # the JSON tree is not needed by the checks: dropped while parsing (not
     # a caller's mapping), it does not add to the peak memory
     parsed = cert if isinstance(cert, Certificate) else _parse_and_drop(cert, limits=limits)
-    out = _Checks(method, (limits or DEFAULT_LIMITS).max_exact_work)
+    out = _Checks(cast(Method, method), (limits or DEFAULT_LIMITS).max_exact_work)  # checked above
     out.cheap.update(parsed.short_denominators)
     derived: dict[str, Any] = {}
     conclusion = _CLAIM_CHECKERS[parsed.claim](parsed, out, derived)
@@ -1161,7 +1173,8 @@ def verify(cert: Any, *, method: str = "auto", limits: CheckerLimits | None = No
     valid = all(c.passed for c in checks if not c.informational)
     if not valid:
         failed = ", ".join(c.name for c in checks if not c.passed and not c.informational)
-        conclusion = f"NOT CERTIFIED (failed: {failed}). A valid certificate of this claim would show: {conclusion}"
+        conclusion = (f"NOT CERTIFIED (failed: {failed}). A valid certificate of this claim would "
+                      f"show: {conclusion}")
     return VerificationReport(
         valid=valid,
         claim=parsed.claim,

@@ -83,10 +83,11 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 from operator import mul
-from typing import Iterable, Literal, Sequence
+from typing import Literal
 
 import flint
 
@@ -136,7 +137,7 @@ _KIND_TEXT = {
 # ---------------------------------------------------------------- scalars
 
 
-def to_fmpq(x: "fmpq | fmpz | Fraction | int") -> fmpq:
+def to_fmpq(x: fmpq | fmpz | Fraction | int) -> fmpq:
     """Convert an exact rational (``int``, ``Fraction``, ``fmpz``, ``fmpq``)
     to ``fmpq``.
 
@@ -186,7 +187,7 @@ def fmpq_to_fraction(q: fmpq) -> Fraction:
     return Fraction(int(q.p), int(q.q))
 
 
-def rational_str(q: "fmpq | Fraction | int") -> str:
+def rational_str(q: fmpq | Fraction | int) -> str:
     """Reduced ``"p/q"`` string of ``q``, or ``"p"`` when ``q`` is an integer.
 
     Parameters
@@ -209,7 +210,7 @@ def rational_str(q: "fmpq | Fraction | int") -> str:
     return str(q.p) if q.q == 1 else f"{q.p}/{q.q}"
 
 
-def to_float(q: "fmpq | Fraction | int") -> float:
+def to_float(q: fmpq | Fraction | int) -> float:
     """Nearest float to ``q`` (correctly rounded); ``+-inf`` beyond the
     float range.
 
@@ -236,7 +237,7 @@ def to_float(q: "fmpq | Fraction | int") -> float:
         return math.inf if p > 0 else -math.inf
 
 
-def sqrt_upper(q: "fmpq | Fraction | int") -> float:
+def sqrt_upper(q: fmpq | Fraction | int) -> float:
     """The smallest float ``x`` with ``x >= sqrt(q)`` exactly (the square
     root rounded up; so at most one ulp above the correctly rounded root).
 
@@ -289,7 +290,7 @@ def sqrt_upper(q: "fmpq | Fraction | int") -> float:
 # ---------------------------------------------------------------- matrices
 
 
-def matrix(rows: Sequence[Sequence["fmpq | Fraction | int"]], ncols: int | None = None) -> fmpq_mat:
+def matrix(rows: Sequence[Sequence[fmpq | Fraction | int]], ncols: int | None = None) -> fmpq_mat:
     """Build an ``fmpq_mat`` from a list of rows of exact rationals.
 
     Parameters
@@ -320,7 +321,7 @@ def matrix(rows: Sequence[Sequence["fmpq | Fraction | int"]], ncols: int | None 
     return fmpq_mat(r, c, flat)
 
 
-def column(entries: Iterable["fmpq | Fraction | int"]) -> fmpq_mat:
+def column(entries: Iterable[fmpq | Fraction | int]) -> fmpq_mat:
     """An ``n x 1`` column vector.
 
     Parameters
@@ -404,8 +405,8 @@ def block(M11: fmpq_mat, M12: fmpq_mat, M21: fmpq_mat, M22: fmpq_mat) -> fmpq_ma
         raise ValueError("block rows have unequal heights")
     if M11.ncols() != M21.ncols() or M12.ncols() != M22.ncols():
         raise ValueError("block columns have unequal widths")
-    top = [a + b for a, b in zip(M11.tolist(), M12.tolist())]
-    bottom = [a + b for a, b in zip(M21.tolist(), M22.tolist())]
+    top = [a + b for a, b in zip(M11.tolist(), M12.tolist(), strict=True)]
+    bottom = [a + b for a, b in zip(M21.tolist(), M22.tolist(), strict=True)]
     r = M11.nrows() + M21.nrows()
     c = M11.ncols() + M12.ncols()
     # an enclosure (arb_mat) in any block makes the result one (Lazy.ball)
@@ -465,13 +466,13 @@ def trace_product(A: fmpq_mat, B: fmpq_mat) -> fmpq:
         # long distinct denominators: no common denominator over the whole
         # matrix (its length would be their product); entry by entry instead
         total_q = fmpq(0)
-        for a, b in zip(A.entries(), B.transpose().entries()):
+        for a, b in zip(A.entries(), B.transpose().entries(), strict=True):
             if a != 0 and b != 0:
                 total_q += a * b
         return total_q
     NA, dA = A.numer_denom()
     NB, dB = B.transpose().numer_denom()
-    total = sum((a * b for a, b in zip(NA.entries(), NB.entries())), fmpz(0))
+    total = sum((a * b for a, b in zip(NA.entries(), NB.entries(), strict=True)), fmpz(0))
     return fmpq(total, 1) / (dA * dB)
 
 
@@ -560,7 +561,7 @@ class DefinitenessResult:
         return self.holds
 
 
-def _pivot_failure(k: int, p: "fmpz | fmpq", pivot: fmpq, row: list, strict: bool
+def _pivot_failure(k: int, p: fmpz | fmpq, pivot: fmpq, row: list, strict: bool
                    ) -> tuple[bool, fmpq, int, str] | None:
     """The elimination's verdict at pivot ``k`` (``p`` its sign-carrying
     numerator or itself, ``pivot`` the LDL^T pivot, ``row`` its row): a
@@ -851,7 +852,7 @@ def _refute(sc: _Scaled) -> tuple[fmpq, int, str] | None:
     upper = sc.quad_upper(x)
     if not upper < 0:
         return None
-    norm_sq = sum(Fraction(v * v) * (Fraction(4) ** e) for v, e in zip(x, sc.e) if v)
+    norm_sq = sum(Fraction(v * v) * (Fraction(4) ** e) for v, e in zip(x, sc.e, strict=True) if v)
     rayleigh = upper / norm_sq
     return (fmpq(rayleigh.numerator, rayleigh.denominator), row,
             f"y^T M y < 0 for the vector y = T x of the factorization's breakdown at row {row} "
@@ -988,7 +989,7 @@ class Lazy:
             self._exact = self.formula(*self.leaves)
         return self._exact
 
-    def ball(self, prec: int) -> "flint.arb_mat":
+    def ball(self, prec: int) -> flint.arb_mat:
         """An enclosure computed in ball arithmetic.
 
         Parameters
@@ -1054,7 +1055,7 @@ class Lazy:
 _BALL_PREC = 320
 
 
-def _ball_upper(x: "flint.arb") -> fmpq:
+def _ball_upper(x: flint.arb) -> fmpq:
     """The upper end ``mid + rad`` of a ball, exactly."""
     m, e = (int(v) for v in x.mid().man_exp())
     r, f = (int(v) for v in x.rad().mid().man_exp())
@@ -1121,7 +1122,7 @@ def _zero_diagonal_verdict(M: fmpq_mat) -> tuple | None:
     return (True, fmpq_mat(len(keep), len(keep), [rows[i][j] for i in keep for j in keep]), keep)
 
 
-def definiteness(M: "fmpq_mat | Lazy", kind: Kind, *, method: Method = "auto",
+def definiteness(M: fmpq_mat | Lazy, kind: Kind, *, method: Method = "auto",
                  max_work: int | None = None, cache: dict[int, bool] | None = None) -> DefinitenessResult:
     r"""Decide exactly whether a rational matrix is PD, PSD, ND or NSD.
 

@@ -21,21 +21,28 @@ A certificate is one JSON object::
 The claim-specific fields and the checks are documented in
 :mod:`lqverify.certificates.checker`; the shapes are
 
-============  =====================================================  ===========================================
-claim         parameters                                             witness
-============  =====================================================  ===========================================
-stabilizing   ``K (m1,d)``, ``L (m2,d)``                             ``X (d,d)``
-nash          ``K``, ``L``, optional scalar ``eps_bound``            ``P_lower (d,d)``, ``P_upper (d,d)``
-inner-bound   ``L (m2,d)``                                           ``K (m1,d)``, ``X``, ``P_hat``, ``P_L_lower``,
-                                                                     ``nash_L (m2,d)``, ``P_star_lower`` (``d,d``)
-projection    ``L_tilde (m2,d)``, scalar ``zeta``, ``kind`` in       ``L_hat (m2,d)``, ``Z_factor (d+m2, r)``,
-              ``gd|ng|gn``, ``Sigma (d,d)`` iff kind is ``ng|gn``,   ``r >= 0`` (``r = 0``: ``d+m2`` empty rows)
-              ``W (m2,m2)`` iff kind is ``gn``, optional scalar
-              ``eps_sq_bound``
-nonconvexity  ``form`` in ``K|L``, ``fixed``: ``L (m2,d)`` for form   ``G1``, ``G2`` (``(m1,d)`` for form K,
-              K, ``K (m1,d)`` for form L                             ``(m2,d)`` for form L), ``X1``, ``X2``,
-                                                                     ``Y (d,d)``, vector ``z`` (length ``d``)
-============  =====================================================  ===========================================
+================  ==========================================  ==========================================
+claim             parameters                                  witness
+================  ==========================================  ==========================================
+stabilizing       ``K (m1,d)``, ``L (m2,d)``                  ``X (d,d)``
+nash              ``K``, ``L``, optional scalar ``eps_bound``,  ``P_lower (d,d)``, ``P_upper (d,d)``,
+                  optional ``deviations``                     ``X`` iff deviations is ``stabilizing``
+inner-bound       ``L (m2,d)``                                ``K (m1,d)``, ``X``, ``P_hat``,
+                                                              ``P_L_lower``, ``nash_L (m2,d)``,
+                                                              ``P_star_lower`` (``d,d``)
+projection        ``L_tilde (m2,d)``, scalar ``zeta``,        ``L_hat (m2,d)``, ``Z_factor (d+m2, r)``,
+                  ``kind`` in ``gd|ng|gn``, ``Sigma (d,d)``   ``r >= 0`` (``r = 0``: ``d+m2`` empty
+                  iff kind is ``ng|gn``, ``W (m2,m2)`` iff    rows)
+                  kind is ``gn``, optional ``eps_sq_bound``
+nonconvexity      ``form`` in ``K|L``, ``fixed``: ``L (m2,d)``  ``G1``, ``G2`` (``(m1,d)`` for form K,
+                  for form K, ``K (m1,d)`` for form L         ``(m2,d)`` for form L), ``X1``, ``X2``,
+                                                              ``Y (d,d)``, vector ``z`` (length ``d``)
+attenuation       ``K (m1,d)``, scalar ``gamma``              ``P (d,d)``, optional ``X (d,d)``
+no-attenuation    scalar ``gamma``, optional ``method``       ``Z`` (``3d+m2+m1`` square), or for
+                                                              ``conjugate-point`` scalar ``horizon`` and
+                                                              vector ``w`` (length ``m2``)
+norm-lower-bound  ``K (m1,d)``, scalars ``gamma``, ``t``      vectors ``v_re``, ``v_im`` (length ``m2``)
+================  ==========================================  ==========================================
 
 Numbers
 -------
@@ -129,24 +136,26 @@ import dataclasses
 import json
 import os
 import re
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from itertools import compress, repeat
 from operator import eq, ne
-from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Mapping
+from typing import Any
 
 from ._canonical import (
     Fragment,
     _sha256,
-    matrix_fragment,
     canonical_json,
     canonical_value,
     content_fingerprint,
     dumps_certificate,
     game_fingerprint,
+    matrix_fragment,
     seal,
 )
+from ._definite import lcm_within_budget
 from ._errors import (
     DEFAULT_LIMITS,
     CertificateFormatError,
@@ -169,6 +178,7 @@ from ._numbers import (
     to_fraction,
 )
 from ._schema import (
+    _HEX64,
     CLAIMS,
     CROSS_WEIGHT_CLAIMS,
     FORMAT_NAME,
@@ -178,15 +188,12 @@ from ._schema import (
     NONCONVEXITY_FORMS,
     PROJECTION_KINDS,
     TOP_LEVEL_KEYS,
-    _HEX64,
     _check_keys,
     _field_specs,
     _parse_choice,
     _row_width,
 )
-from ._definite import lcm_within_budget
-from .exact import fmpq, fmpq_mat, fmpz
-from .exact import fmpz_mat
+from .exact import fmpq, fmpq_mat, fmpz, fmpz_mat
 
 __all__ = [
     "FORMAT_NAME",
@@ -301,7 +308,7 @@ def _json_int_hook(max_digits: int):
     return parse_int
 
 
-def _parse_json_text(text: str | bytes, origin: str, limits: CheckerLimits) -> Any:
+def _parse_json_text(text: str | bytes | bytearray | memoryview, origin: str, limits: CheckerLimits) -> Any:
     if isinstance(text, (bytes, bytearray, memoryview)):
         if len(text) > limits.max_bytes:
             raise _beyond(f"{origin} has more than max_bytes = {limits.max_bytes} bytes", "max_bytes")
@@ -378,7 +385,7 @@ def _parse_matrix(
     limits: CheckerLimits,
     *,
     allow_empty_columns: bool = False,
-) -> tuple[fmpq_mat, dict]:
+) -> tuple[fmpq_mat, Fragment]:
     if not isinstance(value, (list, tuple)):
         raise _fail(f"{path} must be a matrix (a list of rows); found {_describe(value)}", path)
     if not value:
@@ -475,7 +482,8 @@ def _parse_matrix(
     return out, fragment
 
 
-def _parse_vector(value: Any, path: str, n: int, shape_text: str, limits: CheckerLimits) -> tuple[fmpq_mat, dict]:
+def _parse_vector(value: Any, path: str, n: int, shape_text: str,
+                  limits: CheckerLimits) -> tuple[fmpq_mat, dict]:
     if not isinstance(value, (list, tuple)):
         raise _fail(f"{path} must be a vector (a list of numbers); found {_describe(value)}", path)
     for i, x in enumerate(value):
@@ -543,7 +551,8 @@ def _validate(obj: Any, origin: str, limits: CheckerLimits, *, consume: bool = F
         raise _fail(f"{origin}: missing field{'s' if len(missing) > 1 else ''} {', '.join(missing)}")
     extra = sorted(str(k) for k in obj if k not in TOP_LEVEL_KEYS)
     if extra:
-        raise _fail(f"{origin}: unexpected field{'s' if len(extra) > 1 else ''} {', '.join(_shown(k) for k in extra)}")
+        raise _fail(f"{origin}: unexpected field{'s' if len(extra) > 1 else ''} "
+                    f"{', '.join(_shown(k) for k in extra)}")
     claim = obj["claim"]
     if not isinstance(claim, str) or claim not in CLAIMS:
         raise _fail(
@@ -567,7 +576,8 @@ def _validate(obj: Any, origin: str, limits: CheckerLimits, *, consume: bool = F
     A, canon_A = _parse_matrix(raw_game["A"], "game.A", (None, None), "d x d", limits)
     d = A.nrows()
     if A.ncols() != d:
-        raise _fail(f"Incompatible dimensions of game.A; expected a square matrix but found ({d}, {A.ncols()})", "game.A")
+        raise _fail(f"Incompatible dimensions of game.A; expected a square matrix but found "
+                    f"({d}, {A.ncols()})", "game.A")
     B, canon_B = _parse_matrix(raw_game["B"], "game.B", (d, None), "d x m1", limits)
     C, canon_C = _parse_matrix(raw_game["C"], "game.C", (d, None), "d x m2", limits)
     m1, m2 = B.ncols(), C.ncols()
@@ -576,6 +586,7 @@ def _validate(obj: Any, origin: str, limits: CheckerLimits, *, consume: bool = F
                               ("Rv", (m2, m2), "m2 x m2"), ("Sigma0", (d, d), "d x d")):
         parsed_game[name] = _parse_matrix(raw_game[name], f"game.{name}", shape, text, limits)
         if consume:  # the JSON rows of a parsed matrix are not needed again
+            assert isinstance(raw_game, dict)  # consume: the tree json.loads made here (dicts)
             raw_game[name] = None
     if "N" in raw_game:
         if claim not in CROSS_WEIGHT_CLAIMS:
@@ -584,6 +595,7 @@ def _validate(obj: Any, origin: str, limits: CheckerLimits, *, consume: bool = F
                         f"{claim!r} do not model it", "game.N")
         parsed_game["N"] = _parse_matrix(raw_game["N"], "game.N", (d, m1), "d x m1", limits)
         if consume:
+            assert isinstance(raw_game, dict)
             raw_game["N"] = None
     game = {name: value for name, (value, _) in parsed_game.items()}
 
@@ -616,7 +628,8 @@ def _validate(obj: Any, origin: str, limits: CheckerLimits, *, consume: bool = F
             "game_sha256",
         )
     content_hash = _sha256(
-        {"claim": claim, "game_sha256": game_hash, "parameters": canon["parameters"], "witness": canon["witness"]}
+        {"claim": claim, "game_sha256": game_hash, "parameters": canon["parameters"],
+         "witness": canon["witness"]}
     )
     if content_hash != obj["content_sha256"]:
         raise _fail(

@@ -29,20 +29,21 @@ producer computed is trusted.  The mathematics of each claim is in
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any, Literal
 
 import numpy as np
 
-from .._threads import limit_blas_by_size
 from .. import __version__
 from .._linalg import spectral_radius, symmetrize
+from .._threads import limit_blas_by_size
 from ..errors import InvalidOptionError, NoStabilizingSolutionError, NotCertifiedError
 from ..game import ZeroSumLQGame, require_no_cross_term
 from ..generators import as_generator
 from ..policy import validate_policy
-from ..validation import Q_L, check_choice, check_int, omega_margin, validate_gain
 from ..riccati import GameSolution, SteinSolver, best_response_L, solve_gare, solve_inner
+from ..validation import Q_L, check_choice, check_int, omega_margin, validate_gain
 from . import exact
 from .checker import VerificationReport, verify
 from .format import CROSS_WEIGHT_CLAIMS, FORMAT_NAME, FORMAT_VERSION, seal
@@ -490,7 +491,7 @@ def certify_nash(game: ZeroSumLQGame, K: Any = None, L: Any = None, *,
     if sdp is not None:
         producer["sdp_check"] = sdp
     scale_l = np.linalg.norm(P_lo, 2) / np.linalg.norm(X_l, 2)
-    scale_u = max(np.linalg.norm(P_up, 2), 1.0) / np.linalg.norm(X_u, 2)
+    scale_u = max(float(np.linalg.norm(P_up, 2)), 1.0) / np.linalg.norm(X_u, 2)
 
     def witnesses(tau: float) -> tuple[np.ndarray, np.ndarray]:
         return (symmetrize(P_lo - tau * scale_l * X_l), symmetrize(P_up + tau * scale_u * X_u))
@@ -552,7 +553,6 @@ _NASH_STABILIZING_STATEMENT = (
 def _certify_nash_digits(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray, digits: int, *,
                          refine_saddle: bool, P_star: np.ndarray | None, t0: float) -> Certified:
     """The nash certificate with exact rational witnesses (``digits``)."""
-    import math
     from fractions import Fraction
 
     from . import _refine as mp
@@ -596,7 +596,7 @@ def _certify_nash_digits(game: ZeroSumLQGame, K: np.ndarray, L: np.ndarray, digi
     X_l = mp.to_exact(_stein_primal(SteinSolver(mp.to_float(A_L - B * F_l))))
     X_u = mp.to_exact(_stein_primal(SteinSolver(mp.to_float(A_K - C * F_u))))
     s_l = mp.max_abs(P_L) / mp.max_abs(X_l)
-    s_u = max(mp.max_abs(P_K), 1) / mp.max_abs(X_u)
+    s_u = max(mp.max_abs(P_K), exact.fmpq(1)) / mp.max_abs(X_u)
     fine = mp.grid_bits(digits, 14, game.A, game.B, game.C)
     sigma0 = mp.to_exact(game.Sigma0)
 
@@ -750,7 +750,6 @@ INNER_BOUND_DIGITS = (30, 60)
 def _certify_inner_bound_digits(game: ZeroSumLQGame, L: np.ndarray, sol: GameSolution,
                                 digits: int, *, t0: float, fallback: bool) -> Certified:
     """Lemma 7's certificate with exact rational witnesses."""
-    import math
     from fractions import Fraction
 
     from . import _refine as mp
@@ -873,8 +872,9 @@ def _certify_inner_bound_binary64(game: ZeroSumLQGame, L: np.ndarray, sol: GameS
 
 
 @limit_blas_by_size
-def certify_projection(game: ZeroSumLQGame, L_tilde: Any, *, zeta: float, kind: str = "gd",
-                       Sigma: Any = None, W: Any = None) -> Certified:
+def certify_projection(game: ZeroSumLQGame, L_tilde: Any, *, zeta: float,
+                       kind: Literal["gd", "ng", "gn"] = "gd", Sigma: Any = None,
+                       W: Any = None) -> Certified:
     """Certificate that ``L_hat`` is within ``eps`` of ``P_Omega(L_tilde)``
     in the projection's metric (``equ:def_proj_GD``, ``_NG``, ``_GN``).
 
@@ -1146,7 +1146,8 @@ def search_nonconvexity(game: ZeroSumLQGame, *, form: str = "K", fixed: Any = No
 
 
 def certify_claim(game: ZeroSumLQGame, claim: str, *, K: Any = None, L: Any = None,
-                  L_tilde: Any = None, zeta: float | None = None, kind: str = "gd",
+                  L_tilde: Any = None, zeta: float | None = None,
+                  kind: Literal["gd", "ng", "gn"] = "gd",
                   digits: int | None = None, sdp_check: bool = False, form: str = "K",
                   seed: int = 0, budget: int = 2000) -> Certified:
     """Certify ``claim`` on ``game`` with the defaults of ``lqverify certify``.

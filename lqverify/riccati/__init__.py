@@ -11,7 +11,7 @@
   ``equ:Inner_Riccati``) and ``L(K)``, one result type.
 """
 
-from . import best_response, dare, gare, stein
+from . import best_response, dare, gare, stein  # noqa: F401 - the submodules, as attributes
 from .best_response import *  # noqa: F401,F403
 from .dare import RiccatiSolution, dare_residual, newton_step, solve_dare
 from .gare import *  # noqa: F401,F403

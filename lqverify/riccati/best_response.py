@@ -23,9 +23,9 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .._threads import limit_blas_by_size
 from .. import policy as _policy
 from .._linalg import min_eig, spectral_radius, symmetrize
+from .._threads import limit_blas_by_size
 from ..errors import InnerProblemError, NoStabilizingSolutionError
 from ..game import ZeroSumLQGame, require_no_cross_term
 from ..validation import Q_L, check_choice, check_int, validate_gain
@@ -141,7 +141,7 @@ class BestResponse:
         return 2.0 * _policy._E(self._game, self.K, self.L, self.P) @ self.Sigma
 
     @cached_property
-    def evaluation(self) -> "_policy.PolicyEvaluation":
+    def evaluation(self) -> _policy.PolicyEvaluation:
         """Policy evaluation at ``(K, L)`` from the P and Sigma already
         solved for (no further Stein solve)."""
         return _policy.evaluation_from_solutions(

@@ -289,7 +289,7 @@ def newton_polish(A, B, Q, R, P0, *, max_iter: int, residual: float | None = Non
     P = P0
     res = dare_residual(A, B, Q, R, P) if residual is None else residual
     steps = 0
-    for steps in range(1, max_iter + 1):
+    for steps in range(1, max_iter + 1):  # noqa: B007 - the count is read after the loop
         try:
             P_new = newton_step(A, B, Q, R, P)[0]
         except np.linalg.LinAlgError:

@@ -48,9 +48,9 @@ from typing import Any, Literal
 import numpy as np
 
 from .._diagnostics import records_warnings
-from .._threads import limit_blas_by_size
 from .._linalg import min_eig, symmetrize
 from .._linalg import spectral_radius as _spectral_radius
+from .._threads import limit_blas_by_size
 from ..errors import AssumptionError, NoStabilizingSolutionError
 from ..game import ZeroSumLQGame
 from ..validation import check_choice, check_int, omega_margin
@@ -416,7 +416,7 @@ class GameSolution:
         """Alias of :attr:`riccati_residual`."""
         return self.riccati_residual
 
-    def require_assumption(self, *, ii: bool = False) -> "GameSolution":
+    def require_assumption(self, *, ii: bool = False) -> GameSolution:
         """Return ``self`` if Assumption 1 (i) (and (ii) if asked) holds.
 
         Parameters
@@ -507,6 +507,7 @@ def solve_gare(game: ZeroSumLQGame, *, method: Literal["auto", "sda", "qz"] = "a
     check_int("max_newton", max_newton)
     check_choice("method", method, METHODS)
     reduced = game.without_cross_term()
+    modes: np.ndarray | list[complex]  # a list: none looked for (below)
     modes = reduced.undetectable_modes()
     if modes.size:
         pair = ("(Q - N Ru^-1 N^T, A - B Ru^-1 N^T), the pair of the game without its cross "
