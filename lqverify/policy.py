@@ -41,7 +41,7 @@ from ._linalg import relative_residual, spectral_radius, symmetrize
 from ._threads import limit_blas_by_size
 from .errors import InvalidOptionError, NotStabilizingError
 from .game import ZeroSumLQGame, require_no_cross_term
-from .riccati.stein import SmithSolver, SteinSolver
+from .stein import SmithSolver, SteinSolver
 from .validation import validate_gain
 
 __all__ = [
@@ -172,7 +172,7 @@ _BOUNDARY = 1e-8
 
 
 #: Relative residual of ``P`` or ``Sigma`` above which :func:`evaluate` also
-#: tries the Smith iteration (:class:`~lqverify.riccati.stein.SmithSolver`).
+#: tries the Smith iteration (:class:`~lqverify.stein.SmithSolver`).
 FALLBACK_RESIDUAL = 1e-10
 
 

@@ -12,7 +12,7 @@ and the gradients ``2 E Sigma``, ``2 F Sigma``.  (``test_lemma03_policy_grad``
 checks the lemma against finite differences; here the evaluation's parts
 against their definitions.)  Checked:
 
-* :class:`lqverify.riccati.stein.SteinSolver` solves ``X = F X F^T + W``
+* :class:`lqverify.stein.SteinSolver` solves ``X = F X F^T + W``
   and ``X = F^T X F + W`` (residual at rounding, and scipy's
   ``solve_discrete_lyapunov``) by both of its methods (Kronecker for
   ``n <= KRONECKER_MAX``, the Cayley-Schur form above), with the
@@ -40,8 +40,8 @@ from hypothesis import strategies as st
 from lqverify import ZeroSumLQGame
 from lqverify.errors import NotStabilizingError
 from lqverify.policy import _stable_solver, evaluate, evaluation_from_solutions
-from lqverify.riccati import stein as stein_mod
-from lqverify.riccati.stein import KRONECKER_MAX, STEIN_REFINE, SteinSolver
+from lqverify import stein as stein_mod
+from lqverify.stein import KRONECKER_MAX, STEIN_REFINE, SteinSolver
 from lqverify.strategies import grid_arrays, spd_matrices
 
 from ._record import record

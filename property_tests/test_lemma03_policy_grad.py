@@ -220,7 +220,7 @@ def test_lemma3_formulas_at_user_scale_on_the_schur_route(args, beyond):
     from scipy.linalg import solve_discrete_lyapunov
 
     from lqverify.errors import NotStabilizingError
-    from lqverify.riccati.stein import KRONECKER_MAX, SteinSolver
+    from lqverify.stein import KRONECKER_MAX, SteinSolver
 
     seed, d, m1, m2 = args
     game, _ = random_game(seed, d=d, m1=m1, m2=m2)

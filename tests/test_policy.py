@@ -184,7 +184,7 @@ def test_evaluate_where_the_stein_route_fails(d, seed):
     1e-4 to 0.9, checked below); evaluate() returns P and Sigma whose
     residuals, recomputed here from their definitions, are at rounding."""
     from lqverify import ZeroSumLQGame
-    from lqverify.riccati.stein import SteinSolver
+    from lqverify.stein import SteinSolver
 
     A = _near_minus_one_loop(d, seed)
     assert max(abs(np.linalg.eigvals(A))) < 1

@@ -12,7 +12,7 @@ import pytest
 from lqverify.errors import NoStabilizingSolutionError
 from lqverify.riccati import dare
 from lqverify.riccati.dare import dare_residual, newton_polish, solve_dare
-from lqverify.riccati.stein import SteinSolver
+from lqverify.stein import SteinSolver
 
 # The docstring example of solve_dare.
 A2 = np.array([[1.0, 1.0], [0.0, 1.0]])

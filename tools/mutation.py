@@ -81,14 +81,14 @@ EQUIVALENT: dict[str, str] = {
     "lqverify.game.xǁZeroSumLQGameǁfrom_statespace__mutmut_70": _ASFLOAT,
     "lqverify.certificates.checker.xǁ_Checksǁnot_evaluated__mutmut_3":
         "_Checks.add stores bool(passed), and bool(None) is False",
-    **{f"lqverify.riccati.stein.x__quasi_triangular_eigenvalues__mutmut_{i}":
+    **{f"lqverify.stein.x__quasi_triangular_eigenvalues__mutmut_{i}":
        "LAPACK's real Schur form is standardized (dgees): a 2x2 block has equal diagonal "
        "entries, so a == dd and any change of the (a - dd) term is multiplied by 0"
        for i in (28, 29, 31, 32)},
     **{f"lqverify.projections.x__project_sdp__mutmut_{i}":
        "_certify recomputes the margin when it is not given: the same number"
        for i in (82, 86)},
-    "lqverify.riccati.stein.xǁSteinSolverǁ_cayley__mutmut_4":
+    "lqverify.stein.xǁSteinSolverǁ_cayley__mutmut_4":
         "LAPACK getrs' trans = 2 is the conjugate transpose, the transpose (trans = 1) for real "
         "matrices",
     "lqverify.projections.x__ball_jacobian__mutmut_18":
@@ -174,13 +174,13 @@ EQUIVALENT: dict[str, str] = {
     "lqverify.certificates.exact.x__lambda_min_estimate__mutmut_8":
         "the initial lam is returned only after zero steps, and its one caller uses the default "
         "8 (each step assigns lam or returns 0.0)",
-    "lqverify.riccati.stein.xǁSteinSolverǁ_solve__mutmut_19":
+    "lqverify.stein.xǁSteinSolverǁ_solve__mutmut_19":
         "numpy's reshape takes any negative size as the one to infer: W.reshape(-2) is "
         "W.reshape(-1)",
-    "lqverify.riccati.stein.xǁSteinSolverǁ_solve__mutmut_22":
+    "lqverify.stein.xǁSteinSolverǁ_solve__mutmut_22":
         "LAPACK getrs' trans = 2 is the conjugate transpose, the transpose (trans = 1) for real "
         "matrices",
-    "lqverify.riccati.stein.xǁSteinSolverǁ__init____mutmut_52": "scipy.linalg.schur's default output is 'real', the one named",
+    "lqverify.stein.xǁSteinSolverǁ__init____mutmut_52": "scipy.linalg.schur's default output is 'real', the one named",
     "lqverify.riccati.dare.x__sda_steps__mutmut_2": "A is square (the state matrix): shape[0] == shape[1]",
     **{f"lqverify.projections.x__spd_inverse__mutmut_{i}":
        "a shortcut not taken gives the same numbers: LAPACK's inverse of I is I exactly, of a "
@@ -217,13 +217,13 @@ EQUIVALENT: dict[str, str] = {
         "eigvalsh returns ascending eigenvalues, so max(-eig[0], eig[-1]) >= 0 and the trailing "
         "0.0 (kept only when first maximal) never changes the maximum, -0.0 included, for the "
         "finite matrices every caller passes",
-    "lqverify.riccati.stein.xǁSteinSolverǁ__init____mutmut_50":
+    "lqverify.stein.xǁSteinSolverǁ__init____mutmut_50":
         "scipy.linalg.schur only tests `if check_finite:`, and None and False are both falsy",
-    "lqverify.riccati.stein.xǁSteinSolverǁ_solve__mutmut_4":
+    "lqverify.stein.xǁSteinSolverǁ_solve__mutmut_4":
         "the only caller, _refined, passes the result through symmetrize, where (1, 0) + (0, 1) "
         "broadcasts to the (0, 0) zeros of the original; at n = 0 no refinement runs "
         "(relative_residual of empty terms is 0)",
-    "lqverify.riccati.stein.xǁSteinSolverǁ_solve__mutmut_5":
+    "lqverify.stein.xǁSteinSolverǁ_solve__mutmut_5":
         "the only caller, _refined, passes the result through symmetrize, where (0, 1) + (1, 0) "
         "broadcasts to the (0, 0) zeros of the original; at n = 0 no refinement runs "
         "(relative_residual of empty terms is 0)",
@@ -550,22 +550,22 @@ ACCEPTED: dict[str, str] = {
     "lqverify.riccati.dare.x_solve_dare__mutmut_1":
         "the default cap of 50 Newton steps is never reached: the polish converges quadratically "
         "from the doubling's or QZ's answer",
-    "lqverify.riccati.stein.xǁSteinSolverǁ__init____mutmut_7":
+    "lqverify.stein.xǁSteinSolverǁ__init____mutmut_7":
         "n read from F's columns: the same for the square F every caller passes (a closed-loop "
         "matrix); SteinSolver does not validate F's shape itself",
-    "lqverify.riccati.stein.xǁSteinSolverǁ_refined__mutmut_25":
+    "lqverify.stein.xǁSteinSolverǁ_refined__mutmut_25":
         "needs a Stein residual between the scales with and without ||W|| around STEIN_REFINE, "
         "not constructed",
-    "lqverify.riccati.stein.xǁSteinSolverǁ_refined__mutmut_27":
+    "lqverify.stein.xǁSteinSolverǁ_refined__mutmut_27":
         _TIE + " (a residual of exactly STEIN_REFINE)",
     "lqverify.projections.xǁ_DualNewtonǁnatural__mutmut_68":
         "the re-weighted stopping test runs only in a first step whose weight c0 is below half of"
         " ||Gamma||_2, and a first step is never at rounding level on the drawn problems: its "
         "test is false either way",
-    "lqverify.riccati.stein.xǁSteinSolverǁ_cayley__mutmut_44":
+    "lqverify.stein.xǁSteinSolverǁ_cayley__mutmut_44":
         "trsyl's scale is its overflow guard, 1.0 unless the solution would overflow; no "
         "test makes the Stein solution overflow",
-    "lqverify.riccati.stein.xǁSteinSolverǁ_cayley__mutmut_37":
+    "lqverify.stein.xǁSteinSolverǁ_cayley__mutmut_37":
         "the branch is the LAPACK argument-error guard (`# pragma: no cover`): info < 0 cannot "
         "occur with these shapes, and Y is finite for the validated, finite inputs",
 }

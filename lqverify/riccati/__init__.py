@@ -1,8 +1,6 @@
-"""Every Riccati and Stein equation of the game, in one package.
+"""Every Riccati equation of the game, in one package (the Stein equations
+they and policy evaluation solve are :mod:`lqverify.stein`).
 
-* :mod:`~lqverify.riccati.stein`: Stein (discrete Lyapunov) equations,
-  one factorization per matrix for both ``X = F X F^T + W`` and
-  ``X = F^T X F + W``.
 * :mod:`~lqverify.riccati.dare`: the DARE with a possibly indefinite
   ``R`` (doubling, QZ fallback, the shared Newton step).
 * :mod:`~lqverify.riccati.gare`: the game's GARE ``equ:P_GARE``, ``P*``,
@@ -11,11 +9,11 @@
   ``equ:Inner_Riccati``) and ``L(K)``, one result type.
 """
 
-from . import best_response, dare, gare, stein  # noqa: F401 - the submodules, as attributes
+from ..stein import SteinSolver, solve_stein
+from . import best_response, dare, gare  # noqa: F401 - the submodules, as attributes
 from .best_response import *  # noqa: F401,F403
 from .dare import RiccatiSolution, dare_residual, newton_step, solve_dare
 from .gare import *  # noqa: F401,F403
-from .stein import SteinSolver, solve_stein
 
 __all__ = [
     "SteinSolver",

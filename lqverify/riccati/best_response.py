@@ -28,9 +28,9 @@ from .._linalg import min_eig, spectral_radius, symmetrize
 from .._threads import limit_blas_by_size
 from ..errors import InnerProblemError, NoStabilizingSolutionError
 from ..game import ZeroSumLQGame, require_no_cross_term
+from ..stein import SteinSolver
 from ..validation import Q_L, check_choice, check_int, validate_gain
 from .dare import METHODS, NON_SOLUTION_RESIDUAL, dare_gains, dare_residual, newton_polish, solve_dare
-from .stein import SteinSolver
 
 __all__ = [
     "BestResponse",

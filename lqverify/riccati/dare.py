@@ -51,7 +51,7 @@ import numpy as np
 
 from .._linalg import relative_residual, spectral_radius, symmetrize
 from ..errors import InvalidOptionError, NoStabilizingSolutionError
-from .stein import SteinSolver
+from ..stein import SteinSolver
 
 __all__ = [
     "RiccatiSolution",

@@ -46,7 +46,7 @@ import functools
 
 import numpy as np
 
-from .._linalg import relative_residual, symmetrize
+from ._linalg import relative_residual, symmetrize
 
 __all__ = ["SteinSolver", "SmithSolver", "solve_stein", "KRONECKER_MAX", "STEIN_REFINE",
            "SMITH_MAX_DOUBLINGS"]
