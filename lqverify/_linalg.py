@@ -10,7 +10,6 @@ import numpy as np
 
 __all__ = [
     "symmetrize",
-    "is_symmetric",
     "min_eig",
     "spectral_radius",
     "relative_residual",
@@ -40,24 +39,6 @@ def symmetry_defect(M: np.ndarray) -> tuple[float, float]:
     """Return ``(||M - M^T||_1, allowed)`` for the relative symmetry test."""
     scale = float(np.linalg.norm(M, 1))
     return float(np.linalg.norm(M - M.T, 1)), SYMMETRY_ULPS * float(np.spacing(scale))
-
-
-def is_symmetric(M: np.ndarray) -> bool:
-    """Relative symmetry test: ``||M - M^T||_1 <= 100 * spacing(||M||_1)``.
-
-    Parameters
-    ----------
-    M : ndarray, shape (n, n)
-        A square matrix.
-
-    Returns
-    -------
-    bool
-        Whether the defect ``||M - M^T||_1`` is within
-        :data:`SYMMETRY_ULPS` spacings of ``||M||_1``.
-    """
-    defect, allowed = symmetry_defect(M)
-    return defect <= allowed
 
 
 def min_eig(M: np.ndarray) -> float:

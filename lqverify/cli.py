@@ -193,11 +193,6 @@ def _compact_json(obj: Any, indent: int = 1, _level: int = 0) -> str:
     return json.dumps(obj)
 
 
-def _refuse_overwrite(path: str | None, force: bool, flag: str) -> None:
-    if path is not None and Path(path).exists() and not force:
-        raise UsageError(f"{flag}: refusing to overwrite {path!r} (use --force)")
-
-
 #: What ``--plot`` can write (matplotlib's Agg, PDF, SVG and PS backends).
 PLOT_SUFFIXES = (".png", ".pdf", ".svg", ".svgz", ".eps", ".ps", ".jpg", ".jpeg", ".tif",
                  ".tiff", ".webp")

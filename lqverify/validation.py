@@ -202,7 +202,8 @@ def check_spd(name: str, M: np.ndarray, *, psd: bool = False,
     ------
     InvalidOptionError
         (or ``error``) ``M`` is not symmetric to the relative tolerance of
-        :func:`lqverify._linalg.is_symmetric`, or not positive (semi)definite;
+        :func:`lqverify._linalg.symmetry_defect` (``SYMMETRY_ULPS`` spacings of
+        ``||M||_1``), or not positive (semi)definite;
         the message gives the defect or the smallest eigenvalue.
     """
     defect, allowed = symmetry_defect(M)
