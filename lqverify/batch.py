@@ -68,6 +68,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .certificates._schema import GAME_CLAIMS
 from .errors import InvalidOptionError, LQVerifyError
 
 __all__ = [
@@ -90,7 +91,7 @@ FINAL_OUTCOMES = ("ok", "fails", "invalid")
 EXIT_CODES = {"ok": 0, "fails": 1, "invalid": 2, "error": 3, "timeout": 124}
 #: The claims a batch certifies (``all``: the four that are about the game;
 #: ``nonconvexity`` searches each game for a witness).
-BATCH_CLAIMS = ("stabilizing", "nash", "inner-bound", "projection", "nonconvexity")
+BATCH_CLAIMS = GAME_CLAIMS
 SWEEP_KEYS = ("A", "B", "C", "Q", "Ru", "Rv", "Sigma0")
 #: Relative cost of a claim's task (measured at d = 30: inner-bound 1.6 s,
 #: nash 0.23 s, projection and stabilizing 0.1 s), for the order of submission.

@@ -25,6 +25,7 @@ from typing import Any, NoReturn
 import numpy as np
 
 from . import __version__
+from .certificates._schema import GAME_CLAIMS
 from .errors import LQVerifyError, NotCertifiedError
 from .game import BUILTIN_GAMES, ZeroSumLQGame, builtin_game, load_game, save_game
 from .riccati import GameSolution, solve_gare
@@ -792,8 +793,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("certify", help="produce a certificate checked in exact arithmetic")
     p.add_argument("game", metavar="GAME", help="a game JSON file or a built-in name")
     p.add_argument("--claim", required=True,
-                   choices=("stabilizing", "nash", "inner-bound", "projection", "nonconvexity",
-                            "attenuation", "all"),
+                   choices=(*GAME_CLAIMS, "attenuation", "all"),
                    help="what to certify (docs/certificates.md); all: each claim to -o DIR/CLAIM.json")
     p.add_argument("-o", "--output", required=True, metavar="CERT.json",
                    help="output file (a directory for --claim all)")
@@ -838,8 +838,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True, metavar="OUTDIR",
                    help="outputs, rows/, results.csv, results.json, summary.md (created if "
                         "missing; a rerun resumes, skipping inputs already done)")
-    p.add_argument("--claim", choices=("stabilizing", "nash", "inner-bound", "projection",
-                                       "nonconvexity", "all"),
+    p.add_argument("--claim", choices=(*GAME_CLAIMS, "all"),
                    help="certify: the claim (all: the first four; nonconvexity searches each "
                         "game for a witness)")
     p.add_argument("--sweep", metavar="KEY=LO:HI:N",

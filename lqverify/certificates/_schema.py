@@ -18,6 +18,8 @@ __all__ = [
     "FORMAT_NAME",
     "FORMAT_VERSION",
     "CLAIMS",
+    "GAME_CLAIMS",
+    "HINF_CLAIMS",
     "GAME_KEYS",
     "GAME_OPTIONAL_KEYS",
     "CROSS_WEIGHT_CLAIMS",
@@ -30,15 +32,21 @@ __all__ = [
 
 FORMAT_NAME = "lqverify-certificate"
 FORMAT_VERSION = 1
-CLAIMS = ("stabilizing", "nash", "inner-bound", "projection", "nonconvexity", "attenuation",
-          "no-attenuation", "norm-lower-bound")
+#: The one registry of claims: the checker reads every one; the claims about
+#: the paper's game (:data:`GAME_CLAIMS`) are what ``certify_claim``, ``lqverify
+#: certify`` and ``lqverify batch certify`` make; the H-infinity ones
+#: (:data:`HINF_CLAIMS`) come from ``gamma``, ``hinfnorm`` and ``certify --claim
+#: attenuation``.
+GAME_CLAIMS = ("stabilizing", "nash", "inner-bound", "projection", "nonconvexity")
+HINF_CLAIMS = ("attenuation", "no-attenuation", "norm-lower-bound")
+CLAIMS = GAME_CLAIMS + HINF_CLAIMS
 GAME_KEYS = ("A", "B", "C", "Q", "Ru", "Rv", "Sigma0")
 #: A cross weight ``N`` (d x m1): stage cost ``x'Qx + 2x'Nu + u'Ru u - v'Rv v``.
 #: Fingerprinted only when present, so files without it keep their hashes.
 GAME_OPTIONAL_KEYS = ("N",)
 #: The claims whose checks model a cross weight (the H-infinity ones; the
 #: no-attenuation claim by its conjugate-point method only).
-CROSS_WEIGHT_CLAIMS = ("attenuation", "no-attenuation", "norm-lower-bound")
+CROSS_WEIGHT_CLAIMS = HINF_CLAIMS
 TOP_LEVEL_KEYS = (
     "format",
     "version",

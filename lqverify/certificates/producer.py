@@ -46,7 +46,7 @@ from ..riccati import GameSolution, SteinSolver, best_response_L, solve_gare, so
 from ..validation import Q_L, check_choice, check_int, omega_margin, validate_gain
 from . import exact
 from .checker import VerificationReport, verify
-from .format import CROSS_WEIGHT_CLAIMS, FORMAT_NAME, FORMAT_VERSION, seal
+from .format import CROSS_WEIGHT_CLAIMS, FORMAT_NAME, FORMAT_VERSION, GAME_CLAIMS, seal
 
 __all__ = [
     "CLAIMS",
@@ -63,7 +63,8 @@ __all__ = [
     "CANONICAL_G2",
 ]
 
-CLAIMS = ("stabilizing", "nash", "inner-bound", "projection", "nonconvexity")
+#: The claims :func:`certify_claim` makes (the registry's ``GAME_CLAIMS``).
+CLAIMS = GAME_CLAIMS
 
 #: Candidate back-off margins, relative to the scale of the witness, three
 #: per decade: the smallest whose float slack clears :func:`_slack_target`
