@@ -2,7 +2,7 @@
 project's own generators do not draw (issue 27, must-show 1): the table of
 docs/algorithms.md between the ``algorithms:defaults`` markers.
 
-The games are :func:`lqverify.generators.assumption_game` of the six
+The games are :func:`lqverify.engineer_games.assumption_game` of the six
 engineer families (badly scaled, low-rank ``Q`` with a ridge, marginal ``A``,
 tiny ``C``, near the least ``gamma`` of Assumption 1, ``m > d``), each run in
 its own process with a wall-clock cap (a run past it is a "timeout", counted
@@ -61,7 +61,7 @@ def _one(game, sol, method: str, update: str, queue) -> None:
 
 def run_all(per_family: int, timeout: float, workers: int, only: str | None = None) -> list[dict]:
     from lqverify import solve_gare
-    from lqverify.generators import ENGINEER_FAMILIES, assumption_game
+    from lqverify.engineer_games import ENGINEER_FAMILIES, assumption_game
 
     games = {}
     for f in ENGINEER_FAMILIES:
@@ -107,7 +107,7 @@ def table(rows: list[dict], timeout: float) -> str:
     games = sorted({(r["family"], r["seed"]) for r in rows})
     families = sorted({f for f, _ in games})
     lines = [f"{len(games)} games ({len(families)} families: {', '.join(families)}; d = 4, "
-             "`lqverify.generators.assumption_game`), every method with default options, one "
+             "`lqverify.engineer_games.assumption_game`), every method with default options, one "
              f"process per run capped at {timeout:g} s. Converged: `L` within {NE_RTOL:g} of "
              "`solve_gare`'s (relative).", "",
              "| run | converged to the NE | flagged converged away from it | stopped (status: "

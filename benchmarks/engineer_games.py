@@ -1,4 +1,4 @@
-"""Write engineer games (:func:`lqverify.generators.engineer_game`) as game
+"""Write engineer games (:func:`lqverify.engineer_games.engineer_game`) as game
 files, as inputs for ``lqverify batch``.
 
 ``COUNT`` games of each family, seeds ``SEED0 .. SEED0 + COUNT - 1``, named
@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 from lqverify.game import game_to_dict, save_game
-from lqverify.generators import ENGINEER_FAMILIES, engineer_game
+from lqverify.engineer_games import ENGINEER_FAMILIES, engineer_game
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -9,7 +9,7 @@ import pytest
 
 from lqverify import batch as B
 from lqverify import cli, paper_case, save_game
-from lqverify.generators import engineer_game
+from lqverify.engineer_games import engineer_game
 from lqverify.robust import has_value
 
 FAMILIES = ("tiny-c", "marginal", "wide-input")

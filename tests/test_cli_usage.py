@@ -362,7 +362,7 @@ _UNSTABILIZABLE = '{"A": [[1.5]], "B": [[0]], "C": [[0]], "Q": 1, "Ru": 1, "Rv":
 
 def _near_boundary_game(tmp):
     from lqverify import save_game
-    from lqverify.generators import engineer_game
+    from lqverify.engineer_games import engineer_game
 
     # its GARE is solved (residual 4e-16) while Newton from the LQR start
     # does not reach a solution: the cross-check is inconclusive

@@ -30,7 +30,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-#: Generated games: seed, family (lqverify.generators.assumption_game; the
+#: Generated games: seed, family (lqverify.engineer_games.assumption_game; the
 #: last two from random_game).
 GAMES = [(0, "marginal"), (1, "badly-scaled"), (2, "low-rank-q"), (3, "tiny-c"),
          (4, "near-boundary"), (5, "wide-input"), (6, "marginal"), (7, "badly-scaled")]
@@ -42,7 +42,8 @@ _TIMING = re.compile(r'("?(?:seconds|elapsed|time|wall)[a-z_]*"?\s*[:=]\s*)[0-9.
 
 def _games(root: Path) -> list[Path]:
     from lqverify import paper_case, save_game
-    from lqverify.generators import assumption_game, random_game
+    from lqverify.engineer_games import assumption_game
+    from lqverify.generators import random_game
 
     root.mkdir(parents=True, exist_ok=True)
     paths = [save_game(paper_case(1), root / "case1.json", overwrite=True)]

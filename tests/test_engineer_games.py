@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from lqverify import InvalidOptionError, NoStabilizingSolutionError
-from lqverify import generators as G
-from lqverify.generators import ENGINEER_FAMILIES, engineer_game
+from lqverify import engineer_games as G
+from lqverify.engineer_games import ENGINEER_FAMILIES, engineer_game
 from lqverify.robust import has_value, stabilizable_modes
 
 SEEDS = range(6)
