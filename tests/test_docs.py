@@ -9,13 +9,14 @@ import pytest
 from hypothesis import Phase, settings
 
 import lqverify
-from lqverify import algorithms, game, generators, gradcheck, plots, policy, projections, reproduce, riccati
+from lqverify import (algorithms, engineer_games, game, generators, gradcheck, plots, policy,
+                      projections, reproduce, riccati)
 from lqverify.algorithms import inner, nested, simultaneous
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-PUBLIC_MODULES = [game, policy, riccati, generators, gradcheck, projections, algorithms,
+PUBLIC_MODULES = [game, policy, riccati, generators, engineer_games, gradcheck, projections, algorithms,
                   inner, nested, simultaneous, plots, reproduce]
 
 
