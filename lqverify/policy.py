@@ -19,15 +19,19 @@ loop is ``A_cl = A - B K - C L``.  For a *stabilizing* pair
       \nabla_K C = 2 E_{K,L} \Sigma_{K,L},\quad
       \nabla_L C = 2 F_{K,L} \Sigma_{K,L},
 
-* ``W_L`` of ``eq:define_wll`` from a given ``P``.
+* ``W_L`` of ``eq:define_wll`` from a given ``P``;
+
+all of them (but ``W_L``) in one call, :func:`evaluate`, which returns a
+:class:`PolicyEvaluation` (one factorization of ``A_cl`` serves both
+Lyapunov equations); :func:`cost` alone when only the number is needed.
 
 A pair that is not stabilizing raises :class:`NotStabilizingError`
 (:func:`cost` can return ``+inf`` instead), never a meaningless number.
 Every public function validates ``(K, L)`` through :func:`validate_policy`.
 Those that involve the cost refuse a game with a cross weight ``N``
 (:func:`lqverify.game.require_no_cross_term`) rather than ignore it; the
-closed loop, :func:`is_stabilizing` and :func:`Sigma_KL` do not involve
-``N`` and accept such a game.
+closed loop and :func:`is_stabilizing` do not involve ``N`` and accept such
+a game.
 """
 
 from __future__ import annotations
@@ -51,13 +55,7 @@ __all__ = [
     "is_stabilizing",
     "PolicyEvaluation",
     "evaluate",
-    "P_KL",
-    "Sigma_KL",
     "cost",
-    "E_KL",
-    "F_KL",
-    "grad_K",
-    "grad_L",
     "W_matrix",
     "evaluation_from_solutions",
 ]
@@ -355,68 +353,6 @@ def evaluate(game: ZeroSumLQGame, K: Any, L: Any) -> PolicyEvaluation:
     )
 
 
-def P_KL(game: ZeroSumLQGame, K: Any, L: Any) -> np.ndarray:
-    """``P_{K,L}`` from the Lyapunov equation ``equ:P_KL_Sol``, shape (d, d).
-
-    Parameters
-    ----------
-    game : ZeroSumLQGame
-        The game.
-    K : array_like, shape (m1, d)
-        Player 1's gain (``u = -K x``).
-    L : array_like, shape (m2, d)
-        Player 2's gain (``v = -L x``).
-
-    Returns
-    -------
-    ndarray, shape (d, d)
-        ``P_{K,L}``.
-
-    Raises
-    ------
-    InvalidGameError
-        The game has a cross weight ``N``
-        (:func:`~lqverify.game.require_no_cross_term`).
-    InvalidPolicyError
-        ``K`` or ``L`` has the wrong shape or a non-finite entry.
-    NotStabilizingError
-        ``rho(A - B K - C L) >= 1``.
-    """
-    require_no_cross_term(game, "P_KL()")
-    K, L = validate_policy(game, K, L)
-    A_cl = game.A - game.B @ K - game.C @ L
-    return _stable_solver(A_cl)[0].solve_transposed(_Q_KL(game, K, L))
-
-
-def Sigma_KL(game: ZeroSumLQGame, K: Any, L: Any) -> np.ndarray:
-    """``Sigma_{K,L} = sum_t A_cl^t Sigma0 (A_cl^t)^T``, shape (d, d).
-
-    Parameters
-    ----------
-    game : ZeroSumLQGame
-        The game.
-    K : array_like, shape (m1, d)
-        Player 1's gain (``u = -K x``).
-    L : array_like, shape (m2, d)
-        Player 2's gain (``v = -L x``).
-
-    Returns
-    -------
-    ndarray, shape (d, d)
-        ``Sigma_{K,L}``.
-
-    Raises
-    ------
-    InvalidPolicyError
-        ``K`` or ``L`` has the wrong shape or a non-finite entry.
-    NotStabilizingError
-        ``rho(A - B K - C L) >= 1``.
-    """
-    K, L = validate_policy(game, K, L)
-    A_cl = game.A - game.B @ K - game.C @ L
-    return _stable_solver(A_cl)[0].solve(game.Sigma0)
-
-
 def cost(
     game: ZeroSumLQGame, K: Any, L: Any, *, unstable: Literal["raise", "inf"] = "raise"
 ) -> float:
@@ -457,137 +393,15 @@ def cost(
     require_no_cross_term(game, "cost()")
     if unstable not in ("raise", "inf"):
         raise InvalidOptionError(f"unstable must be 'raise' or 'inf'; got {unstable!r}")
+    K, L = validate_policy(game, K, L)
+    A_cl = game.A - game.B @ K - game.C @ L
     try:
-        P = P_KL(game, K, L)
+        stein, _ = _stable_solver(A_cl)
     except NotStabilizingError:
         if unstable == "inf":
             return float("inf")
         raise
-    return float(np.trace(P @ game.Sigma0))
-
-
-def E_KL(game: ZeroSumLQGame, K: Any, L: Any) -> np.ndarray:
-    """``E_{K,L} = (Ru + B^T P B) K - B^T P (A - C L)`` (``equ:def_E_F_mu_1``).
-
-    Parameters
-    ----------
-    game : ZeroSumLQGame
-        The game.
-    K : array_like, shape (m1, d)
-        Player 1's gain (``u = -K x``).
-    L : array_like, shape (m2, d)
-        Player 2's gain (``v = -L x``).
-
-    Returns
-    -------
-    ndarray, shape (m1, d)
-        ``E_{K,L}`` with ``P = P_{K,L}``.
-
-    Raises
-    ------
-    InvalidGameError
-        The game has a cross weight ``N``
-        (:func:`~lqverify.game.require_no_cross_term`).
-    InvalidPolicyError
-        ``K`` or ``L`` has the wrong shape or a non-finite entry.
-    NotStabilizingError
-        ``rho(A - B K - C L) >= 1``.
-    """
-    require_no_cross_term(game, "E_KL()")
-    return evaluate(game, K, L).E
-
-
-def F_KL(game: ZeroSumLQGame, K: Any, L: Any) -> np.ndarray:
-    """``F_{K,L} = (-Rv + C^T P C) L - C^T P (A - B K)`` (``equ:def_E_F_mu_2``).
-
-    Parameters
-    ----------
-    game : ZeroSumLQGame
-        The game.
-    K : array_like, shape (m1, d)
-        Player 1's gain (``u = -K x``).
-    L : array_like, shape (m2, d)
-        Player 2's gain (``v = -L x``).
-
-    Returns
-    -------
-    ndarray, shape (m2, d)
-        ``F_{K,L}`` with ``P = P_{K,L}``.
-
-    Raises
-    ------
-    InvalidGameError
-        The game has a cross weight ``N``
-        (:func:`~lqverify.game.require_no_cross_term`).
-    InvalidPolicyError
-        ``K`` or ``L`` has the wrong shape or a non-finite entry.
-    NotStabilizingError
-        ``rho(A - B K - C L) >= 1``.
-    """
-    require_no_cross_term(game, "F_KL()")
-    return evaluate(game, K, L).F
-
-
-def grad_K(game: ZeroSumLQGame, K: Any, L: Any) -> np.ndarray:
-    """``nabla_K C(K, L)`` (``equ:policy_grad_K_form``), shape (m1, d).
-
-    Parameters
-    ----------
-    game : ZeroSumLQGame
-        The game.
-    K : array_like, shape (m1, d)
-        Player 1's gain (``u = -K x``).
-    L : array_like, shape (m2, d)
-        Player 2's gain (``v = -L x``).
-
-    Returns
-    -------
-    ndarray, shape (m1, d)
-        ``2 E_{K,L} Sigma_{K,L}``.
-
-    Raises
-    ------
-    InvalidGameError
-        The game has a cross weight ``N``
-        (:func:`~lqverify.game.require_no_cross_term`).
-    InvalidPolicyError
-        ``K`` or ``L`` has the wrong shape or a non-finite entry.
-    NotStabilizingError
-        ``rho(A - B K - C L) >= 1``.
-    """
-    require_no_cross_term(game, "grad_K()")
-    return evaluate(game, K, L).grad_K
-
-
-def grad_L(game: ZeroSumLQGame, K: Any, L: Any) -> np.ndarray:
-    """``nabla_L C(K, L)`` (``equ:policy_grad_L_form``), shape (m2, d).
-
-    Parameters
-    ----------
-    game : ZeroSumLQGame
-        The game.
-    K : array_like, shape (m1, d)
-        Player 1's gain (``u = -K x``).
-    L : array_like, shape (m2, d)
-        Player 2's gain (``v = -L x``).
-
-    Returns
-    -------
-    ndarray, shape (m2, d)
-        ``2 F_{K,L} Sigma_{K,L}``.
-
-    Raises
-    ------
-    InvalidGameError
-        The game has a cross weight ``N``
-        (:func:`~lqverify.game.require_no_cross_term`).
-    InvalidPolicyError
-        ``K`` or ``L`` has the wrong shape or a non-finite entry.
-    NotStabilizingError
-        ``rho(A - B K - C L) >= 1``.
-    """
-    require_no_cross_term(game, "grad_L()")
-    return evaluate(game, K, L).grad_L
+    return float(np.trace(stein.solve_transposed(_Q_KL(game, K, L)) @ game.Sigma0))
 
 
 def W_matrix(game: ZeroSumLQGame, P: np.ndarray) -> np.ndarray:

@@ -168,36 +168,34 @@ def test_stabilizing_certificates_verify_and_an_unstable_twin_fails(drawn, data)
            instance=f"d={game.d}")
 
 
-# --- The public gradient functions are Lemma 3's formulas --------------------
+# --- evaluate()'s gradients are Lemma 3's formulas ----------------------------
 #
 # grad_K = 2 E_{K,L} Sigma_{K,L} and grad_L = 2 F_{K,L} Sigma_{K,L}
 # (equ:def_E_F_mu_1), with P_{K,L} and Sigma_{K,L} solved here by scipy's
 # Lyapunov solver, a route independent of lqverify's Stein solvers; and each
-# function is the derivative of `cost` (central differences).
+# gradient is the derivative of `cost` (central differences).
 
 @given(instances)
-def test_public_gradient_functions_are_the_lemma3_formulas(args):
+def test_evaluated_gradients_are_the_lemma3_formulas(args):
     from scipy.linalg import solve_discrete_lyapunov
 
-    from lqverify.policy import E_KL, F_KL, P_KL, Sigma_KL, grad_K, grad_L
-
     game, K, L, _ = _instance(args)
+    ev = evaluate(game, K, L)
     A_cl = game.A - game.B @ K - game.C @ L
     P = solve_discrete_lyapunov(A_cl.T, game.Q + K.T @ game.Ru @ K - L.T @ game.Rv @ L)
     S = solve_discrete_lyapunov(A_cl, game.Sigma0)
     E = (game.Ru + game.B.T @ P @ game.B) @ K - game.B.T @ P @ (game.A - game.C @ L)
     F = (-game.Rv + game.C.T @ P @ game.C) @ L - game.C.T @ P @ (game.A - game.B @ K)
-    pairs = [(P_KL(game, K, L), P), (Sigma_KL(game, K, L), S), (E_KL(game, K, L), E),
-             (F_KL(game, K, L), F), (grad_K(game, K, L), 2 * E @ S),
-             (grad_L(game, K, L), 2 * F @ S)]
+    pairs = [(ev.P, P), (ev.Sigma, S), (ev.E, E), (ev.F, F), (ev.grad_K, 2 * E @ S),
+             (ev.grad_L, 2 * F @ S)]
     worst = max(np.linalg.norm(got - want) / max(np.linalg.norm(want), 1e-300)
                 for got, want in pairs)
-    gk = check_gradient(lambda X: cost(game, X, L), K, grad_K(game, K, L), rtol=RTOL, order=4,
+    gk = check_gradient(lambda X: cost(game, X, L), K, ev.grad_K, rtol=RTOL, order=4,
                         step="adaptive")
-    gl = check_gradient(lambda X: cost(game, K, X), L, grad_L(game, K, L), rtol=RTOL, order=4,
+    gl = check_gradient(lambda X: cost(game, K, X), L, ev.grad_L, rtol=RTOL, order=4,
                         step="adaptive")
     ok = worst <= 1e-8 and gk.passed and gl.passed
-    record(RESULT, LABEL, "grad_K = 2 E Sigma, grad_L = 2 F Sigma (public functions)", passed=ok,
+    record(RESULT, LABEL, "grad_K = 2 E Sigma, grad_L = 2 F Sigma (evaluate)", passed=ok,
            ratio=worst, instance=f"d={game.d} m1={game.m1} m2={game.m2}")
     assert worst <= 1e-8, worst
     assert gk.passed and gl.passed, (gk.relative_error, gl.relative_error)

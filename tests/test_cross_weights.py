@@ -368,8 +368,7 @@ def test_detectability_is_that_of_the_reduced_game():
 
 #: Public functions taking a game that refuse one with a cross term, by module.
 GUARDED = {
-    "lqverify.policy": ["evaluate", "P_KL", "cost", "E_KL", "F_KL", "grad_K", "grad_L",
-                        "W_matrix", "evaluation_from_solutions"],
+    "lqverify.policy": ["evaluate", "cost", "W_matrix", "evaluation_from_solutions"],
     "lqverify.projections": ["in_omega", "default_zeta", "projection_objective",
                              "dual_objective", "kkt_residual", "certify", "project"],
     "lqverify.algorithms": ["run_inner", "nested_gradient", "alternating_gradient",
@@ -382,7 +381,7 @@ GUARDED = {
 #: Public functions taking a game that accept one with a cross term, and why.
 NOT_GUARDED = {
     "validate_policy": "shapes only", "closed_loop": "A - B K - C L has no N",
-    "closed_loop_spectral_radius": "no N", "is_stabilizing": "no N", "Sigma_KL": "no N",
+    "closed_loop_spectral_radius": "no N", "is_stabilizing": "no N",
     "sample_initial_states": "Sigma0 only",
     "default_alpha": "takes a PolicyEvaluation, which only the guarded evaluate() makes",
     "default_eta_game": "likewise", "run": "delegates to a guarded runner",

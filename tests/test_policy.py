@@ -6,7 +6,7 @@ import pytest
 from lqverify import InvalidOptionError, InvalidPolicyError, NotStabilizingError, cost, evaluate, is_stabilizing
 from lqverify.generators import random_game, random_stabilizing_pair
 from lqverify.gradcheck import check_gradient
-from lqverify.policy import P_KL, Sigma_KL, W_matrix, closed_loop
+from lqverify.policy import W_matrix, closed_loop
 
 # Lemma 3 (lemma:policy_grad) is checked against central differences of C(K, L).
 # With step eps^(1/3) the difference error is ~eps^(2/3) ~ 4e-11 relative to the
@@ -81,7 +81,7 @@ def test_lyapunov_solutions_and_cost(case1, sol1):
         S += M
         M = A_cl @ M @ A_cl.T
     assert np.trace(Q_KL @ S) == pytest.approx(ev.cost, rel=1e-9)
-    assert np.array_equal(P_KL(case1, K, L), ev.P) and np.array_equal(Sigma_KL(case1, K, L), ev.Sigma)
+    assert cost(case1, K, L) == pytest.approx(ev.cost, rel=1e-14)
     assert ev.residual < 1e-14
     # At the NE: P_{K*,L*} = P*, C(K*, L*) = value, gradients vanish.
     ev_star = evaluate(case1, sol1.K, sol1.L)

@@ -13,7 +13,6 @@ from lqverify._darex import CASES
 from lqverify.errors import InvalidGameError, InvalidOptionError, NoStabilizingSolutionError
 from lqverify.generators import random_game
 from lqverify.gradcheck import check_gradient
-from lqverify.policy import Sigma_KL
 from lqverify.riccati import (
     SteinSolver,
     best_response_K,
@@ -225,7 +224,7 @@ def test_best_response_K_lazy_parts_match_policy_evaluation():
     L = 0.5 * sol.L
     br = best_response_K(game, L)
     assert br.responder == 1 and br.method.startswith("sda")
-    np.testing.assert_allclose(br.Sigma, Sigma_KL(game, br.K, L), rtol=1e-11, atol=0)
+    np.testing.assert_allclose(br.Sigma, evaluate(game, br.K, L).Sigma, rtol=1e-11, atol=0)
     ev = evaluate(game, br.K, L)
     np.testing.assert_allclose(br.evaluation.P, ev.P, rtol=1e-11, atol=0)
     np.testing.assert_allclose(br.evaluation.grad_L, ev.grad_L, rtol=1e-9,
