@@ -620,7 +620,8 @@ def _cmd_batch(args: argparse.Namespace) -> int:
 
 
 def _cmd_gamma(args: argparse.Namespace) -> int:
-    from .robust import _bracket_text, attenuation, sweep_plot, write_certificates
+    from .plots import sweep_plot
+    from .robust import _bracket_text, attenuation, write_certificates
 
     if args.output is not None:
         _check_output(args.output, "-o", force=args.force, kind="dir")

@@ -51,8 +51,7 @@ from .errors import AssumptionError, LQVerifyError, NotCertifiedError
 from .game import ZeroSumLQGame
 from .validation import check_bool, check_real
 
-__all__ = ["AttenuationResult", "attenuation", "has_value", "stabilizable_modes", "sweep_plot",
-           "write_certificates"]
+__all__ = ["AttenuationResult", "attenuation", "has_value", "stabilizable_modes", "write_certificates"]
 
 
 #: Outward steps (in units of rtol) at which a certificate is tried when the
@@ -501,71 +500,6 @@ def _certify_lower(game: ZeroSumLQGame, lo: float, rtol: float) -> tuple[Any, fl
             except ImportError as exc:  # cvxpy/Clarabel are dependencies; say so if broken
                 return None, lo, f"{status}; the dual SDP needs cvxpy with Clarabel ({exc})"
     return None, lo, status
-
-
-def sweep_plot(game: ZeroSumLQGame, result: AttenuationResult, path: str | os.PathLike[str],
-               *, n: int = 60) -> Path:
-    """The Assumption 1 margins and the value against ``gamma`` around the
-    bracket, with ``gamma_lo`` and ``gamma_hi`` marked.
-
-    Parameters
-    ----------
-    game : ZeroSumLQGame
-        The game.
-    result : AttenuationResult
-        From :func:`attenuation`.
-    path : str or os.PathLike
-        The figure (PNG, PDF, SVG ...).
-    n : int, default 60
-        Points of the sweep (keyword-only).
-
-    Returns
-    -------
-    pathlib.Path
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from .riccati import solve_gare
-
-    g0 = result.gamma_hi
-    gammas = g0 * np.logspace(-0.6, 0.6, n)
-    rows = []
-    for g in gammas:
-        try:
-            s = solve_gare(game.replace(Rv=g * g * game.Rv))
-            a = s.assumption
-            rows.append((g, a.Rv_minus_CtPC_min_eig, a.P_min_eig, 1 - a.spectral_radius,
-                         s.value if s.status == "solved" else np.nan))
-        except LQVerifyError:
-            rows.append((g, np.nan, np.nan, np.nan, np.nan))
-    r = np.array(rows)
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, constrained_layout=True)
-    for k, lab in ((1, r"$\lambda_{\min}(R^v - C^T P^* C)$"), (2, r"$\lambda_{\min}(P^*)$"),
-                   (3, r"$1 - \rho(A - BK^* - CL^*)$")):
-        ax1.plot(r[:, 0], r[:, k], marker=".", label=lab)
-    ax1.axhline(0.0, color="k", lw=0.8)
-    ax1.set_yscale("symlog", linthresh=1e-3)
-    ax1.set_ylabel("Assumption 1 (i) margins")
-    ax1.legend(fontsize=8)
-    ax2.plot(r[:, 0], r[:, 4], marker=".", color="tab:green")
-    ax2.set_ylabel(r"value tr$(P^*\Sigma_0)$")
-    ax2.set_xscale("log")
-    ax2.set_xlabel(r"$\gamma$  ($R^v = \gamma^2 R^v_0$)")
-    for ax in (ax1, ax2):
-        if result.gamma_lo > 0:
-            ax.axvline(result.gamma_lo, color="tab:red", ls="--", lw=1,
-                       label=r"$\gamma_{lo}$" if ax is ax2 else None)
-        ax.axvline(result.gamma_hi, color="tab:blue", ls=":", lw=1,
-                   label=r"$\gamma_{hi}$" if ax is ax2 else None)
-    ax2.legend(fontsize=8)
-    ax1.set_title(f"{game.name or 'game'}: gamma* in {_bracket_text(result.gamma_lo, result.gamma_hi)}"
-                  f" (relative width {result.residual:.2g})")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
 
 
 def write_certificates(result: AttenuationResult, outdir: str | os.PathLike[str], *,

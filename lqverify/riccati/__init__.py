@@ -4,7 +4,9 @@ they and policy evaluation solve are :mod:`lqverify.stein`).
 * :mod:`~lqverify.riccati.dare`: the DARE with a possibly indefinite
   ``R`` (doubling, QZ fallback, the shared Newton step).
 * :mod:`~lqverify.riccati.gare`: the game's GARE ``equ:P_GARE``, ``P*``,
-  ``K*``, ``L*`` and the Assumption 1 report.
+  ``K*``, ``L*``;
+* :mod:`~lqverify.riccati.assumption`: the Assumption 1 report at a
+  solution.
 * :mod:`~lqverify.riccati.best_response`: ``K(L)`` (the inner problem,
   ``equ:Inner_Riccati``) and ``L(K)``, one result type.
 """
