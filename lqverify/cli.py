@@ -958,13 +958,13 @@ def _run_capturing_warnings(args: argparse.Namespace, prefix: str) -> int:
                       "as usual", file=sys.stderr)
 
 
-def _misplaced_option_hint(argv: Sequence[str]) -> str:
+def _misplaced_option_hint(argv: Sequence[str], parser: argparse.ArgumentParser) -> str:
     """``lqverify --json solve case1``: options placed before the command
-    belong to it; say where they go."""
+    belong to it; say where they go (``parser``: the CLI's, for its commands)."""
     argv = list(argv)
     # (ignore: argparse's private attributes, typed for any parser and action; here the
     # subparsers group exists and its action's choices is the dict of commands)
-    commands = set(build_parser()._subparsers._group_actions[0].choices)  # type: ignore[union-attr, arg-type]
+    commands = set(parser._subparsers._group_actions[0].choices)  # type: ignore[union-attr, arg-type]
     at = next((i for i, a in enumerate(argv) if a in commands), None)
     early = [a for a in argv[:at] if a.startswith("-") and a not in ("-h", "--help",
                                                                      "--version")]
@@ -1013,7 +1013,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         prefix = f"lqverify {args.command}:"
         return _run_capturing_warnings(args, prefix)
     except UsageError as exc:
-        text = _one_line(exc) + _misplaced_option_hint(sys.argv[1:] if argv is None else argv)
+        text = _one_line(exc) + _misplaced_option_hint(sys.argv[1:] if argv is None else argv, parser)
         print(text if text.startswith("lqverify") else f"{prefix} {text}", file=sys.stderr)
         return EXIT_USAGE
     except LQVerifyError as exc:

@@ -78,13 +78,12 @@ def _low_rank_q(rng: np.random.Generator, d: int, m1: int, m2: int) -> dict | No
 
 
 def _badly_scaled(rng: np.random.Generator, d: int, m1: int, m2: int) -> dict | None:
-    from .robust import stabilizable_modes
 
     mats = _plain_draw(rng, d, m1, m2)
     # Stabilizability is a property of the coordinates-free system: decided
     # here, where the data are well scaled (the PBH test's tolerance, relative
     # to ||A||, is not invariant under T and can fail on the scaled data).
-    if stabilizable_modes(ZeroSumLQGame(**mats)).size:
+    if ZeroSumLQGame(**mats).unstabilizable_modes().size:
         return None
     e = rng.uniform(-3.0, 3.0, d)
     if d > 1:  # pin both ends, so cond(T) = 1e6 is attained
@@ -191,7 +190,7 @@ def engineer_game(seed: int | np.random.Generator | None, *, family: str, d: int
     hard but well-posed state-feedback H-infinity problem.
 
     Every family's game has ``(A, B)`` stabilizable (no mode ``|lambda| >=
-    1`` that ``B`` cannot move, :func:`lqverify.robust.stabilizable_modes`),
+    1`` that ``B`` cannot move, :meth:`~lqverify.game.ZeroSumLQGame.unstabilizable_modes`),
     ``Ru``, ``Rv0`` positive definite, ``Sigma0 = I``, and a finite optimal
     attenuation ``gamma*`` of its ``Rv`` direction: it has a value at
     ``gamma = 1e6`` (:func:`lqverify.robust.has_value`).  A draw without
@@ -270,7 +269,7 @@ def engineer_game(seed: int | np.random.Generator | None, *, family: str, d: int
     >>> engineer_game(3, family="low-rank-q") == g
     True
     """
-    from .robust import has_value, stabilizable_modes
+    from .robust import has_value
 
     check_choice("family", family, ENGINEER_FAMILIES)
     d, m1, m2 = check_int("d", d), check_int("m1", m1), check_int("m2", m2)
@@ -289,7 +288,7 @@ def engineer_game(seed: int | np.random.Generator | None, *, family: str, d: int
             game = ZeroSumLQGame(**mats, name=name)
         except InvalidGameError:  # e.g. a badly scaled Q that rounding made indefinite
             continue
-        if family != "badly-scaled" and stabilizable_modes(game).size:
+        if family != "badly-scaled" and game.unstabilizable_modes().size:
             continue  # (badly-scaled: decided before scaling)
         if not has_value(game, ENGINEER_GAMMA_MAX):
             continue

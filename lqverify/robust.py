@@ -85,7 +85,9 @@ def _bracket_text(lo: float, hi: float) -> str:
 def stabilizable_modes(game: ZeroSumLQGame) -> np.ndarray:
     """The eigenvalues ``lambda`` of ``A`` with ``|lambda| >= 1`` that ``B``
     cannot move (PBH: ``[A - lambda I, B]`` rank deficient); ``(A, B)`` is
-    stabilizable exactly when there are none.
+    stabilizable exactly when there are none.  Kept for callers of this
+    name: it is :meth:`~lqverify.game.ZeroSumLQGame.unstabilizable_modes`
+    (``players="u"``), which the package itself calls.
 
     Parameters
     ----------
@@ -291,7 +293,7 @@ def attenuation(game: ZeroSumLQGame, *, rtol: float = 1e-6, certify: bool = True
     # bisection's test) run on the game without it (u = u~ - Ru^-1 N' x);
     # solve_gare and the certificates take this game, in its coordinates
     work = game.without_cross_term()
-    modes = stabilizable_modes(work)
+    modes = work.unstabilizable_modes(players="u")
     if modes.size and not has_value(work, gamma_max):  # a stabilizing GARE solution decides
         raise AssumptionError(
             f"(A, B) is not stabilizable: the mode {_mode_text(modes[0])} of A (|lambda| = "

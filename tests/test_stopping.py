@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 
 from lqverify import paper_case, solve_gare
-from lqverify.algorithms import alternating_gradient, gradient_descent_ascent, nested_gradient
-from lqverify.algorithms import _stopping
+from lqverify.algorithms import _stopping, alternating_gradient, gradient_descent_ascent, nested_gradient
 from lqverify.algorithms._stopping import Monitor, rounding_floor
 
 CASE1 = paper_case(1)
@@ -51,9 +50,10 @@ def test_converged_is_checked_against_the_solution():
     """A solution that is not this game's (case 2's): the stationary pair is
     not at it, so the run does not say converged."""
     other = solve_gare(paper_case(2))
-    r = nested_gradient(CASE1, update="gn", solution=other.__class__(**{
-        **{f: getattr(other, f) for f in other.__dataclass_fields__}, "L": 2 * SOL1.L,
-        "K": SOL1.K}))
+    import dataclasses
+
+    wrong = dataclasses.replace(other, K=SOL1.K, L=2 * SOL1.L)
+    r = nested_gradient(CASE1, update="gn", solution=wrong)
     assert r.status == "not_at_solution" and not r.converged
     assert "from the GARE solution" in r.message
     assert nested_gradient(CASE1, update="gn", solution=SOL1).converged

@@ -261,6 +261,13 @@ def plant_names() -> tuple[str, ...]:
     return tuple(PLANTS)
 
 
+def _entry(name: str) -> PlantInfo:
+    """The registry entry of ``name``, or :class:`GameFileError` listing the plants."""
+    if not isinstance(name, str) or name not in PLANTS:
+        raise GameFileError(f"unknown plant {name!r}; the plants are {', '.join(plant_names())}")
+    return PLANTS[name]
+
+
 def plant(name: str) -> ZeroSumLQGame:
     """The discrete-time game of the plant called ``name``.
 
@@ -286,10 +293,7 @@ def plant(name: str) -> ZeroSumLQGame:
     >>> (g.d, g.m1, g.m2, g.name)
     (50, 1, 1, 'mass-chain-50')
     """
-    if not isinstance(name, str) or name not in PLANTS:
-        raise GameFileError(
-            f"unknown plant {name!r}; the plants are {', '.join(plant_names())}")
-    return PLANTS[name].build()
+    return _entry(name).build()
 
 
 def continuous_model(name: str) -> ContinuousPlant:
@@ -310,7 +314,4 @@ def continuous_model(name: str) -> ContinuousPlant:
     GameFileError
         No plant of that name (the message lists the plants).
     """
-    if not isinstance(name, str) or name not in PLANTS:
-        raise GameFileError(
-            f"unknown plant {name!r}; the plants are {', '.join(plant_names())}")
-    return PLANTS[name].continuous()
+    return _entry(name).continuous()
